@@ -1,0 +1,51 @@
+//! The command line: one subcommand per job, each in its own file.
+//!
+//! Raw arguments are turned into resolved options here; the work itself lives
+//! in the library. Only this module (and `main.rs`) uses `anyhow`.
+
+mod bench;
+mod eval;
+mod plan;
+mod render;
+mod report;
+mod train;
+
+use clap::{Parser, Subcommand};
+
+/// navrl: train and evaluate deep-RL agents that drive a simulated Turtlebot2 from depth images.
+#[derive(Debug, Parser)]
+#[command(name = "navrl", version, about, long_about = None)]
+pub struct Cli {
+    /// The job to run.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Train an agent from a config file.
+    Train(train::TrainArgs),
+    /// Evaluate a trained agent (or the classical baseline) on a world's protocol.
+    Eval(eval::EvalArgs),
+    /// Render a depth image (and a top-down map) of a world.
+    Render(render::RenderArgs),
+    /// Plan and drive one episode with the classical baseline and draw it.
+    Plan(plan::PlanArgs),
+    /// Draw figures and tables for runs and evaluations.
+    Report(report::ReportArgs),
+    /// Measure the speed of the simulator, the learner or the planner.
+    Bench(bench::BenchArgs),
+}
+
+/// Runs a parsed command line.
+pub fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Train(args) => train::run(args),
+        Command::Eval(args) => eval::run(args),
+        Command::Render(args) => render::run(args),
+        Command::Plan(args) => plan::run(args),
+        Command::Report(args) => report::run(args),
+        Command::Bench(args) => bench::run(args),
+    }
+}

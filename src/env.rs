@@ -1,0 +1,1 @@
+//! env (to be written).

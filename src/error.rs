@@ -1,0 +1,91 @@
+//! The library's one error type.
+//!
+//! Every variant names the operation and the file, line, field or shape
+//! involved, so that a user can fix the input without reading the code.
+
+use std::path::PathBuf;
+
+/// Result with the library's [`Error`].
+pub type Result<T> = std::result::Result<T, Error>;
+
+/// Everything that can go wrong in the library.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// Reading or writing a file failed.
+    #[error("{op} {path}: {source}")]
+    Io {
+        /// What was being done ("reading", "writing", "renaming").
+        op: &'static str,
+        /// The file involved.
+        path: PathBuf,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+
+    /// A TOML file (config or world) could not be parsed: syntax, types or unknown keys.
+    #[error("{path}:{line}:{column}: {message}")]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// What was found and what was expected.
+        message: String,
+    },
+
+    /// A parsed file has a value that is out of range or inconsistent.
+    #[error("{path}{}: field `{field}`: {message}", line.map(|l| format!(":{l}")).unwrap_or_default())]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line of the offending key, when it could be located.
+        line: Option<usize>,
+        /// Dotted path of the field, or the entity (e.g. `starts[3]`, `obstacles.table`).
+        field: String,
+        /// What is wrong and what was expected.
+        message: String,
+    },
+
+    /// Tensor shapes do not fit an operation.
+    #[error("{op}: shape mismatch: {message}")]
+    Shape {
+        /// The operation (e.g. "conv2d forward").
+        op: &'static str,
+        /// The shapes involved and what was expected.
+        message: String,
+    },
+
+    /// A checkpoint or weights file is missing a tensor, or has a wrong name, shape or dtype.
+    #[error("checkpoint {path}: {message}")]
+    Checkpoint {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+
+    /// The renderer could not be created or failed.
+    #[error("renderer: {0}")]
+    Render(String),
+
+    /// A NaN or infinity appeared where only finite numbers are allowed.
+    #[error("non-finite value in {what}")]
+    NonFinite {
+        /// Where it appeared (e.g. "priority of replay slot 17", "loss at learner step 1200").
+        what: String,
+    },
+
+    /// An argument to a library function is out of its domain.
+    #[error("{0}")]
+    Argument(String),
+}
+
+impl Error {
+    /// An [`Error::Io`] for `path`.
+    pub fn io(op: &'static str, path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Error::Io { op, path: path.into(), source }
+    }
+}
