@@ -1,1 +1,5 @@
-//! sim (to be written).
+//! The simulator: world files, the rapier world, the differential-drive robot and the laser.
+
+pub mod scene;
+
+pub use scene::{Scene, Shape, Solid};

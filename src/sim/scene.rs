@@ -1,0 +1,56 @@
+//! The static geometry of a world, as every consumer sees it.
+//!
+//! A world file is resolved into a [`Scene`]: the arena and a flat list of
+//! [`Solid`]s (walls and every part of every compound obstacle) in the world
+//! frame. The physics, both depth renderers, the laser, the planner's
+//! occupancy grid and the report's maps all read this one description, so
+//! they cannot disagree about where an obstacle is.
+//!
+//! Frame: x forward/east, y left/north, z up, metres, radians; the floor is
+//! the plane z = 0 and the robot drives on it.
+
+/// A primitive shape, centred on its [`Solid::center`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Shape {
+    /// An axis-aligned box before the solid's yaw is applied; half extents (x, y, z) in m.
+    Cuboid {
+        /// Half extents along the solid's local x, y, z, m.
+        half_extents: [f32; 3],
+    },
+    /// A vertical cylinder (axis along z).
+    Cylinder {
+        /// Radius, m.
+        radius: f32,
+        /// Half of the height, m.
+        half_height: f32,
+    },
+    /// A sphere.
+    Sphere {
+        /// Radius, m.
+        radius: f32,
+    },
+}
+
+/// One primitive placed in the world.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Solid {
+    /// The shape.
+    pub shape: Shape,
+    /// Centre in the world frame (x, y, z), m.
+    pub center: [f32; 3],
+    /// Rotation about the world z axis, rad (boxes only change with it).
+    pub yaw: f32,
+}
+
+/// The static geometry of a world.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scene {
+    /// The arena's extent in x and y: [x_min, y_min, x_max, y_max], m.
+    /// Walls, when the world has them, are ordinary [`Solid`]s in `solids`.
+    pub bounds: [f32; 4],
+    /// Every primitive: walls and obstacle parts.
+    pub solids: Vec<Solid>,
+    /// Whether the floor plane z = 0 is drawn by the depth camera (it always
+    /// supports the robot).
+    pub floor: bool,
+}
