@@ -13,6 +13,7 @@ pub mod config;
 pub mod env;
 pub mod error;
 pub mod eval;
+pub mod fsutil;
 pub mod nn;
 pub mod planner;
 pub mod render;

@@ -2,4 +2,4 @@
 
 pub mod scene;
 
-pub use scene::{Scene, Shape, Solid};
+pub use scene::{Pose2, Scene, Shape, Solid};

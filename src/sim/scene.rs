@@ -54,3 +54,15 @@ pub struct Scene {
     /// supports the robot).
     pub floor: bool,
 }
+
+/// A robot pose on the floor: position (x, y) in m and heading yaw in rad
+/// (counter-clockwise from +x).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Pose2 {
+    /// x, m.
+    pub x: f32,
+    /// y, m.
+    pub y: f32,
+    /// Heading, rad.
+    pub yaw: f32,
+}
