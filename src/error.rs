@@ -81,6 +81,16 @@ pub enum Error {
     /// An argument to a library function is out of its domain.
     #[error("{0}")]
     Argument(String),
+
+    // --- report (helper `report`) ---
+    /// Drawing or encoding a figure failed.
+    #[error("drawing figure {path}: {message}")]
+    Plot {
+        /// The figure file being produced.
+        path: PathBuf,
+        /// What the plotting backend or encoder reported.
+        message: String,
+    },
 }
 
 impl Error {

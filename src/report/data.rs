@@ -1,0 +1,313 @@
+//! Reading what `navrl train` and `navrl eval` wrote (docs/FORMATS.md).
+//!
+//! Everything is validated on the way in, with file and line in the error, so
+//! that the drawing code can trust its input.
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use super::csv::Table;
+use crate::error::{Error, Result};
+
+/// One training episode: a row of `episodes.csv`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Episode {
+    /// 0-based episode index.
+    pub episode: u64,
+    /// Total env steps after this episode.
+    pub env_steps: u64,
+    /// Undiscounted return.
+    pub ret: f64,
+    /// Steps in the episode.
+    pub length: f64,
+    /// Whether it ended in a collision.
+    pub collided: bool,
+    /// Whether it reached the goal.
+    pub goal_reached: bool,
+    /// Mean learner loss over the episode's learner steps; `None` before learning starts.
+    pub mean_loss: Option<f64>,
+}
+
+/// The fields of `summary.json` the report uses (the file has more).
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+pub struct Summary {
+    /// Config name, e.g. `simple_rainbow`: runs with the same one are seeds of one experiment.
+    pub config: String,
+    /// `d3qn` or `rainbow`.
+    #[serde(default)]
+    pub algo: String,
+    /// Reward name (`simple`, `behaviour`, `negative`, `positive`).
+    #[serde(default)]
+    pub reward: String,
+    /// Training world.
+    #[serde(default)]
+    pub world: String,
+    /// Training seed.
+    pub seed: u64,
+    /// Wall-clock seconds of the run.
+    #[serde(default)]
+    pub wall_time_s: Option<f64>,
+    /// Mean env steps per second.
+    #[serde(default)]
+    pub env_steps_per_s: Option<f64>,
+}
+
+/// A training run directory, read.
+#[derive(Debug, Clone)]
+pub struct Run {
+    /// The run directory.
+    pub dir: PathBuf,
+    /// Config name (from `summary.json`, else from the directory name).
+    pub config: String,
+    /// Seed, when `summary.json` exists.
+    pub seed: Option<u64>,
+    /// `summary.json`, absent while a run is still going.
+    pub summary: Option<Summary>,
+    /// Episodes in order.
+    pub episodes: Vec<Episode>,
+    /// Notes for the report (e.g. a torn last line skipped).
+    pub notes: Vec<String>,
+}
+
+/// Column names of `episodes.csv`, in the order FORMATS.md writes them.
+pub const EPISODE_COLUMNS: [&str; 10] = [
+    "episode",
+    "env_steps",
+    "return",
+    "length",
+    "collided",
+    "goal_reached",
+    "mean_loss",
+    "exploration",
+    "wall_time_s",
+    "steps_per_s",
+];
+
+impl Run {
+    /// Reads `dir/episodes.csv` and, when present, `dir/summary.json`.
+    pub fn read(dir: &Path) -> Result<Run> {
+        if !dir.is_dir() {
+            return Err(Error::Argument(format!("run directory {} does not exist", dir.display())));
+        }
+        let csv_path = dir.join("episodes.csv");
+        let table = Table::read(&csv_path, &EPISODE_COLUMNS)?;
+        let mut notes = Vec::new();
+        if let Some(line) = table.torn_last_line {
+            notes.push(format!("{}:{line}: incomplete last row skipped (run still writing?)", csv_path.display()));
+        }
+        let c = |n: &str| table.column(n);
+        let (ce, cs, cr, cl, cc, cg, cm) =
+            (c("episode")?, c("env_steps")?, c("return")?, c("length")?, c("collided")?, c("goal_reached")?, c("mean_loss")?);
+        let mut episodes = Vec::with_capacity(table.len());
+        for row in table.rows() {
+            let ep = Episode {
+                episode: row.u64(ce, "episode")?,
+                env_steps: row.u64(cs, "env_steps")?,
+                ret: row.f64(cr, "return")?,
+                length: row.u64(cl, "length")? as f64,
+                collided: row.flag(cc, "collided")?,
+                goal_reached: row.flag(cg, "goal_reached")?,
+                mean_loss: row.opt_f64(cm, "mean_loss")?,
+            };
+            if ep.episode != episodes.len() as u64 {
+                return Err(Error::Invalid {
+                    path: csv_path.clone(),
+                    line: Some(row.line()),
+                    field: "episode".into(),
+                    message: format!("expected episode {}, found {}", episodes.len(), ep.episode),
+                });
+            }
+            episodes.push(ep);
+        }
+        let summary_path = dir.join("summary.json");
+        let summary: Option<Summary> = if summary_path.exists() { Some(read_json(&summary_path)?) } else { None };
+        let config = match &summary {
+            Some(s) => s.config.clone(),
+            None => {
+                notes.push(format!("{}: no summary.json; config name taken from the directory name", dir.display()));
+                config_from_dir_name(dir)
+            }
+        };
+        Ok(Run { dir: dir.to_path_buf(), config, seed: summary.as_ref().map(|s| s.seed), summary, episodes, notes })
+    }
+
+    /// A short label: the config and the seed.
+    pub fn label(&self) -> String {
+        match self.seed {
+            Some(s) => format!("{} (seed {s})", self.config),
+            None => self.config.clone(),
+        }
+    }
+}
+
+/// `simple_rainbow-20261213T001500` -> `simple_rainbow`: the part before the
+/// first `-` that is followed by a digit (config names use underscores).
+pub fn config_from_dir_name(dir: &Path) -> String {
+    let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let bytes = name.as_bytes();
+    for (i, b) in bytes.iter().enumerate() {
+        if *b == b'-' && bytes.get(i + 1).is_some_and(|d| d.is_ascii_digit()) {
+            return name[..i].to_string();
+        }
+    }
+    name
+}
+
+/// Reads a JSON file into `T`, with the file, line and column on error.
+pub fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io("reading", path, e))?;
+    serde_json::from_str(&text).map_err(|e| Error::Parse {
+        path: path.to_path_buf(),
+        line: e.line(),
+        column: e.column(),
+        message: e.to_string(),
+    })
+}
+
+/// One action's count in an evaluation.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+pub struct ActionCount {
+    /// Action index.
+    pub index: usize,
+    /// Linear velocity, m/s.
+    pub v: f64,
+    /// Angular velocity, rad/s.
+    pub omega: f64,
+    /// Times chosen.
+    pub count: u64,
+}
+
+/// An evaluation JSON (`navrl eval --json` / `eval.json`).
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+pub struct Eval {
+    /// Agent name (usually the config name); `baseline` for the classical planner.
+    pub agent: String,
+    /// `d3qn`, `rainbow` or `baseline`.
+    pub policy: String,
+    /// Evaluation world.
+    pub world: String,
+    /// Episodes evaluated.
+    pub episodes: u64,
+    /// Evaluation seed.
+    #[serde(default)]
+    pub seed: Option<u64>,
+    /// Collision rate, %.
+    pub collision_pct: f64,
+    /// Goal-reached rate, %.
+    pub goal_pct: f64,
+    /// Timeout rate, %.
+    #[serde(default)]
+    pub timeout_pct: Option<f64>,
+    /// Mean steps per episode.
+    pub avg_steps: f64,
+    /// Mean path length, m.
+    #[serde(default)]
+    pub avg_path_length_m: Option<f64>,
+    /// Success weighted by path length, for worlds with goals.
+    #[serde(default)]
+    pub spl: Option<f64>,
+    /// Action distribution; empty for a continuous-command policy (the baseline).
+    #[serde(default)]
+    pub actions: Vec<ActionCount>,
+    /// Trajectories file, relative to the JSON.
+    #[serde(default)]
+    pub trajectories_csv: Option<String>,
+    /// The JSON file this was read from (not in the file).
+    #[serde(skip)]
+    pub path: PathBuf,
+}
+
+impl Eval {
+    /// Reads an evaluation JSON and checks its percentages.
+    pub fn read(path: &Path) -> Result<Eval> {
+        let mut eval: Eval = read_json(path)?;
+        eval.path = path.to_path_buf();
+        for (field, v) in [("collision_pct", eval.collision_pct), ("goal_pct", eval.goal_pct)] {
+            if !(0.0..=100.0).contains(&v) {
+                return Err(Error::Invalid {
+                    path: path.to_path_buf(),
+                    line: None,
+                    field: field.into(),
+                    message: format!("{v} is not a percentage in [0, 100]"),
+                });
+            }
+        }
+        Ok(eval)
+    }
+
+    /// Whether this is the classical baseline rather than a learned agent.
+    pub fn is_baseline(&self) -> bool {
+        self.policy == "baseline"
+    }
+
+    /// The trajectories file, resolved against the JSON's directory.
+    pub fn trajectories_path(&self) -> Option<PathBuf> {
+        let rel = self.trajectories_csv.as_ref()?;
+        Some(self.path.parent().unwrap_or(Path::new(".")).join(rel))
+    }
+}
+
+/// One evaluation episode's path.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trajectory {
+    /// Episode index.
+    pub episode: u64,
+    /// Poses (x, y), m, from the start pose on.
+    pub points: Vec<(f64, f64)>,
+    /// Whether a collision happened in the episode.
+    pub collided: bool,
+    /// Whether the goal was reached.
+    pub goal_reached: bool,
+    /// The episode's goal, for worlds with goals.
+    pub goal: Option<(f64, f64)>,
+}
+
+/// Column names of the trajectories CSV.
+pub const TRAJECTORY_COLUMNS: [&str; 10] =
+    ["episode", "step", "x", "y", "yaw", "action", "collided", "goal_reached", "goal_x", "goal_y"];
+
+/// Reads a trajectories CSV into per-episode paths, in episode order of appearance.
+pub fn read_trajectories(path: &Path) -> Result<Vec<Trajectory>> {
+    let table = Table::read(path, &TRAJECTORY_COLUMNS)?;
+    let c = |n: &str| table.column(n);
+    let (ce, cs, cx, cy, cc, cg, cgx, cgy) =
+        (c("episode")?, c("step")?, c("x")?, c("y")?, c("collided")?, c("goal_reached")?, c("goal_x")?, c("goal_y")?);
+    let mut out: Vec<Trajectory> = Vec::new();
+    for row in table.rows() {
+        let episode = row.u64(ce, "episode")?;
+        let step = row.u64(cs, "step")?;
+        let p = (row.f64(cx, "x")?, row.f64(cy, "y")?);
+        let goal = match (row.opt_f64(cgx, "goal_x")?, row.opt_f64(cgy, "goal_y")?) {
+            (Some(x), Some(y)) => Some((x, y)),
+            _ => None,
+        };
+        let (collided, reached) = (row.flag(cc, "collided")?, row.flag(cg, "goal_reached")?);
+        let continues = out.last().is_some_and(|t| t.episode == episode);
+        if continues {
+            let t = out.last_mut().expect("checked above");
+            if step as usize != t.points.len() {
+                return Err(Error::Invalid {
+                    path: path.to_path_buf(),
+                    line: Some(row.line()),
+                    field: "step".into(),
+                    message: format!("expected step {} of episode {episode}, found {step}", t.points.len()),
+                });
+            }
+            t.points.push(p);
+            t.collided |= collided;
+            t.goal_reached |= reached;
+        } else {
+            if step != 0 {
+                return Err(Error::Invalid {
+                    path: path.to_path_buf(),
+                    line: Some(row.line()),
+                    field: "step".into(),
+                    message: format!("episode {episode} starts at step {step}; expected 0 (the start pose)"),
+                });
+            }
+            out.push(Trajectory { episode, points: vec![p], collided, goal_reached: reached, goal });
+        }
+    }
+    Ok(out)
+}

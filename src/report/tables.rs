@@ -1,0 +1,241 @@
+//! Results tables in the paper's form (agent, collision % or goal %, average
+//! steps), one per evaluation world, with the paper's numbers beside navrl's.
+//!
+//! Evaluations of the same agent on the same world (one per training seed)
+//! are one row: the interquartile mean over seeds with a seeded 95 %
+//! bootstrap interval, so that a table never rests on one lucky seed.
+
+use super::data::Eval;
+use super::stats::{bootstrap_iqm_ci, iqm};
+
+/// One result the paper reports (Quiñones-Ramírez et al. 2023, Tables 5–8; SPEC §8).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PaperResult {
+    /// navrl world name.
+    pub world: &'static str,
+    /// navrl config name of the agent.
+    pub agent: &'static str,
+    /// The paper's label.
+    pub paper_name: &'static str,
+    /// Collision % (obstacle worlds) or goal-reached % (navigation worlds).
+    pub pct: f64,
+    /// Average steps.
+    pub avg_steps: f64,
+}
+
+/// The paper's evaluation tables. "Navigation, same conditions" is the
+/// training world `navigation`; "different initial conditions" is
+/// `navigation_eval` (SPEC §5).
+pub const PAPER: [PaperResult; 12] = [
+    PaperResult { world: "obstacles_eval", agent: "simple_rainbow", paper_name: "SimpleRainbow", pct: 43.16, avg_steps: 69.0 },
+    PaperResult { world: "obstacles_eval", agent: "simple_rainbow_l", paper_name: "SimpleRainbowL", pct: 41.83, avg_steps: 71.0 },
+    PaperResult { world: "obstacles_eval", agent: "behaviour_rainbow", paper_name: "BehaviourRainbow", pct: 74.83, avg_steps: 45.0 },
+    PaperResult { world: "obstacles_eval", agent: "behaviour_rainbow_l", paper_name: "BehaviourRainbowL", pct: 70.5, avg_steps: 47.0 },
+    PaperResult { world: "circuit", agent: "simple_rainbow", paper_name: "SimpleRainbow", pct: 72.5, avg_steps: 109.0 },
+    PaperResult { world: "circuit", agent: "simple_rainbow_l", paper_name: "SimpleRainbowL", pct: 48.0, avg_steps: 150.0 },
+    PaperResult { world: "circuit", agent: "behaviour_rainbow", paper_name: "BehaviourRainbow", pct: 82.25, avg_steps: 115.0 },
+    PaperResult { world: "circuit", agent: "behaviour_rainbow_l", paper_name: "BehaviourRainbowL", pct: 58.25, avg_steps: 146.0 },
+    PaperResult { world: "navigation", agent: "negative_rainbow", paper_name: "NegativeRainbow", pct: 96.9, avg_steps: 79.0 },
+    PaperResult { world: "navigation", agent: "positive_rainbow", paper_name: "PositiveRainbow", pct: 67.9, avg_steps: 173.0 },
+    PaperResult { world: "navigation_eval", agent: "negative_rainbow", paper_name: "NegativeRainbow", pct: 35.5, avg_steps: 200.0 },
+    PaperResult { world: "navigation_eval", agent: "positive_rainbow", paper_name: "PositiveRainbow", pct: 22.6, avg_steps: 228.0 },
+];
+
+/// The paper's result for `agent` on `world`, if it reported one.
+pub fn paper_result(world: &str, agent: &str) -> Option<&'static PaperResult> {
+    PAPER.iter().find(|p| p.world == world && p.agent == agent)
+}
+
+/// Which rate a world's table reports.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Rate {
+    /// Collision % (lower is better): obstacle-avoidance worlds.
+    Collision,
+    /// Goal-reached % (higher is better): navigation worlds.
+    Goal,
+}
+
+impl Rate {
+    /// The table heading.
+    pub fn heading(self) -> &'static str {
+        match self {
+            Rate::Collision => "collision %",
+            Rate::Goal => "goal reached %",
+        }
+    }
+
+    /// The rate of an evaluation.
+    pub fn of(self, e: &Eval) -> f64 {
+        match self {
+            Rate::Collision => e.collision_pct,
+            Rate::Goal => e.goal_pct,
+        }
+    }
+}
+
+/// The rate a world's table shows: the paper's choice for its worlds, else
+/// goal % for worlds with goals (their evaluations carry an SPL), else collision %.
+pub fn rate_for(world: &str, evals: &[&Eval]) -> Rate {
+    match world {
+        "obstacles_eval" | "circuit" | "obstacles" => Rate::Collision,
+        "navigation" | "navigation_eval" => Rate::Goal,
+        _ if evals.iter().any(|e| e.spl.is_some()) => Rate::Goal,
+        _ => Rate::Collision,
+    }
+}
+
+/// An aggregate over the seeds of one agent: IQM and, for n ≥ 2, the 95 % CI.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Aggregate {
+    /// Interquartile mean (the value itself for one seed).
+    pub iqm: f64,
+    /// 95 % bootstrap interval.
+    pub ci: Option<(f64, f64)>,
+    /// Number of evaluations.
+    pub n: usize,
+}
+
+impl Aggregate {
+    /// IQM and bootstrap CI of `values`.
+    pub fn of(values: &[f64], resamples: usize, seed: u64) -> Option<Aggregate> {
+        Some(Aggregate { iqm: iqm(values)?, ci: bootstrap_iqm_ci(values, resamples, seed), n: values.len() })
+    }
+
+    /// "43.2" or "43.2 [40.1, 45.0]" with `decimals` places.
+    pub fn cell(&self, decimals: usize) -> String {
+        match self.ci {
+            Some((lo, hi)) => format!("{:.d$} [{:.d$}, {:.d$}]", self.iqm, lo, hi, d = decimals),
+            None => format!("{:.d$}", self.iqm, d = decimals),
+        }
+    }
+}
+
+/// One row of a results table.
+#[derive(Debug, Clone)]
+pub struct TableRow {
+    /// Agent name (config name, or `baseline`).
+    pub agent: String,
+    /// Whether this is the classical baseline.
+    pub baseline: bool,
+    /// The world's rate over the agent's evaluations.
+    pub rate: Aggregate,
+    /// Average steps.
+    pub steps: Aggregate,
+    /// The other rate, timeout %, path length and SPL (IQM over seeds).
+    pub extra: Extra,
+    /// The paper's numbers.
+    pub paper: Option<&'static PaperResult>,
+}
+
+/// Metrics beside the paper's two, IQM over seeds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Extra {
+    /// Collision %.
+    pub collision_pct: Option<f64>,
+    /// Goal %.
+    pub goal_pct: Option<f64>,
+    /// Timeout %.
+    pub timeout_pct: Option<f64>,
+    /// Mean path length, m.
+    pub path_m: Option<f64>,
+    /// SPL.
+    pub spl: Option<f64>,
+}
+
+/// A world's table.
+#[derive(Debug, Clone)]
+pub struct WorldTable {
+    /// The world.
+    pub world: String,
+    /// Which rate it shows.
+    pub rate: Rate,
+    /// Rows, in order of first appearance of each agent.
+    pub rows: Vec<TableRow>,
+}
+
+fn iqm_of(evals: &[&Eval], f: impl Fn(&Eval) -> Option<f64>) -> Option<f64> {
+    let v: Vec<f64> = evals.iter().filter_map(|e| f(e)).collect();
+    iqm(&v)
+}
+
+/// Builds one table per world, in order of first appearance.
+pub fn build_tables(evals: &[Eval], resamples: usize, seed: u64) -> Vec<WorldTable> {
+    let mut worlds: Vec<&str> = Vec::new();
+    for e in evals {
+        if !worlds.contains(&e.world.as_str()) {
+            worlds.push(&e.world);
+        }
+    }
+    worlds
+        .into_iter()
+        .map(|world| {
+            let here: Vec<&Eval> = evals.iter().filter(|e| e.world == world).collect();
+            let rate = rate_for(world, &here);
+            let mut agents: Vec<&str> = Vec::new();
+            for e in &here {
+                if !agents.contains(&e.agent.as_str()) {
+                    agents.push(&e.agent);
+                }
+            }
+            let rows = agents
+                .into_iter()
+                .map(|agent| {
+                    let mine: Vec<&Eval> = here.iter().copied().filter(|e| e.agent == agent).collect();
+                    let rates: Vec<f64> = mine.iter().map(|e| rate.of(e)).collect();
+                    let steps: Vec<f64> = mine.iter().map(|e| e.avg_steps).collect();
+                    TableRow {
+                        agent: agent.to_string(),
+                        baseline: mine.iter().any(|e| e.is_baseline()),
+                        rate: Aggregate::of(&rates, resamples, seed).expect("at least one evaluation per agent"),
+                        steps: Aggregate::of(&steps, resamples, seed).expect("at least one evaluation per agent"),
+                        extra: Extra {
+                            collision_pct: iqm_of(&mine, |e| Some(e.collision_pct)),
+                            goal_pct: iqm_of(&mine, |e| Some(e.goal_pct)),
+                            timeout_pct: iqm_of(&mine, |e| e.timeout_pct),
+                            path_m: iqm_of(&mine, |e| e.avg_path_length_m),
+                            spl: iqm_of(&mine, |e| e.spl),
+                        },
+                        paper: paper_result(world, agent),
+                    }
+                })
+                .collect();
+            WorldTable { world: world.to_string(), rate, rows }
+        })
+        .collect()
+}
+
+fn opt(v: Option<f64>, d: usize) -> String {
+    v.map_or("–".into(), |v| format!("{v:.d$}"))
+}
+
+impl WorldTable {
+    /// The table as Markdown: the paper's form first, then the other metrics.
+    pub fn markdown(&self) -> String {
+        let h = self.rate.heading();
+        let mut s = format!(
+            "| agent | evaluations | navrl {h} | navrl average steps | paper {h} | paper average steps |\n|---|---:|---:|---:|---:|---:|\n"
+        );
+        for r in &self.rows {
+            let name = if r.baseline { format!("{} (Dijkstra/A* + DWA)", r.agent) } else { r.agent.clone() };
+            let (pp, ps) = match r.paper {
+                Some(p) => (format!("{:.2} ({})", p.pct, p.paper_name), format!("{:.0}", p.avg_steps)),
+                None => ("–".into(), "–".into()),
+            };
+            s += &format!("| {name} | {} | {} | {} | {pp} | {ps} |\n", r.rate.n, r.rate.cell(2), r.steps.cell(1));
+        }
+        s += "\n| agent | collision % | goal % | timeout % | path length (m) | SPL |\n|---|---:|---:|---:|---:|---:|\n";
+        for r in &self.rows {
+            let e = &r.extra;
+            s += &format!(
+                "| {} | {} | {} | {} | {} | {} |\n",
+                r.agent,
+                opt(e.collision_pct, 2),
+                opt(e.goal_pct, 2),
+                opt(e.timeout_pct, 2),
+                opt(e.path_m, 2),
+                opt(e.spl, 3)
+            );
+        }
+        s
+    }
+}
