@@ -28,7 +28,17 @@ fn dequant_table() -> &'static [f32; 256] {
 /// [0, 255]; NaN (never produced by the renderer) maps to 0 = "no return".
 #[inline]
 pub fn quantise(x: f32) -> u8 {
-    (x * 255.0).round() as u8
+    let y = x * 255.0;
+    if !(y > 0.0) {
+        return 0; // negative, zero or NaN
+    }
+    if y >= 255.0 {
+        return 255;
+    }
+    // Exactly `y.round()` for 0 < y < 255 (the fractional part is exact
+    // there), without the libm call that keeps `round` from vectorising.
+    let i = y as u32;
+    (i + (y - i as f32 >= 0.5) as u32) as u8
 }
 
 /// The value a quantised sample stands for: `q / 255`.
@@ -134,6 +144,13 @@ mod tests {
         assert_eq!(quantise(f32::NAN), 0);
         for q in 0..=255u8 {
             assert_eq!(quantise(dequantise(q)), q, "round trip of {q}");
+        }
+        // Agrees with `round` everywhere, including just around the .5 ties.
+        for k in 0..=2_000_000u32 {
+            let x = k as f32 / 2_000_000.0;
+            assert_eq!(quantise(x), (x * 255.0).round() as u8, "x = {x}");
+            let y = f32::from_bits((k as f32 * 255.0 / 2_000_000.0 + 0.5).to_bits().wrapping_sub(1)) / 255.0;
+            assert_eq!(quantise(y), (y * 255.0).round() as u8, "y = {y}");
         }
     }
 
