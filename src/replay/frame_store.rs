@@ -18,33 +18,23 @@ pub struct FrameStore {
     goals: Vec<f32>,
 }
 
-/// `u8 → f32` dequantisation table: `DEQUANT[q] = q / 255`.
-fn dequant_table() -> &'static [f32; 256] {
-    static TABLE: std::sync::OnceLock<[f32; 256]> = std::sync::OnceLock::new();
-    TABLE.get_or_init(|| std::array::from_fn(|q| q as f32 / 255.0))
-}
-
 /// Quantises one normalised depth value: `round(x · 255)`, saturating to
 /// [0, 255]; NaN (never produced by the renderer) maps to 0 = "no return".
 #[inline]
 pub fn quantise(x: f32) -> u8 {
-    let y = x * 255.0;
-    if !(y > 0.0) {
-        return 0; // negative, zero or NaN
-    }
-    if y >= 255.0 {
-        return 255;
-    }
-    // Exactly `y.round()` for 0 < y < 255 (the fractional part is exact
-    // there), without the libm call that keeps `round` from vectorising.
+    // `max` drops NaN; within [0, 255] the fractional part is exact, so this is
+    // exactly `round` (half away from zero) but branch-free, so the row loop
+    // vectorises (no libm `roundf` call).
+    let y = (x * 255.0).max(0.0).min(255.0);
     let i = y as u32;
     (i + (y - i as f32 >= 0.5) as u32) as u8
 }
 
-/// The value a quantised sample stands for: `q / 255`.
+/// The value a quantised sample stands for: `q / 255` (as `q · (1/255)`, one
+/// rounding, so it vectorises; `quantise(dequantise(q)) == q` for every q).
 #[inline]
 pub fn dequantise(q: u8) -> f32 {
-    dequant_table()[q as usize]
+    q as f32 * (1.0 / 255.0)
 }
 
 impl FrameStore {
@@ -96,10 +86,9 @@ impl FrameStore {
     /// Dequantises frame `row` into `out` (`frame_len` values).
     #[inline]
     pub fn read_frame(&self, row: usize, out: &mut [f32]) {
-        let table = dequant_table();
         let src = &self.frames[row * self.frame_len..(row + 1) * self.frame_len];
         for (o, &q) in out.iter_mut().zip(src) {
-            *o = table[q as usize];
+            *o = dequantise(q);
         }
     }
 
