@@ -388,6 +388,9 @@ fn bad_inputs_are_errors() {
     r.start_episode(0, &[0.0; 4], &[]).unwrap();
     assert!(matches!(r.push_step(0, 0, f32::NAN, &[0.0; 4], &[], false, false), Err(Error::NonFinite { .. })));
     r.push_step(0, 0, 1.0, &[0.0; 4], &[], false, false).unwrap();
+    // [10] A buffer holding a single transition samples it, with weight 1.
+    r.sample(4, 0.4, &mut Pcg64::seed_from_u64(0), &mut batch).unwrap();
+    assert_eq!((batch.indices.as_slice(), batch.weights.as_slice()), (&[0usize; 4][..], &[1.0f32; 4][..]));
     assert!(r.sample(0, 0.4, &mut Pcg64::seed_from_u64(0), &mut batch).is_err());
     assert!(r.sample(4, f64::NAN, &mut Pcg64::seed_from_u64(0), &mut batch).is_err());
     assert!(PrioritizedReplay::new(ReplayConfig::new(4, 2, 2, 3)).is_err());

@@ -2,7 +2,7 @@
 //! Numbers quoted from /work/shared/RL_TRAPS.md (items in brackets).
 
 use navrl::agent::projection::{
-    cross_entropy, entropy, kl_divergence, kl_from_cross_entropy, project_batch, project_distribution, project_onto,
+    cross_entropy, entropy, kl_divergence, kl_from_cross_entropy, log_softmax, project_batch, project_distribution, project_onto,
 };
 use navrl::agent::schedule::{ExponentialEpsilon, LinearBeta, DEFAULT_EPSILON_FRACTION};
 use navrl::replay::{n_step_target, StepRecord, SumTree};
@@ -271,6 +271,22 @@ fn kl_priority_zero_when_prediction_matches() {
     let expected = 0.1 * (0.4f64).ln() + 0.6 * (2.4f64).ln() + 0.3 * (1.2f64).ln();
     assert!((kl as f64 - expected).abs() < 1e-6, "{kl} vs {expected}");
     assert!((kl_from_cross_entropy(cross_entropy(&m, &log_p), &m) - kl).abs() < 1e-6);
+}
+
+/// [4] Logits of ±1e4 give finite log-probabilities, loss and KL (no log 0).
+#[test]
+fn log_softmax_of_extreme_logits_is_finite() {
+    let logits = [1e4f32, -1e4, 0.0, 1e4];
+    let mut lp = [0.0; 4];
+    log_softmax(&logits, &mut lp);
+    assert!(lp.iter().all(|x| x.is_finite()), "{lp:?}");
+    assert!((lp[0] - (0.5f32).ln()).abs() < 1e-6 && lp[1] < -1e4);
+    let m = [0.25f32, 0.25, 0.25, 0.25];
+    let ce = cross_entropy(&m, &lp);
+    assert!(ce.is_finite() && ce > 1e3, "{ce}");
+    assert!(kl_divergence(&m, &lp).is_finite());
+    let probs_sum: f64 = lp.iter().map(|&x| (x as f64).exp()).sum();
+    assert!((probs_sum - 1.0).abs() < 1e-6);
 }
 
 // ---------------------------------------------------------------- n-step

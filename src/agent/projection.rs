@@ -79,6 +79,20 @@ fn project_mapped(count: usize, atom: impl Fn(usize) -> (f64, f32), target: &[f3
     }
 }
 
+/// Log-softmax of `logits` into `out`: `z_i − max − ln Σ exp(z_j − max)`.
+///
+/// Never takes log 0, so logits of ±1e4 give finite log-probabilities and a
+/// finite loss (RL_TRAPS 4); use it instead of `ln(softmax)`.
+pub fn log_softmax(logits: &[f32], out: &mut [f32]) {
+    assert_eq!(logits.len(), out.len(), "log_softmax lengths");
+    let max = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    let sum: f64 = logits.iter().map(|&z| ((z - max) as f64).exp()).sum();
+    let log_sum = sum.ln();
+    for (o, &z) in out.iter_mut().zip(logits) {
+        *o = ((z - max) as f64 - log_sum) as f32;
+    }
+}
+
 /// Cross-entropy `−Σ m_i log p_i` of the target `m` under the prediction
 /// whose log-probabilities are `log_probs` (from a log-softmax, never log 0).
 pub fn cross_entropy(target: &[f32], log_probs: &[f32]) -> f32 {
