@@ -339,6 +339,10 @@ fn goal_features_follow_their_frames() {
         r.push_step(0, 0, 0.0, &frame(k), &g(k), false, false).unwrap();
     }
     assert!(matches!(r.push_step(0, 0, 0.0, &frame(9), &[0.0], false, false), Err(Error::Shape { .. })));
+    // The acting observation is rebuilt the same way as a sampled one.
+    let (mut obs, mut goal) = ([0.0; 4], [0.0; 2]);
+    r.latest_stack(0, &mut obs, &mut goal).unwrap();
+    assert_eq!((ids(&obs), goal), (vec![4, 5, 6, 7], g(7)));
     let mut batch = SampledBatch::default();
     r.sample(16, 0.4, &mut Pcg64::seed_from_u64(6), &mut batch).unwrap();
     for b in 0..16 {

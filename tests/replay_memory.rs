@@ -40,6 +40,23 @@ fn hundred_thousand_80x64_transitions_fit_well_under_a_gigabyte() {
     );
     assert!(r.len() > 99_000);
     assert!(r.memory_bytes() < 560_000_000, "{}", r.memory_bytes());
+    if std::env::var_os("NAVRL_REPLAY_SAVE_TIMING").is_some() {
+        // By hand: NAVRL_REPLAY_SAVE_TIMING=1 cargo test --release --test replay_memory -- --nocapture
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("replay.bin");
+        let t = std::time::Instant::now();
+        r.save(&path).unwrap();
+        let saved = t.elapsed();
+        let t = std::time::Instant::now();
+        let back = PrioritizedReplay::load(&path).unwrap();
+        println!(
+            "save {:.2} s, load {:.2} s, file {:.1} MB",
+            saved.as_secs_f64(),
+            t.elapsed().as_secs_f64(),
+            std::fs::metadata(&path).unwrap().len() as f64 / 1e6
+        );
+        assert!(back == r);
+    }
     if let (Some(b), Some(a)) = (before, after) {
         println!("VmRSS before {:.1} MB, after {:.1} MB, growth {:.1} MB", b as f64 / 1e6, a as f64 / 1e6, (a - b) as f64 / 1e6);
         assert!(a - b < 700_000_000, "RSS grew by {} bytes", a - b);

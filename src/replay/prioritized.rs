@@ -347,6 +347,31 @@ impl PrioritizedReplay {
         (target, base + (start + target.steps) % lane_cap)
     }
 
+    /// Rebuilds the current observation stack of `lane` (`[stack, H, W]`,
+    /// oldest first, from the quantised frames) and its goal features, so
+    /// that acting can see exactly what learning will see. Fails if the lane
+    /// has no running episode.
+    pub fn latest_stack(&self, lane: usize, obs: &mut [f32], goal: &mut [f32]) -> Result<()> {
+        let (s, hw) = (self.cfg.stack, self.store.frame_len());
+        if lane >= self.lanes.len() || !self.lanes[lane].open {
+            return Err(Error::Argument(format!("replay latest_stack: lane {lane} has no running episode")));
+        }
+        if obs.len() != s * hw || goal.len() != self.cfg.goal_features {
+            return Err(Error::Shape {
+                op: "replay latest_stack",
+                message: format!("obs [{}] / goal [{}], expected [{}] / [{}]", obs.len(), goal.len(), s * hw, self.cfg.goal_features),
+            });
+        }
+        let g = lane * self.lane_cap + self.lanes[lane].last;
+        let mut rows = [0usize; MAX_STACK];
+        self.stack_rows_into(g, &mut rows[..s]);
+        for (k, &r) in rows[..s].iter().enumerate() {
+            self.store.read_frame(r, &mut obs[k * hw..(k + 1) * hw]);
+        }
+        goal.copy_from_slice(self.store.goal(g));
+        Ok(())
+    }
+
     /// The transition stored in slot `index`, or `None` if it is not sampleable.
     pub fn transition(&self, index: usize) -> Option<TransitionView> {
         if index >= self.cfg.capacity || self.flags[index] & ELIGIBLE == 0 {
