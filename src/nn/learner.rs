@@ -1,0 +1,376 @@
+//! The learner: online and target networks, Adam, noise, and the two-phase step API.
+//!
+//! The agent layer owns the RL target math (n-step returns, the C51 projection); the learner
+//! gives it what it needs in two phases: [`Learner::bootstrap`] evaluates `s'` (double-DQN
+//! action choice by the online net, evaluation by the target net) and [`Learner::train`] takes
+//! the finished targets, does the loss, backward pass, Adam and soft update, and returns the
+//! per-sample losses for the priorities. Every buffer is allocated in `new` or on the first
+//! call with a larger batch; after that a step allocates nothing (`tests/nn_alloc.rs`).
+
+use rand::SeedableRng;
+use rand_distr::{Distribution, StandardNormal};
+use rand_pcg::Pcg64;
+use serde::{Deserialize, Serialize};
+
+use super::adam::{adam_step, AdamConfig, AdamState};
+use super::dense::scale_noise;
+use super::head::{cross_entropy_loss, huber_loss};
+use super::qnet::{Acts, Algo, BackWs, QNet, QNetConfig};
+use crate::error::{Error, Result};
+use crate::tensor::{Par, ThreadPool};
+
+/// Optimiser and execution settings of a learner.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LearnerConfig {
+    /// Adam learning rate (SPEC: 0.00025).
+    pub lr: f32,
+    /// Adam ε (SPEC assumes 1.5e-4).
+    pub adam_eps: f32,
+    /// Soft target update rate τ per learner step (SPEC: 0.001).
+    pub tau: f32,
+    /// Training batch size (32); buffers are sized for it up front.
+    pub batch: usize,
+    /// Threads of the learner's pool (results are identical run to run for a fixed count).
+    pub threads: usize,
+    /// Seed of the initial weights and of the noise stream.
+    pub seed: u64,
+}
+
+impl Default for LearnerConfig {
+    fn default() -> Self {
+        LearnerConfig { lr: 0.00025, adam_eps: 1.5e-4, tau: 0.001, batch: 32, threads: 2, seed: 0 }
+    }
+}
+
+/// Online and target Q-networks with their optimiser state.
+pub struct Learner {
+    pub(crate) net: QNet,
+    pub(crate) cfg: LearnerConfig,
+    pool: ThreadPool,
+    pub(crate) online: Vec<f32>,
+    pub(crate) target: Vec<f32>,
+    grads: Vec<f32>,
+    pub(crate) adam_m: Vec<f32>,
+    pub(crate) adam_v: Vec<f32>,
+    pub(crate) noise_online: Vec<f32>,
+    pub(crate) noise_target: Vec<f32>,
+    pub(crate) rng: Pcg64,
+    pub(crate) step: u64,
+    acts_train: Acts<f32>,
+    acts_infer: Acts<f32>,
+    back: BackWs<f32>,
+    support: Vec<f32>,
+    q_out: Vec<f32>,
+    boot: Vec<f32>,
+    greedy: Vec<usize>,
+    losses: Vec<f32>,
+    dout: Vec<f32>,
+}
+
+impl std::fmt::Debug for Learner {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Learner").field("net", &self.net.cfg).field("cfg", &self.cfg).field("step", &self.step).finish()
+    }
+}
+
+impl Learner {
+    /// A learner with PyTorch-default initial weights (drawn from `cfg.seed`), the target net
+    /// a copy of the online net, fresh noise for both, and buffers for `cfg.batch`.
+    pub fn new(net: QNetConfig, cfg: LearnerConfig) -> Result<Learner> {
+        if cfg.batch == 0 || !(cfg.lr > 0.0) || !(cfg.adam_eps > 0.0) || !(0.0..=1.0).contains(&cfg.tau) {
+            return Err(Error::Argument(format!(
+                "learner config: batch = {}, lr = {}, adam_eps = {}, tau = {} (need batch ≥ 1, lr > 0, adam_eps > 0, 0 ≤ tau ≤ 1)",
+                cfg.batch, cfg.lr, cfg.adam_eps, cfg.tau
+            )));
+        }
+        let net = QNet::new(&net)?;
+        let mut rng = Pcg64::seed_from_u64(cfg.seed);
+        let mut online = vec![0f32; net.num_params()];
+        net.layout.init(&mut rng, &mut online);
+        let target = online.clone();
+        let n = net.num_params();
+        let atoms = net.cfg.atoms_out();
+        let support = match net.cfg.algo {
+            Algo::D3qn => Vec::new(),
+            Algo::Rainbow => {
+                let (lo, hi) = (net.cfg.v_min as f64, net.cfg.v_max as f64);
+                (0..atoms).map(|i| (lo + (hi - lo) * i as f64 / (atoms - 1) as f64) as f32).collect()
+            }
+        };
+        let mut l = Learner {
+            pool: ThreadPool::new(cfg.threads),
+            online,
+            target,
+            grads: vec![0.0; n],
+            adam_m: vec![0.0; n],
+            adam_v: vec![0.0; n],
+            noise_online: vec![0.0; net.noise_len],
+            noise_target: vec![0.0; net.noise_len],
+            rng,
+            step: 0,
+            acts_train: Acts::new(),
+            acts_infer: Acts::new(),
+            back: BackWs::new(),
+            support,
+            q_out: Vec::new(),
+            boot: Vec::new(),
+            greedy: Vec::new(),
+            losses: Vec::new(),
+            dout: Vec::new(),
+            net,
+            cfg,
+        };
+        l.reset_noise();
+        l.resample_target_noise();
+        l.reserve(l.cfg.batch);
+        Ok(l)
+    }
+
+    fn reserve(&mut self, batch: usize) {
+        self.acts_train.ensure(&self.net, batch);
+        self.acts_infer.ensure(&self.net, batch);
+        self.back.ensure(&self.net, batch);
+        let (a, n) = (self.net.cfg.actions, self.net.cfg.atoms_out());
+        for (v, len) in [(&mut self.q_out, batch * a), (&mut self.boot, batch * n), (&mut self.losses, batch), (&mut self.dout, batch * a * n)] {
+            if v.len() < len {
+                v.resize(len, 0.0);
+            }
+        }
+        if self.greedy.len() < batch {
+            self.greedy.resize(batch, 0);
+        }
+    }
+
+    /// The network structure.
+    pub fn net(&self) -> &QNet {
+        &self.net
+    }
+
+    /// The learner settings.
+    pub fn config(&self) -> &LearnerConfig {
+        &self.cfg
+    }
+
+    /// Learner steps taken (Adam's t).
+    pub fn step_count(&self) -> u64 {
+        self.step
+    }
+
+    /// The online parameters (layout of `net().layout`).
+    pub fn online_params(&self) -> &[f32] {
+        &self.online
+    }
+
+    /// Mutable online parameters (tests and weight surgery; call [`Learner::sync_target`] to copy).
+    pub fn online_params_mut(&mut self) -> &mut [f32] {
+        &mut self.online
+    }
+
+    /// The target parameters.
+    pub fn target_params(&self) -> &[f32] {
+        &self.target
+    }
+
+    /// Copies the online parameters into the target net (a hard update).
+    pub fn sync_target(&mut self) {
+        self.target.copy_from_slice(&self.online);
+    }
+
+    /// The online and target noise vectors (`ε_in`, `ε_out` per noisy layer; empty for D3QN).
+    pub fn noise(&self) -> (&[f32], &[f32]) {
+        (&self.noise_online, &self.noise_target)
+    }
+
+    /// Overwrites the online and target noise (goldens and tests).
+    pub fn set_noise(&mut self, online: &[f32], target: &[f32]) {
+        self.noise_online.copy_from_slice(online);
+        self.noise_target.copy_from_slice(target);
+    }
+
+    /// C51 support `z_i = V_min + i ΔZ` (empty for D3QN).
+    pub fn support(&self) -> &[f32] {
+        &self.support
+    }
+
+    /// Mean |σ| over the online net's noisy parameters (0 for D3QN): the "exploration" column.
+    pub fn noise_sigma_mean(&self) -> f32 {
+        let (mut s, mut n) = (0f64, 0usize);
+        for r in self.net.sigma_ranges() {
+            n += r.len();
+            s += self.online[r].iter().map(|v| v.abs() as f64).sum::<f64>();
+        }
+        if n == 0 {
+            0.0
+        } else {
+            (s / n as f64) as f32
+        }
+    }
+
+    /// Draws new factorised noise for the online net (Rainbow; no-op for D3QN). Noise changes
+    /// only here and, for the target net, inside [`Learner::bootstrap`].
+    pub fn reset_noise(&mut self) {
+        sample_noise(&mut self.rng, &mut self.noise_online);
+    }
+
+    fn resample_target_noise(&mut self) {
+        sample_noise(&mut self.rng, &mut self.noise_target);
+    }
+
+    fn check_obs(&self, op: &'static str, obs: &[f32], goals: &[f32], batch: usize) {
+        let (ol, g) = (self.net.obs_len(), self.net.cfg.goal_features);
+        assert!(obs.len() == batch * ol, "{op}: obs has {} values, expected {batch}×{ol}", obs.len());
+        assert!(goals.len() == batch * g, "{op}: goals has {} values, expected {batch}×{g}", goals.len());
+    }
+
+    /// Q-values `[B, A]` for acting (Rainbow: the expectation `Σ_i z_i p_i` over atoms).
+    ///
+    /// `noisy = false` uses μ only (greedy evaluation, RL_TRAPS 20); D3QN ignores it.
+    /// Panics if `obs`/`goals` do not hold `batch` samples (a programming error).
+    pub fn q_values(&mut self, obs: &[f32], goals: &[f32], batch: usize, noisy: bool) -> &[f32] {
+        self.check_obs("q_values", obs, goals, batch);
+        self.reserve(batch);
+        let noise = (noisy && self.net.cfg.algo == Algo::Rainbow).then_some(&self.noise_online[..]);
+        self.net.forward(Par::Pool(&self.pool), &self.online, noise, obs, goals, batch, &mut self.acts_infer);
+        expected_q(&self.net, &self.support, &self.acts_infer.out, batch, &mut self.q_out);
+        &self.q_out[..batch * self.net.cfg.actions]
+    }
+
+    /// Double-DQN bootstrap from `s'`: D3QN → `[B]` = `Q_target(s', argmax_a Q_online(s', a))`;
+    /// Rainbow → `[B, N]` = `p_target(s', a*)` with `a* = argmax_a E[Z_online(s', a)]`.
+    ///
+    /// Rainbow resamples the target net's noise first (every bootstrap, RL_TRAPS 17); the online
+    /// net uses its current noise (reset by the agent with [`Learner::reset_noise`]).
+    pub fn bootstrap(&mut self, next_obs: &[f32], next_goals: &[f32], batch: usize) -> &[f32] {
+        self.check_obs("bootstrap", next_obs, next_goals, batch);
+        self.reserve(batch);
+        let rainbow = self.net.cfg.algo == Algo::Rainbow;
+        if rainbow {
+            self.resample_target_noise();
+        }
+        let par = Par::Pool(&self.pool);
+        let a = self.net.cfg.actions;
+        let n = self.net.cfg.atoms_out();
+        let noise = rainbow.then_some(&self.noise_online[..]);
+        self.net.forward(par, &self.online, noise, next_obs, next_goals, batch, &mut self.acts_infer);
+        expected_q(&self.net, &self.support, &self.acts_infer.out, batch, &mut self.q_out);
+        for b in 0..batch {
+            self.greedy[b] = argmax(&self.q_out[b * a..(b + 1) * a]);
+        }
+        let noise = rainbow.then_some(&self.noise_target[..]);
+        self.net.forward(par, &self.target, noise, next_obs, next_goals, batch, &mut self.acts_infer);
+        let out = &self.acts_infer.out;
+        for b in 0..batch {
+            let j = (b * a + self.greedy[b]) * n;
+            if rainbow {
+                for i in 0..n {
+                    self.boot[b * n + i] = out[j + i].exp();
+                }
+            } else {
+                self.boot[b] = out[j];
+            }
+        }
+        &self.boot[..batch * n]
+    }
+
+    /// One learner step on a batch: online forward on `obs` (with the online noise), loss —
+    /// D3QN: Huber to `targets [B]`; Rainbow: cross-entropy to the projected distribution
+    /// `targets [B, N]` — weighted by the IS `weights [B]`, backward, Adam, soft update.
+    ///
+    /// Returns the unweighted per-sample losses `[B]` (Rainbow: the cross-entropy; KL priorities
+    /// are this minus the target's entropy, for the agent to derive). Errors on inconsistent
+    /// lengths, out-of-range actions, or a non-finite loss (the parameters are then unchanged).
+    pub fn train(&mut self, obs: &[f32], goals: &[f32], actions: &[usize], targets: &[f32], weights: &[f32]) -> Result<&[f32]> {
+        let batch = actions.len();
+        let (na, n) = (self.net.cfg.actions, self.net.cfg.atoms_out());
+        let shape = |m: String| Err(Error::Shape { op: "learner train", message: m });
+        if batch == 0 {
+            return shape("empty batch".into());
+        }
+        if obs.len() != batch * self.net.obs_len() || goals.len() != batch * self.net.cfg.goal_features {
+            return shape(format!(
+                "batch of {batch} actions needs obs {}×{} and goals {}×{}, got {} and {}",
+                batch,
+                self.net.obs_len(),
+                batch,
+                self.net.cfg.goal_features,
+                obs.len(),
+                goals.len()
+            ));
+        }
+        if targets.len() != batch * n || weights.len() != batch {
+            return shape(format!("targets have {} values (expected {batch}×{n}), weights {} (expected {batch})", targets.len(), weights.len()));
+        }
+        if let Some((i, &a)) = actions.iter().enumerate().find(|(_, &a)| a >= na) {
+            return Err(Error::Argument(format!("learner train: action {a} of sample {i} is out of range (0..{na})")));
+        }
+        self.reserve(batch);
+        let par = Par::Pool(&self.pool);
+        let rainbow = self.net.cfg.algo == Algo::Rainbow;
+        let noise = rainbow.then_some(&self.noise_online[..]);
+        self.net.forward(par, &self.online, noise, obs, goals, batch, &mut self.acts_train);
+        let out = &self.acts_train.out;
+        let loss = if rainbow {
+            cross_entropy_loss(out, actions, targets, weights, na, n, &mut self.losses, &mut self.dout)
+        } else {
+            huber_loss(out, actions, targets, weights, na, &mut self.losses, &mut self.dout)
+        };
+        if !loss.is_finite() {
+            return Err(Error::NonFinite { what: format!("loss at learner step {}", self.step + 1) });
+        }
+        self.net.backward(par, &self.online, noise, &self.acts_train, &self.dout, &mut self.grads, &mut self.back);
+        self.step += 1;
+        let adam = AdamConfig::new(self.cfg.lr as f64, self.cfg.adam_eps as f64);
+        let state = AdamState {
+            params: &mut self.online,
+            grads: &self.grads,
+            m: &mut self.adam_m,
+            v: &mut self.adam_v,
+            target: Some(&mut self.target),
+        };
+        adam_step(par, &adam, self.step, self.cfg.tau as f64, state);
+        Ok(&self.losses[..batch])
+    }
+
+    /// The gradients of the last [`Learner::train`] (layout order; tests and goldens).
+    pub fn last_grads(&self) -> &[f32] {
+        &self.grads
+    }
+
+    /// Output of the last training forward: `Q [B, A]` or `log p [B, A, N]` (goldens).
+    pub fn last_train_output(&self) -> &[f32] {
+        &self.acts_train.out[..self.acts_train.batch * self.net.out_len()]
+    }
+}
+
+/// ε for each noisy layer: f(x) = sgn(x)√|x| with x ~ N(0, 1), in layout order.
+fn sample_noise(rng: &mut Pcg64, out: &mut [f32]) {
+    for v in out {
+        let x: f32 = StandardNormal.sample(rng);
+        *v = scale_noise(x);
+    }
+}
+
+/// Index of the largest value (the first on ties).
+pub fn argmax(x: &[f32]) -> usize {
+    let mut best = 0;
+    for (i, &v) in x.iter().enumerate() {
+        if v > x[best] {
+            best = i;
+        }
+    }
+    best
+}
+
+/// `Q [B, A]` from a forward's output: itself for D3QN, `Σ_i z_i exp(log p_i)` for Rainbow.
+fn expected_q(net: &QNet, support: &[f32], out: &[f32], batch: usize, q: &mut [f32]) {
+    let a = net.cfg.actions;
+    match net.cfg.algo {
+        Algo::D3qn => q[..batch * a].copy_from_slice(&out[..batch * a]),
+        Algo::Rainbow => {
+            let n = support.len();
+            for (j, qv) in q[..batch * a].iter_mut().enumerate() {
+                *qv = out[j * n..(j + 1) * n].iter().zip(support).map(|(&l, &z)| l.exp() * z).sum();
+            }
+        }
+    }
+}

@@ -1,0 +1,495 @@
+//! The Q-networks of SPEC §6: Nature-DQN body, optional goal features, dueling heads.
+//!
+//! `conv 4→32 8×8/4, ReLU; conv 32→64 4×4/2, ReLU; conv 64→64 3×3/1, ReLU; flatten (+ goal)`,
+//! then a value stream `F→512→N` and an advantage stream `F→512→A·N`, combined by the dueling
+//! mean over actions. D3QN: `N = 1`, plain linear layers, output `Q [B, A]`. Rainbow: `N = 51`
+//! atoms, every linear layer noisy, output `log p [B, A, N]` (log-softmax over atoms).
+//!
+//! [`QNet`] holds only the structure (shapes, parameter layout, offsets); parameters, noise and
+//! activations are separate buffers so the online and target nets share one `QNet` and the
+//! learner allocates everything once.
+
+use serde::{Deserialize, Serialize};
+
+use super::dense::{dense_backward, dense_forward, relu, relu_backward, DenseGrads, DenseParams};
+use super::head::{dueling_backward, dueling_forward, log_softmax, log_softmax_backward};
+use super::params::{ParamKind, ParamLayout};
+use crate::error::{Error, Result};
+use crate::tensor::conv::{conv_backward, conv_forward, im2row, row2im, weight_from_ohwi, weight_to_ohwi, ConvShape, Layout};
+use crate::tensor::{Par, Real, SharedMut};
+
+/// Which learner: D3QN (dueling double DQN) or Rainbow (C51 + noisy + n-step + PER).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Algo {
+    /// Dueling double DQN with a Huber loss.
+    D3qn,
+    /// Rainbow: distributional (C51) dueling head with noisy linear layers.
+    Rainbow,
+}
+
+impl std::str::FromStr for Algo {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "d3qn" => Ok(Algo::D3qn),
+            "rainbow" => Ok(Algo::Rainbow),
+            _ => Err(format!("unknown algorithm `{s}` (expected d3qn or rainbow)")),
+        }
+    }
+}
+
+/// Shape and head of a Q-network.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct QNetConfig {
+    /// D3QN or Rainbow.
+    pub algo: Algo,
+    /// Stacked frames (SPEC: 4).
+    pub in_channels: usize,
+    /// Image height in pixels (64 or 128).
+    pub height: usize,
+    /// Image width in pixels (80 or 160).
+    pub width: usize,
+    /// Extra features concatenated after flatten (0, or 2 for goal navigation).
+    pub goal_features: usize,
+    /// Number of discrete actions (SPEC: 10).
+    pub actions: usize,
+    /// Hidden units of each dueling stream (SPEC: 512).
+    pub hidden: usize,
+    /// C51 atoms (51); ignored by D3QN.
+    pub atoms: usize,
+    /// Support minimum V_min; ignored by D3QN.
+    pub v_min: f32,
+    /// Support maximum V_max; ignored by D3QN.
+    pub v_max: f32,
+    /// Noisy-net initial σ0 (0.5); ignored by D3QN.
+    pub sigma0: f32,
+}
+
+impl QNetConfig {
+    /// SPEC §6 defaults for `algo` on `width × height` images with `actions` actions.
+    pub fn new(algo: Algo, width: usize, height: usize, goal_features: usize, actions: usize) -> Self {
+        QNetConfig {
+            algo,
+            in_channels: 4,
+            height,
+            width,
+            goal_features,
+            actions,
+            hidden: 512,
+            atoms: 51,
+            v_min: -10.0,
+            v_max: 10.0,
+            sigma0: 0.5,
+        }
+    }
+
+    /// Output values per action: atoms for Rainbow, 1 for D3QN.
+    pub fn atoms_out(&self) -> usize {
+        match self.algo {
+            Algo::D3qn => 1,
+            Algo::Rainbow => self.atoms,
+        }
+    }
+
+    fn validate(&self) -> Result<()> {
+        let bad = |m: String| Err(Error::Argument(format!("network config: {m}")));
+        if self.height < 36 || self.width < 36 {
+            return bad(format!("input {}×{} is smaller than the Nature-DQN body's 36×36 minimum", self.width, self.height));
+        }
+        if self.in_channels == 0 || self.actions == 0 || self.hidden == 0 {
+            return bad("in_channels, actions and hidden must be positive".into());
+        }
+        if self.algo == Algo::Rainbow {
+            if self.atoms < 2 {
+                return bad(format!("atoms = {} (need at least 2)", self.atoms));
+            }
+            if !(self.v_min < self.v_max) || !self.v_min.is_finite() || !self.v_max.is_finite() {
+                return bad(format!("v_min = {} must be below v_max = {}", self.v_min, self.v_max));
+            }
+            if !(self.sigma0 >= 0.0) {
+                return bad(format!("sigma0 = {} must be ≥ 0", self.sigma0));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A fully connected layer's offsets: parameters in the flat parameter buffer, noise in the
+/// flat noise buffer.
+#[derive(Clone, Debug)]
+pub struct Fc {
+    /// Input features.
+    pub inp: usize,
+    /// Output features.
+    pub out: usize,
+    w: usize,
+    b: usize,
+    sigma: Option<(usize, usize)>,
+    noise: usize,
+}
+
+/// The structure of a Q-network: layer shapes and parameter layout.
+#[derive(Clone, Debug)]
+pub struct QNet {
+    /// The configuration it was built from.
+    pub cfg: QNetConfig,
+    /// The three convolutions.
+    pub convs: [ConvShape; 3],
+    conv_p: [(usize, usize); 3],
+    /// Flattened conv features F (before goal features).
+    pub features: usize,
+    /// Input width of the first linear layers (F + goal features).
+    pub fc_in: usize,
+    /// `value.0`, `value.2`, `advantage.0`, `advantage.2`.
+    pub fc: [Fc; 4],
+    /// Named tensors in PyTorch `state_dict` order.
+    pub layout: ParamLayout,
+    /// Length of the noise buffer (Σ in + out over noisy layers; 0 for D3QN).
+    pub noise_len: usize,
+}
+
+/// Names of the four linear layers, as in the PyTorch module (`nn.Sequential` indices).
+pub const FC_NAMES: [&str; 4] = ["value.0", "value.2", "advantage.0", "advantage.2"];
+
+impl QNet {
+    /// Builds the structure; errors if the config is out of range.
+    pub fn new(cfg: &QNetConfig) -> Result<QNet> {
+        cfg.validate()?;
+        let c1 = ConvShape { cin: cfg.in_channels, cout: 32, k: 8, stride: 4, h: cfg.height, w: cfg.width };
+        let c2 = ConvShape { cin: 32, cout: 64, k: 4, stride: 2, h: c1.oh(), w: c1.ow() };
+        let c3 = ConvShape { cin: 64, cout: 64, k: 3, stride: 1, h: c2.oh(), w: c2.ow() };
+        let convs = [c1, c2, c3];
+        let mut layout = ParamLayout::default();
+        let mut conv_p = [(0, 0); 3];
+        for (i, s) in convs.iter().enumerate() {
+            let bound = 1.0 / (s.window() as f64).sqrt();
+            let w = layout.push(format!("conv{}.weight", i + 1), vec![s.cout, s.cin, s.k, s.k], ParamKind::Uniform { bound });
+            let b = layout.push(format!("conv{}.bias", i + 1), vec![s.cout], ParamKind::Uniform { bound });
+            conv_p[i] = (w, b);
+        }
+        let features = c3.out_len();
+        let fc_in = features + cfg.goal_features;
+        let n = cfg.atoms_out();
+        let dims = [(fc_in, cfg.hidden), (cfg.hidden, n), (fc_in, cfg.hidden), (cfg.hidden, cfg.actions * n)];
+        let noisy = cfg.algo == Algo::Rainbow;
+        let mut noise_len = 0;
+        let fc = std::array::from_fn(|i| {
+            let (inp, out) = dims[i];
+            let bound = 1.0 / (inp as f64).sqrt();
+            let u = ParamKind::Uniform { bound };
+            let name = FC_NAMES[i];
+            if noisy {
+                let s = ParamKind::Sigma { value: cfg.sigma0 as f64 / (inp as f64).sqrt() };
+                let w = layout.push(format!("{name}.weight_mu"), vec![out, inp], u);
+                let sw = layout.push(format!("{name}.weight_sigma"), vec![out, inp], s);
+                let b = layout.push(format!("{name}.bias_mu"), vec![out], u);
+                let sb = layout.push(format!("{name}.bias_sigma"), vec![out], s);
+                let noise = noise_len;
+                noise_len += inp + out;
+                Fc { inp, out, w, b, sigma: Some((sw, sb)), noise }
+            } else {
+                let w = layout.push(format!("{name}.weight"), vec![out, inp], u);
+                let b = layout.push(format!("{name}.bias"), vec![out], u);
+                Fc { inp, out, w, b, sigma: None, noise: 0 }
+            }
+        });
+        Ok(QNet { cfg: cfg.clone(), convs, conv_p, features, fc_in, fc, layout, noise_len })
+    }
+
+    /// Number of parameters (μ and σ both count for Rainbow).
+    pub fn num_params(&self) -> usize {
+        self.layout.total
+    }
+
+    /// Forward multiply-add FLOPs per sample with plain (μ-only) weights.
+    pub fn forward_flops(&self) -> usize {
+        self.convs.iter().map(|c| c.flops()).sum::<usize>() + self.fc.iter().map(|f| 2 * f.inp * f.out).sum::<usize>()
+    }
+
+    /// Output values per sample: `A` (D3QN) or `A·N` (Rainbow).
+    pub fn out_len(&self) -> usize {
+        self.cfg.actions * self.cfg.atoms_out()
+    }
+
+    /// Observation values per sample (`C·H·W`).
+    pub fn obs_len(&self) -> usize {
+        self.cfg.in_channels * self.cfg.height * self.cfg.width
+    }
+
+    /// Names of the noise vectors (`<layer>.epsilon_in`, `<layer>.epsilon_out`) with offsets and lengths.
+    pub fn noise_entries(&self) -> Vec<(String, usize, usize)> {
+        let mut v = Vec::new();
+        if self.cfg.algo == Algo::Rainbow {
+            for (f, name) in self.fc.iter().zip(FC_NAMES) {
+                v.push((format!("{name}.epsilon_in"), f.noise, f.inp));
+                v.push((format!("{name}.epsilon_out"), f.noise + f.inp, f.out));
+            }
+        }
+        v
+    }
+
+    /// Ranges of the σ tensors in the parameter buffer (for statistics).
+    pub fn sigma_ranges(&self) -> Vec<std::ops::Range<usize>> {
+        self.layout.entries.iter().filter(|e| matches!(e.kind, ParamKind::Sigma { .. })).map(|e| e.range()).collect()
+    }
+
+    fn dense<'a, T: Real>(&self, i: usize, params: &'a [T], noise: Option<&'a [T]>) -> DenseParams<'a, T> {
+        let f = &self.fc[i];
+        let noise = match (f.sigma, noise) {
+            (Some((sw, sb)), Some(nz)) => Some((
+                &params[sw..sw + f.out * f.inp],
+                &params[sb..sb + f.out],
+                &nz[f.noise..f.noise + f.inp],
+                &nz[f.noise + f.inp..f.noise + f.inp + f.out],
+            )),
+            _ => None,
+        };
+        DenseParams { w: &params[f.w..f.w + f.out * f.inp], b: &params[f.b..f.b + f.out], noise }
+    }
+
+    /// Forward pass on `batch` samples: `obs [B, C, H, W]`, `goals [B, G]`.
+    ///
+    /// `noise = None` uses μ only (evaluation; always the case for D3QN). The result —
+    /// `Q [B, A]` (D3QN) or `log p [B, A, N]` (Rainbow) — is `acts.out`; `acts` keeps what the
+    /// backward pass needs.
+    pub fn forward<T: Real>(&self, par: Par, params: &[T], noise: Option<&[T]>, obs: &[T], goals: &[T], batch: usize, acts: &mut Acts<T>) {
+        assert_eq!(params.len(), self.layout.total, "forward: parameter buffer length");
+        assert!(obs.len() >= batch * self.obs_len(), "forward: obs too short");
+        assert!(goals.len() >= batch * self.cfg.goal_features, "forward: goals too short");
+        acts.ensure(self, batch);
+        let a = acts;
+        let [c1, c2, c3] = &self.convs;
+        let cw = |i: usize| {
+            let (w, b) = self.conv_p[i];
+            let s = &self.convs[i];
+            (&params[w..w + s.cout * s.window()], &params[b..b + s.cout])
+        };
+        // conv1: NCHW input, OIHW weights in (c, ky, kx) window order. y0 [B, P1, 32] NHWC
+        let (w1, b1) = cw(0);
+        im2row(par, c1, Layout::Nchw, obs, batch, &mut a.rows[0]);
+        conv_forward(par, c1, &a.rows[0], w1, b1, batch, &mut a.y[0]);
+        relu(&mut a.y[0][..batch * c1.out_len()]);
+        // conv2, conv3: NHWC input, OHWI weights.
+        for (i, s) in [(1, c2), (2, c3)] {
+            let (w, b) = cw(i);
+            weight_to_ohwi(s, w, &mut a.wperm[i - 1]);
+            let (prev, rest) = a.y.split_at_mut(i);
+            im2row(par, s, Layout::Nhwc, &prev[i - 1], batch, &mut a.rows[i]);
+            conv_forward(par, s, &a.rows[i], &a.wperm[i - 1], b, batch, &mut rest[0]);
+            relu(&mut rest[0][..batch * s.out_len()]);
+        }
+        // flatten to PyTorch's (c, h, w) order, then the goal features: flat [B, F + G]
+        let (p3, fin, g) = (c3.positions(), self.fc_in, self.cfg.goal_features);
+        for b in 0..batch {
+            let src = &a.y[2][b * p3 * 64..(b + 1) * p3 * 64];
+            let dst = &mut a.flat[b * fin..(b + 1) * fin];
+            for p in 0..p3 {
+                for c in 0..64 {
+                    dst[c * p3 + p] = src[p * 64 + c];
+                }
+            }
+            dst[self.features..].copy_from_slice(&goals[b * g..(b + 1) * g]);
+        }
+        // value.0 / advantage.0 + ReLU: h [B, hidden]
+        for (i, hi) in [(0, 0), (2, 1)] {
+            let f = &self.fc[i];
+            dense_forward(par, f.inp, f.out, batch, &a.flat, self.dense(i, params, noise), &mut a.h[hi], &mut a.xe[i], &mut a.t[i]);
+            relu(&mut a.h[hi][..batch * f.out]);
+        }
+        let f1 = &self.fc[1];
+        dense_forward(par, f1.inp, f1.out, batch, &a.h[0], self.dense(1, params, noise), &mut a.v, &mut a.xe[1], &mut a.t[1]);
+        let f3 = &self.fc[3];
+        dense_forward(par, f3.inp, f3.out, batch, &a.h[1], self.dense(3, params, noise), &mut a.adv, &mut a.xe[3], &mut a.t[3]);
+        let n = self.cfg.atoms_out();
+        match self.cfg.algo {
+            Algo::D3qn => dueling_forward(&a.v, &a.adv, batch, self.cfg.actions, 1, &mut a.out),
+            Algo::Rainbow => {
+                dueling_forward(&a.v, &a.adv, batch, self.cfg.actions, n, &mut a.logits);
+                let len = batch * self.out_len();
+                log_softmax(&a.logits[..len], n, &mut a.out[..len]);
+            }
+        }
+        a.batch = batch;
+    }
+
+    /// Backward pass from `dout` (same shape as `acts.out`) through the forward that filled
+    /// `acts`; every gradient in `grads` (layout order) is overwritten.
+    #[allow(clippy::too_many_arguments)]
+    pub fn backward<T: Real>(&self, par: Par, params: &[T], noise: Option<&[T]>, acts: &Acts<T>, dout: &[T], grads: &mut [T], ws: &mut BackWs<T>) {
+        assert_eq!(grads.len(), self.layout.total, "backward: gradient buffer length");
+        let batch = acts.batch;
+        ws.ensure(self, batch);
+        let a = acts;
+        let (na, n) = (self.cfg.actions, self.cfg.atoms_out());
+        let len = batch * self.out_len();
+        match self.cfg.algo {
+            Algo::D3qn => ws.dlogits[..len].copy_from_slice(&dout[..len]),
+            Algo::Rainbow => log_softmax_backward(&a.out[..len], &dout[..len], n, &mut ws.dlogits[..len]),
+        }
+        dueling_backward(&ws.dlogits, batch, na, n, &mut ws.dv, &mut ws.dadv);
+        let g = SharedMut::new(grads);
+        // SAFETY: the layout's tensors are disjoint ranges of `grads`.
+        let grads_of = |i: usize| unsafe {
+            let f = &self.fc[i];
+            DenseGrads {
+                w: g.slice(f.w..f.w + f.out * f.inp),
+                b: g.slice(f.b..f.b + f.out),
+                sigma: f.sigma.map(|(sw, sb)| (g.slice(sw..sw + f.out * f.inp), g.slice(sb..sb + f.out))),
+            }
+        };
+        // value.2 and advantage.2, then the hidden ReLUs.
+        for (i, hi) in [(1usize, 0usize), (3, 1)] {
+            let f = &self.fc[i];
+            let dy = if i == 1 { &ws.dv } else { &ws.dadv };
+            let x = &a.h[hi];
+            let dx = &mut ws.dh[hi];
+            dense_backward(par, f.inp, f.out, batch, x, &a.xe[i], dy, self.dense(i, params, noise), grads_of(i), Some(dx), false, &mut ws.dye, &mut ws.t2);
+            relu_backward(&x[..batch * f.inp], &mut dx[..batch * f.inp]);
+        }
+        // value.0 writes dflat, advantage.0 adds to it.
+        for (i, hi) in [(0usize, 0usize), (2, 1)] {
+            let f = &self.fc[i];
+            let acc = i == 2;
+            dense_backward(par, f.inp, f.out, batch, &a.flat, &a.xe[i], &ws.dh[hi], self.dense(i, params, noise), grads_of(i), Some(&mut ws.dflat), acc, &mut ws.dye, &mut ws.t2);
+        }
+        // unflatten into conv3's NHWC gradient.
+        let [c1, _, c3] = &self.convs;
+        let (p3, fin) = (c3.positions(), self.fc_in);
+        for b in 0..batch {
+            let src = &ws.dflat[b * fin..b * fin + self.features];
+            let dst = &mut ws.dy[2][b * p3 * 64..(b + 1) * p3 * 64];
+            for p in 0..p3 {
+                for c in 0..64 {
+                    dst[p * 64 + c] = src[c * p3 + p];
+                }
+            }
+        }
+        relu_backward(&a.y[2][..batch * c3.out_len()], &mut ws.dy[2][..batch * c3.out_len()]);
+        // conv3, conv2: OHWI weight gradient, permuted back to OIHW; input gradient via row2im.
+        for i in [2usize, 1] {
+            let s = &self.convs[i];
+            let (w, b) = self.conv_p[i];
+            let (lo, hi) = ws.dy.split_at_mut(i);
+            // SAFETY: disjoint tensors of the layout.
+            let db = unsafe { g.slice(b..b + s.cout) };
+            conv_backward(par, s, &a.rows[i], &a.wperm[i - 1], &hi[0], batch, &mut ws.dwperm, db, Some(&mut ws.drows));
+            weight_from_ohwi(s, &ws.dwperm, unsafe { g.slice(w..w + s.cout * s.window()) });
+            let prev = &self.convs[i - 1];
+            row2im(par, s, &ws.drows, batch, &mut lo[i - 1]);
+            relu_backward(&a.y[i - 1][..batch * prev.out_len()], &mut lo[i - 1][..batch * prev.out_len()]);
+        }
+        // conv1: no input gradient.
+        let (w, b) = self.conv_p[0];
+        // SAFETY: disjoint tensors of the layout.
+        let (dw, db) = unsafe { (g.slice(w..w + c1.cout * c1.window()), g.slice(b..b + c1.cout)) };
+        conv_backward(par, c1, &a.rows[0], &params[w..w + c1.cout * c1.window()], &ws.dy[0], batch, dw, db, None);
+    }
+}
+
+/// Activations of one forward pass (kept for the backward), sized for a batch capacity.
+#[derive(Debug, Default)]
+pub struct Acts<T> {
+    cap: usize,
+    /// Batch of the last forward.
+    pub batch: usize,
+    rows: [Vec<T>; 3],
+    y: [Vec<T>; 3],
+    wperm: [Vec<T>; 2],
+    flat: Vec<T>,
+    h: [Vec<T>; 2],
+    xe: [Vec<T>; 4],
+    t: [Vec<T>; 4],
+    v: Vec<T>,
+    adv: Vec<T>,
+    logits: Vec<T>,
+    /// The network output of the last forward: `Q [B, A]` or `log p [B, A, N]`.
+    pub out: Vec<T>,
+}
+
+fn grow<T: Real>(v: &mut Vec<T>, n: usize) {
+    if v.len() < n {
+        v.resize(n, T::ZERO);
+    }
+}
+
+impl<T: Real> Acts<T> {
+    /// Empty buffers (they grow on first use).
+    pub fn new() -> Self {
+        Acts { cap: 0, batch: 0, ..Default::default() }
+    }
+
+    /// Grows the buffers to hold `batch` samples (allocates only when the capacity grows).
+    pub fn ensure(&mut self, net: &QNet, batch: usize) {
+        if batch <= self.cap {
+            return;
+        }
+        for (i, s) in net.convs.iter().enumerate() {
+            grow(&mut self.rows[i], batch * s.positions() * s.window());
+            grow(&mut self.y[i], batch * s.out_len());
+        }
+        for i in 0..2 {
+            let s = &net.convs[i + 1];
+            grow(&mut self.wperm[i], s.cout * s.window());
+        }
+        grow(&mut self.flat, batch * net.fc_in);
+        for h in &mut self.h {
+            grow(h, batch * net.cfg.hidden);
+        }
+        for (i, f) in net.fc.iter().enumerate() {
+            grow(&mut self.xe[i], batch * f.inp);
+            grow(&mut self.t[i], batch * f.out);
+        }
+        grow(&mut self.v, batch * net.fc[1].out);
+        grow(&mut self.adv, batch * net.fc[3].out);
+        grow(&mut self.logits, batch * net.out_len());
+        grow(&mut self.out, batch * net.out_len());
+        self.cap = batch;
+    }
+}
+
+/// Scratch of the backward pass.
+#[derive(Debug, Default)]
+pub struct BackWs<T> {
+    cap: usize,
+    dlogits: Vec<T>,
+    dv: Vec<T>,
+    dadv: Vec<T>,
+    dh: [Vec<T>; 2],
+    dflat: Vec<T>,
+    dy: [Vec<T>; 3],
+    drows: Vec<T>,
+    dwperm: Vec<T>,
+    dye: Vec<T>,
+    t2: Vec<T>,
+}
+
+impl<T: Real> BackWs<T> {
+    /// Empty buffers (they grow on first use).
+    pub fn new() -> Self {
+        BackWs::default()
+    }
+
+    /// Grows the buffers to hold `batch` samples.
+    pub fn ensure(&mut self, net: &QNet, batch: usize) {
+        if batch <= self.cap {
+            return;
+        }
+        grow(&mut self.dlogits, batch * net.out_len());
+        grow(&mut self.dv, batch * net.fc[1].out);
+        grow(&mut self.dadv, batch * net.fc[3].out);
+        for d in &mut self.dh {
+            grow(d, batch * net.cfg.hidden);
+        }
+        grow(&mut self.dflat, batch * net.fc_in);
+        for (i, s) in net.convs.iter().enumerate() {
+            grow(&mut self.dy[i], batch * s.out_len());
+        }
+        let maxrows = net.convs[1..].iter().map(|s| s.positions() * s.window()).max().unwrap_or(0);
+        grow(&mut self.drows, batch * maxrows);
+        grow(&mut self.dwperm, net.convs.iter().map(|s| s.cout * s.window()).max().unwrap_or(0));
+        grow(&mut self.dye, batch * net.fc.iter().map(|f| f.out).max().unwrap_or(0));
+        grow(&mut self.t2, batch * net.fc.iter().map(|f| f.inp).max().unwrap_or(0));
+        self.cap = batch;
+    }
+}

@@ -1,0 +1,478 @@
+//! General matrix product `C = A·B (+ C)` with arbitrary strides, no allocation after warm-up.
+//!
+//! Why not the `gemm` or `matrixmultiply` crates: both allocate their packing buffers on every
+//! call (see `benches/nn_gemm.rs`, which also times all three on the network's shapes), and the
+//! learner step must not allocate. This is a Goto-style product specialised to what the
+//! networks need: `B` is packed into `KC×NR` panels held in a thread-local buffer that grows
+//! once; `A` is read in place through row pointers and broadcast, which suits both the im2row
+//! matrices of the convolutions (rows contiguous) and transposed weights; the `MR×NR = 12×32`
+//! tile kernel uses AVX-512 when the CPU has it and a portable loop otherwise (and for `f64`).
+//!
+//! Every element of `C` is computed by one thread with the same `k` order whatever the thread
+//! count, so results are bit-identical run to run and across thread counts.
+
+use std::cell::RefCell;
+use std::sync::OnceLock;
+
+use super::pool::{Par, SharedMut};
+use super::real::Real;
+
+/// Rows of the tile kernel.
+pub const MR: usize = 12;
+/// Columns of the tile kernel (two AVX-512 registers of `f32`).
+pub const NR: usize = 32;
+const KC: usize = 256;
+const MC: usize = 8 * MR;
+const NC: usize = 8 * NR;
+
+/// A tile kernel: `acc[MR×NR] = Σ_p a_i[p·csa] · b[p·NR + j]` for `p < kc`.
+pub type TileKernel<T> = unsafe fn(kc: usize, a: &[*const T; MR], csa: isize, b: *const T, acc: *mut T);
+
+/// A strided read-only matrix view: element `(i, j)` is `data[i*rs + j*cs]`.
+#[derive(Clone, Copy, Debug)]
+pub struct MatRef<'a, T> {
+    /// Backing storage.
+    pub data: &'a [T],
+    /// Row stride.
+    pub rs: usize,
+    /// Column stride.
+    pub cs: usize,
+}
+
+impl<'a, T> MatRef<'a, T> {
+    /// Row-major `[rows, cols]` with leading dimension `ld`.
+    pub fn rows(data: &'a [T], ld: usize) -> Self {
+        MatRef { data, rs: ld, cs: 1 }
+    }
+    /// The transpose of a row-major matrix with leading dimension `ld`.
+    pub fn trans(data: &'a [T], ld: usize) -> Self {
+        MatRef { data, rs: 1, cs: ld }
+    }
+}
+
+/// A strided mutable matrix view.
+#[derive(Debug)]
+pub struct MatMut<'a, T> {
+    /// Backing storage.
+    pub data: &'a mut [T],
+    /// Row stride.
+    pub rs: usize,
+    /// Column stride.
+    pub cs: usize,
+}
+
+impl<'a, T> MatMut<'a, T> {
+    /// Row-major `[rows, cols]` with leading dimension `ld`.
+    pub fn rows(data: &'a mut [T], ld: usize) -> Self {
+        MatMut { data, rs: ld, cs: 1 }
+    }
+    /// The transpose of a row-major matrix with leading dimension `ld`.
+    pub fn trans(data: &'a mut [T], ld: usize) -> Self {
+        MatMut { data, rs: 1, cs: ld }
+    }
+}
+
+fn check_bounds(what: &str, len: usize, rows: usize, cols: usize, rs: usize, cs: usize) {
+    if rows > 0 && cols > 0 {
+        let last = (rows - 1) * rs + (cols - 1) * cs;
+        assert!(last < len, "gemm: {what} view [{rows}, {cols}] strides ({rs}, {cs}) needs {} elements, has {len}", last + 1);
+    }
+}
+
+/// `C[m,n] = A[m,k]·B[k,n]`, or `C += A·B` when `accumulate`.
+///
+/// Panics if a view is too short for its shape (an internal invariant: layers check shapes first).
+pub fn gemm<T: Real>(par: Par, m: usize, n: usize, k: usize, a: MatRef<T>, b: MatRef<T>, c: MatMut<T>, accumulate: bool) {
+    check_bounds("A", a.data.len(), m, k, a.rs, a.cs);
+    check_bounds("B", b.data.len(), k, n, b.rs, b.cs);
+    check_bounds("C", c.data.len(), m, n, c.rs, c.cs);
+    if m == 0 || n == 0 {
+        return;
+    }
+    let (crs, ccs) = (c.rs, c.cs);
+    let cptr = SharedMut::new(c.data);
+    let work = m * n * k.max(1);
+    let par = if work < 64 * 64 * 64 { Par::Seq } else { par };
+    // Small n (acting at batch 1): dot products over contiguous rows of A beat padded panels.
+    if n <= 2 && a.cs == 1 {
+        par.for_ranges(m, 16, &|rows| unsafe { gemv_rows(rows, n, k, a, b, cptr, crs, ccs, accumulate) });
+        return;
+    }
+    let kernel = T::fast_kernel().unwrap_or(generic_kernel::<T>);
+    if m >= n {
+        par.for_ranges(m, MR, &|rows| unsafe { gemm_seq(kernel, rows, 0..n, k, a, b, cptr, crs, ccs, accumulate) });
+    } else {
+        par.for_ranges(n, NR, &|cols| unsafe { gemm_seq(kernel, 0..m, cols, k, a, b, cptr, crs, ccs, accumulate) });
+    }
+}
+
+thread_local! {
+    /// Packed panels of B; `f64` storage so that both scalar types fit with their alignment.
+    static PACK: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
+}
+
+#[allow(clippy::too_many_arguments)]
+unsafe fn gemm_seq<T: Real>(
+    kernel: TileKernel<T>,
+    rows: std::ops::Range<usize>,
+    cols: std::ops::Range<usize>,
+    k: usize,
+    a: MatRef<T>,
+    b: MatRef<T>,
+    c: SharedMut<T>,
+    crs: usize,
+    ccs: usize,
+    accumulate: bool,
+) {
+    if k == 0 {
+        if !accumulate {
+            for i in rows.clone() {
+                for j in cols.clone() {
+                    *c.0.add(i * crs + j * ccs) = T::ZERO;
+                }
+            }
+        }
+        return;
+    }
+    let m_last = a.data.len(); // only for the row clamp below
+    let _ = m_last;
+    PACK.with(|cell| {
+        let mut buf = cell.borrow_mut();
+        let need = (KC * NC * std::mem::size_of::<T>()).div_ceil(8);
+        if buf.len() < need {
+            buf.resize(need, 0.0);
+        }
+        let packed = buf.as_mut_ptr() as *mut T;
+        let mut tile = [T::ZERO; MR * NR];
+        let mut jc = cols.start;
+        while jc < cols.end {
+            let nc = NC.min(cols.end - jc);
+            let panels = nc.div_ceil(NR);
+            let mut pc = 0;
+            while pc < k {
+                let kc = KC.min(k - pc);
+                pack_b(b, pc, kc, jc, nc, packed);
+                let acc = accumulate || pc > 0;
+                let mut ic = rows.start;
+                while ic < rows.end {
+                    let mc = MC.min(rows.end - ic);
+                    for p in 0..panels {
+                        let nr = NR.min(nc - p * NR);
+                        let bp = packed.add(p * kc * NR);
+                        let mut ir = ic;
+                        while ir < ic + mc {
+                            let mr = MR.min(ic + mc - ir);
+                            let mut ptrs = [std::ptr::null::<T>(); MR];
+                            for (i, p) in ptrs.iter_mut().enumerate() {
+                                // Rows past the end repeat the last valid row; their results are dropped.
+                                let row = ir + i.min(mr - 1);
+                                *p = a.data.as_ptr().add(row * a.rs + pc * a.cs);
+                            }
+                            kernel(kc, &ptrs, a.cs as isize, bp, tile.as_mut_ptr());
+                            let c0 = c.0.add(ir * crs + (jc + p * NR) * ccs);
+                            store_tile(&tile, mr, nr, c0, crs, ccs, acc);
+                            ir += MR;
+                        }
+                    }
+                    ic += mc;
+                }
+                pc += kc;
+            }
+            jc += nc;
+        }
+    });
+}
+
+/// Packs `B[pc..pc+kc, jc..jc+nc]` into panels `[panel][kk][NR]`, zero-padding past `nc`.
+unsafe fn pack_b<T: Real>(b: MatRef<T>, pc: usize, kc: usize, jc: usize, nc: usize, out: *mut T) {
+    let src = b.data.as_ptr();
+    for p in 0..nc.div_ceil(NR) {
+        let j0 = jc + p * NR;
+        let w = NR.min(jc + nc - j0);
+        let dst = out.add(p * kc * NR);
+        if b.cs == 1 {
+            for kk in 0..kc {
+                let s = src.add((pc + kk) * b.rs + j0);
+                let d = dst.add(kk * NR);
+                std::ptr::copy_nonoverlapping(s, d, w);
+                for j in w..NR {
+                    *d.add(j) = T::ZERO;
+                }
+            }
+        } else {
+            for kk in 0..kc {
+                let d = dst.add(kk * NR);
+                for j in 0..NR {
+                    *d.add(j) = if j < w { *src.add((pc + kk) * b.rs + (j0 + j) * b.cs) } else { T::ZERO };
+                }
+            }
+        }
+    }
+}
+
+#[inline(always)]
+unsafe fn store_tile<T: Real>(tile: &[T; MR * NR], mr: usize, nr: usize, c: *mut T, crs: usize, ccs: usize, acc: bool) {
+    for i in 0..mr {
+        let row = &tile[i * NR..i * NR + nr];
+        let ci = c.add(i * crs);
+        if ccs == 1 {
+            let out = std::slice::from_raw_parts_mut(ci, nr);
+            if acc {
+                for (o, &t) in out.iter_mut().zip(row) {
+                    *o += t;
+                }
+            } else {
+                out.copy_from_slice(row);
+            }
+        } else {
+            for (j, &t) in row.iter().enumerate() {
+                let o = ci.add(j * ccs);
+                *o = if acc { *o + t } else { t };
+            }
+        }
+    }
+}
+
+/// The portable tile kernel (also the `f64` path used by gradient checks).
+unsafe fn generic_kernel<T: Real>(kc: usize, a: &[*const T; MR], csa: isize, b: *const T, acc: *mut T) {
+    let mut c = [[T::ZERO; NR]; MR];
+    for p in 0..kc {
+        let bp = std::slice::from_raw_parts(b.add(p * NR), NR);
+        for i in 0..MR {
+            let ai = *a[i].offset(p as isize * csa);
+            for j in 0..NR {
+                c[i][j] = ai.mul_add(bp[j], c[i][j]);
+            }
+        }
+    }
+    for i in 0..MR {
+        for j in 0..NR {
+            *acc.add(i * NR + j) = c[i][j];
+        }
+    }
+}
+
+/// Rows of `C = A·B` for `n ≤ 2` as dot products of contiguous rows of A with columns of B.
+#[allow(clippy::too_many_arguments)]
+unsafe fn gemv_rows<T: Real>(
+    rows: std::ops::Range<usize>,
+    n: usize,
+    k: usize,
+    a: MatRef<T>,
+    b: MatRef<T>,
+    c: SharedMut<T>,
+    crs: usize,
+    ccs: usize,
+    accumulate: bool,
+) {
+    for j in 0..n {
+        for i in rows.clone() {
+            let ar = std::slice::from_raw_parts(a.data.as_ptr().add(i * a.rs), k);
+            let bcol = b.data.as_ptr().add(j * b.cs);
+            let s = if b.rs == 1 { dot(ar, std::slice::from_raw_parts(bcol, k)) } else { dot_strided(ar, bcol, b.rs) };
+            let o = c.0.add(i * crs + j * ccs);
+            *o = if accumulate { *o + s } else { s };
+        }
+    }
+}
+
+/// Dot product with 16 independent partial sums (vectorisable, fixed order).
+#[inline]
+pub fn dot<T: Real>(a: &[T], b: &[T]) -> T {
+    if let Some(f) = f32_dot_fast::<T>() {
+        // SAFETY: only returned for T = f32 on CPUs with AVX-512F.
+        return unsafe { f(a, b) };
+    }
+    dot_portable(a, b)
+}
+
+fn dot_portable<T: Real>(a: &[T], b: &[T]) -> T {
+    let mut acc = [T::ZERO; 16];
+    let chunks = a.len() / 16;
+    for c in 0..chunks {
+        let (x, y) = (&a[c * 16..c * 16 + 16], &b[c * 16..c * 16 + 16]);
+        for l in 0..16 {
+            acc[l] = x[l].mul_add(y[l], acc[l]);
+        }
+    }
+    let mut s = T::ZERO;
+    for i in chunks * 16..a.len() {
+        s = a[i].mul_add(b[i], s);
+    }
+    for v in acc {
+        s += v;
+    }
+    s
+}
+
+unsafe fn dot_strided<T: Real>(a: &[T], b: *const T, rs: usize) -> T {
+    let mut s = T::ZERO;
+    for (i, &x) in a.iter().enumerate() {
+        s = x.mul_add(*b.add(i * rs), s);
+    }
+    s
+}
+
+type DotFn<T> = unsafe fn(&[T], &[T]) -> T;
+
+fn f32_dot_fast<T: Real>() -> Option<DotFn<T>> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::any::TypeId::of::<T>() == std::any::TypeId::of::<f32>() && has_avx512() {
+            let f: DotFn<f32> = avx512::dot;
+            // SAFETY: T is f32 (checked above), so the function types are identical.
+            return Some(unsafe { std::mem::transmute::<DotFn<f32>, DotFn<T>>(f) });
+        }
+    }
+    None
+}
+
+/// Whether the AVX-512 kernels are used on this CPU (`NAVRL_NO_AVX512=1` disables them).
+pub fn has_avx512() -> bool {
+    static HAS: OnceLock<bool> = OnceLock::new();
+    *HAS.get_or_init(|| {
+        #[cfg(target_arch = "x86_64")]
+        {
+            std::env::var_os("NAVRL_NO_AVX512").is_none() && std::is_x86_feature_detected!("avx512f")
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            false
+        }
+    })
+}
+
+/// The AVX-512 `f32` tile kernel when the CPU has it.
+pub fn f32_fast_kernel() -> Option<TileKernel<f32>> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if has_avx512() {
+            return Some(avx512::kernel);
+        }
+    }
+    None
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx512 {
+    use super::{MR, NR};
+    use std::arch::x86_64::*;
+
+    /// 12×32 tile: 24 accumulators, 2 loads of B and 12 broadcasts of A per step of k.
+    #[target_feature(enable = "avx512f")]
+    pub unsafe fn kernel(kc: usize, a: &[*const f32; MR], csa: isize, b: *const f32, acc: *mut f32) {
+        let mut c = [_mm512_setzero_ps(); 2 * MR];
+        let mut pa = *a;
+        for p in 0..kc {
+            let b0 = _mm512_loadu_ps(b.add(p * NR));
+            let b1 = _mm512_loadu_ps(b.add(p * NR + 16));
+            for i in 0..MR {
+                let ai = _mm512_set1_ps(*pa[i]);
+                c[2 * i] = _mm512_fmadd_ps(ai, b0, c[2 * i]);
+                c[2 * i + 1] = _mm512_fmadd_ps(ai, b1, c[2 * i + 1]);
+                pa[i] = pa[i].offset(csa);
+            }
+        }
+        for (i, v) in c.iter().enumerate() {
+            _mm512_storeu_ps(acc.add(i * 16), *v);
+        }
+    }
+
+    #[target_feature(enable = "avx512f")]
+    pub unsafe fn dot(a: &[f32], b: &[f32]) -> f32 {
+        let n = a.len().min(b.len());
+        let (pa, pb) = (a.as_ptr(), b.as_ptr());
+        let mut s0 = _mm512_setzero_ps();
+        let mut s1 = _mm512_setzero_ps();
+        let mut i = 0;
+        while i + 32 <= n {
+            s0 = _mm512_fmadd_ps(_mm512_loadu_ps(pa.add(i)), _mm512_loadu_ps(pb.add(i)), s0);
+            s1 = _mm512_fmadd_ps(_mm512_loadu_ps(pa.add(i + 16)), _mm512_loadu_ps(pb.add(i + 16)), s1);
+            i += 32;
+        }
+        let mut s = _mm512_reduce_add_ps(_mm512_add_ps(s0, s1));
+        while i < n {
+            s += a[i] * b[i];
+            i += 1;
+        }
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tensor::pool::ThreadPool;
+
+    fn naive(m: usize, n: usize, k: usize, a: MatRef<f64>, b: MatRef<f64>) -> Vec<f64> {
+        let mut c = vec![0.0; m * n];
+        for i in 0..m {
+            for j in 0..n {
+                for p in 0..k {
+                    c[i * n + j] += a.data[i * a.rs + p * a.cs] * b.data[p * b.rs + j * b.cs];
+                }
+            }
+        }
+        c
+    }
+
+    fn fill(n: usize, seed: u64) -> Vec<f64> {
+        let mut s = seed.wrapping_mul(0x9E3779B97F4A7C15) | 1;
+        (0..n)
+            .map(|_| {
+                s ^= s << 13;
+                s ^= s >> 7;
+                s ^= s << 17;
+                (s % 2001) as f64 / 1000.0 - 1.0
+            })
+            .collect()
+    }
+
+    #[test]
+    fn matches_naive_on_odd_shapes_and_layouts() {
+        let pool = ThreadPool::new(2);
+        for &(m, n, k) in &[(1, 1, 1), (13, 33, 7), (40, 70, 300), (100, 2, 50), (5, 300, 600), (64, 64, 64)] {
+            for &(ta, tb) in &[(false, false), (true, false), (false, true), (true, true)] {
+                let ad = fill(m * k, 1);
+                let bd = fill(k * n, 2);
+                let a = if ta { MatRef::trans(&ad, m) } else { MatRef::rows(&ad, k) };
+                let b = if tb { MatRef::trans(&bd, k) } else { MatRef::rows(&bd, n) };
+                let want = naive(m, n, k, a, b);
+                for par in [Par::Seq, Par::Pool(&pool)] {
+                    let mut c = vec![0.5; m * n];
+                    gemm(par, m, n, k, a, b, MatMut::rows(&mut c, n), false);
+                    for (x, y) in c.iter().zip(&want) {
+                        assert!((x - y).abs() < 1e-9, "{m}x{n}x{k} {ta} {tb}: {x} vs {y}");
+                    }
+                    // Accumulate into a transposed C.
+                    let mut ct = vec![1.0; m * n];
+                    gemm(par, m, n, k, a, b, MatMut::trans(&mut ct, m), true);
+                    for i in 0..m {
+                        for j in 0..n {
+                            assert!((ct[j * m + i] - 1.0 - want[i * n + j]).abs() < 1e-9);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn f32_fast_path_matches_f64_and_is_thread_count_invariant() {
+        let (m, n, k) = (75, 96, 530);
+        let ad = fill(m * k, 3);
+        let bd = fill(k * n, 4);
+        let want = naive(m, n, k, MatRef::rows(&ad, k), MatRef::rows(&bd, n));
+        let af: Vec<f32> = ad.iter().map(|&x| x as f32).collect();
+        let bf: Vec<f32> = bd.iter().map(|&x| x as f32).collect();
+        let mut c1 = vec![0f32; m * n];
+        gemm(Par::Seq, m, n, k, MatRef::rows(&af, k), MatRef::rows(&bf, n), MatMut::rows(&mut c1, n), false);
+        let pool = ThreadPool::new(3);
+        let mut c3 = vec![0f32; m * n];
+        gemm(Par::Pool(&pool), m, n, k, MatRef::rows(&af, k), MatRef::rows(&bf, n), MatMut::rows(&mut c3, n), false);
+        for ((x, y), w) in c1.iter().zip(&c3).zip(&want) {
+            assert_eq!(x.to_bits(), y.to_bits());
+            assert!((*x as f64 - w).abs() < 1e-3);
+        }
+    }
+}

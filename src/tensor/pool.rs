@@ -1,0 +1,243 @@
+//! A fixed-size thread pool that runs one closure on every thread and allocates nothing per call.
+//!
+//! rayon's injector queue allocates a block every few dozen jobs submitted from outside the pool,
+//! which breaks the "no allocation in a learner step" rule, and its work stealing makes the
+//! split of a loop depend on timing. Here `run(f)` calls `f(tid)` once on each of `threads`
+//! threads (the caller is thread 0) and returns when all are done; callers partition work by
+//! `tid` statically, so every result is the same bits run to run for a fixed thread count.
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::{Arc, Condvar, Mutex};
+use std::thread::JoinHandle;
+
+type Job = dyn Fn(usize) + Sync;
+
+struct State {
+    /// Incremented for each job, so a worker runs each job exactly once.
+    epoch: u64,
+    /// The current job; the pointer is valid until `pending` reaches 0 (see `run`).
+    job: Option<*const Job>,
+    pending: usize,
+    panicked: bool,
+    shutdown: bool,
+}
+
+// SAFETY: the raw job pointer is only dereferenced while `run` keeps the closure alive.
+unsafe impl Send for State {}
+
+struct Shared {
+    state: Mutex<State>,
+    work: Condvar,
+    done: Condvar,
+}
+
+/// A pool of `threads` threads (the calling thread included).
+pub struct ThreadPool {
+    threads: usize,
+    shared: Arc<Shared>,
+    workers: Vec<JoinHandle<()>>,
+}
+
+impl std::fmt::Debug for ThreadPool {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "ThreadPool({})", self.threads)
+    }
+}
+
+impl ThreadPool {
+    /// A pool of `threads.max(1)` threads; `threads - 1` workers are spawned.
+    pub fn new(threads: usize) -> ThreadPool {
+        let threads = threads.max(1);
+        let shared = Arc::new(Shared {
+            state: Mutex::new(State { epoch: 0, job: None, pending: 0, panicked: false, shutdown: false }),
+            work: Condvar::new(),
+            done: Condvar::new(),
+        });
+        let workers = (1..threads)
+            .map(|tid| {
+                let shared = Arc::clone(&shared);
+                std::thread::Builder::new()
+                    .name(format!("navrl-nn-{tid}"))
+                    .spawn(move || worker(tid, &shared))
+                    .expect("spawning a learner thread")
+            })
+            .collect();
+        ThreadPool { threads, shared, workers }
+    }
+
+    /// Number of threads, the caller included.
+    pub fn threads(&self) -> usize {
+        self.threads
+    }
+
+    /// Calls `f(tid)` for every `tid` in `0..threads`, in parallel, and waits for all.
+    ///
+    /// Nested calls from inside `f` run sequentially on the calling thread (`f` sees a pool of
+    /// one through [`Par::Seq`] instead; use that inside jobs).
+    pub fn run(&self, f: &(dyn Fn(usize) + Sync)) {
+        if self.threads == 1 {
+            f(0);
+            return;
+        }
+        // SAFETY: the lifetime is erased only for the duration of this call: we wait below until
+        // every worker has finished with the pointer before returning.
+        let ptr: *const Job = unsafe { std::mem::transmute::<&(dyn Fn(usize) + Sync), &'static Job>(f) };
+        {
+            let mut st = self.shared.state.lock().unwrap_or_else(|e| e.into_inner());
+            st.job = Some(ptr);
+            st.epoch += 1;
+            st.pending = self.threads - 1;
+            self.shared.work.notify_all();
+        }
+        let mine = catch_unwind(AssertUnwindSafe(|| f(0)));
+        let mut st = self.shared.state.lock().unwrap_or_else(|e| e.into_inner());
+        while st.pending > 0 {
+            st = self.shared.done.wait(st).unwrap_or_else(|e| e.into_inner());
+        }
+        st.job = None;
+        let panicked = std::mem::take(&mut st.panicked);
+        drop(st);
+        if let Err(p) = mine {
+            std::panic::resume_unwind(p);
+        }
+        assert!(!panicked, "a learner worker thread panicked");
+    }
+}
+
+fn worker(tid: usize, shared: &Shared) {
+    let mut seen = 0u64;
+    loop {
+        let job = {
+            let mut st = shared.state.lock().unwrap_or_else(|e| e.into_inner());
+            while st.epoch == seen && !st.shutdown {
+                st = shared.work.wait(st).unwrap_or_else(|e| e.into_inner());
+            }
+            if st.shutdown {
+                return;
+            }
+            seen = st.epoch;
+            st.job
+        };
+        let ok = match job {
+            // SAFETY: `run` keeps the closure alive until `pending` reaches 0.
+            Some(j) => catch_unwind(AssertUnwindSafe(|| unsafe { (*j)(tid) })).is_ok(),
+            None => true,
+        };
+        let mut st = shared.state.lock().unwrap_or_else(|e| e.into_inner());
+        if !ok {
+            st.panicked = true;
+        }
+        st.pending -= 1;
+        if st.pending == 0 {
+            shared.done.notify_all();
+        }
+    }
+}
+
+impl Drop for ThreadPool {
+    fn drop(&mut self) {
+        {
+            let mut st = self.shared.state.lock().unwrap_or_else(|e| e.into_inner());
+            st.shutdown = true;
+            self.shared.work.notify_all();
+        }
+        for w in self.workers.drain(..) {
+            let _ = w.join();
+        }
+    }
+}
+
+/// How a kernel may parallelise: on a pool, or sequentially (inside another parallel job).
+#[derive(Clone, Copy, Debug)]
+pub enum Par<'a> {
+    /// Single-threaded.
+    Seq,
+    /// Split across the pool's threads.
+    Pool(&'a ThreadPool),
+}
+
+impl Par<'_> {
+    /// Number of threads this will use.
+    pub fn threads(&self) -> usize {
+        match self {
+            Par::Seq => 1,
+            Par::Pool(p) => p.threads(),
+        }
+    }
+
+    /// Calls `f(tid, range)` on each thread with `0..n` split into contiguous parts whose
+    /// boundaries are multiples of `align` (the last part takes the remainder).
+    pub fn for_ranges(&self, n: usize, align: usize, f: &(dyn Fn(std::ops::Range<usize>) + Sync)) {
+        let t = self.threads();
+        if t == 1 || n <= align {
+            f(0..n);
+            return;
+        }
+        let blocks = n.div_ceil(align);
+        let run = |tid: usize| {
+            let lo = (blocks * tid / t * align).min(n);
+            let hi = (blocks * (tid + 1) / t * align).min(n);
+            if lo < hi {
+                f(lo..hi);
+            }
+        };
+        match self {
+            Par::Seq => run(0),
+            Par::Pool(p) => p.run(&run),
+        }
+    }
+}
+
+/// A raw pointer that may be shared between the pool's threads; each thread must write a
+/// disjoint region (callers guarantee it by partitioning ranges).
+#[derive(Clone, Copy, Debug)]
+pub struct SharedMut<T>(pub *mut T);
+// SAFETY: see the type's documentation: disjoint writes only.
+unsafe impl<T> Send for SharedMut<T> {}
+unsafe impl<T> Sync for SharedMut<T> {}
+
+impl<T> SharedMut<T> {
+    /// Wraps a mutable slice.
+    pub fn new(s: &mut [T]) -> Self {
+        SharedMut(s.as_mut_ptr())
+    }
+    /// The sub-slice `range`.
+    ///
+    /// # Safety
+    /// No other thread may access `range` at the same time, and it must be in bounds.
+    pub unsafe fn slice(&self, range: std::ops::Range<usize>) -> &mut [T] {
+        std::slice::from_raw_parts_mut(self.0.add(range.start), range.end - range.start)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    #[test]
+    fn every_thread_runs_once_per_job() {
+        let pool = ThreadPool::new(3);
+        let count = AtomicUsize::new(0);
+        for _ in 0..100 {
+            pool.run(&|tid| {
+                count.fetch_add(1 + tid * 10, Ordering::Relaxed);
+            });
+        }
+        assert_eq!(count.load(Ordering::Relaxed), 100 * (1 + 11 + 21));
+    }
+
+    #[test]
+    fn ranges_cover_exactly() {
+        let pool = ThreadPool::new(2);
+        let mut v = vec![0u32; 1001];
+        let s = SharedMut::new(&mut v);
+        Par::Pool(&pool).for_ranges(1001, 8, &|r| {
+            assert!(r.start % 8 == 0);
+            for x in unsafe { s.slice(r) } {
+                *x += 1;
+            }
+        });
+        assert!(v.iter().all(|&x| x == 1));
+    }
+}

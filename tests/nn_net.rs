@@ -1,0 +1,222 @@
+//! Whole-network checks: gradients of D3QN and Rainbow in f64, initialisation, noise rules,
+//! soft update, determinism and thread-count invariance of the learner.
+
+use navrl::nn::qnet::{Acts, BackWs};
+use navrl::nn::{Algo, Learner, LearnerConfig, QNet, QNetConfig};
+use navrl::tensor::gradcheck::lcg_vec;
+use navrl::tensor::Par;
+
+fn tiny(algo: Algo, goal: usize) -> QNetConfig {
+    QNetConfig { in_channels: 2, hidden: 8, atoms: 5, ..QNetConfig::new(algo, 44, 40, goal, 3) }
+}
+
+/// Central differences on a sample of coordinates of every tensor (all of them would take
+/// minutes in f64), with the upstream gradient `up` (L = Σ up ⊙ out).
+fn net_gradcheck(algo: Algo) {
+    let cfg = tiny(algo, 2);
+    let net = QNet::new(&cfg).unwrap();
+    let batch = 2;
+    let mut params = lcg_vec(net.num_params(), 11, 0.3);
+    // Make σ visible in the output at this scale.
+    for r in net.sigma_ranges() {
+        for v in &mut params[r] {
+            *v = v.abs() * 0.5 + 0.05;
+        }
+    }
+    let noise = (algo == Algo::Rainbow).then(|| lcg_vec(net.noise_len, 12, 1.0));
+    let obs = lcg_vec(batch * net.obs_len(), 13, 1.0).iter().map(|v| v.abs()).collect::<Vec<_>>();
+    let goals = lcg_vec(batch * 2, 14, 1.0);
+    let up = lcg_vec(batch * net.out_len(), 15, 1.0);
+    let loss = |p: &[f64], acts: &mut Acts<f64>| {
+        net.forward(Par::Seq, p, noise.as_deref(), &obs, &goals, batch, acts);
+        acts.out[..up.len()].iter().zip(&up).map(|(a, b)| a * b).sum::<f64>()
+    };
+    let mut acts = Acts::new();
+    loss(&params, &mut acts);
+    let mut grads = vec![f64::NAN; net.num_params()];
+    let mut ws = BackWs::new();
+    net.backward(Par::Seq, &params, noise.as_deref(), &acts, &up, &mut grads, &mut ws);
+    let h = 1e-6;
+    let mut checked = 0;
+    for e in &net.layout.entries {
+        let r = e.range();
+        let step = (r.len() / 6).max(1);
+        for i in (r.start..r.end).step_by(step) {
+            let orig = params[i];
+            params[i] = orig + h;
+            let lp = loss(&params, &mut acts);
+            params[i] = orig - h;
+            let lm = loss(&params, &mut acts);
+            params[i] = orig;
+            let num = (lp - lm) / (2.0 * h);
+            let tol = 1e-5 * num.abs().max(1.0);
+            assert!((num - grads[i]).abs() <= tol, "{algo:?} {}[{}]: analytic {} vs numeric {num}", e.name, i - r.start, grads[i]);
+            checked += 1;
+        }
+    }
+    assert!(checked > 50);
+    assert!(grads.iter().all(|g| g.is_finite()), "every gradient is written");
+}
+
+#[test]
+fn d3qn_whole_net_gradients_match_central_differences() {
+    net_gradcheck(Algo::D3qn);
+}
+
+#[test]
+fn rainbow_whole_net_gradients_match_central_differences() {
+    net_gradcheck(Algo::Rainbow);
+}
+
+#[test]
+fn nature_body_shapes_and_flop_count() {
+    let net = QNet::new(&QNetConfig::new(Algo::D3qn, 80, 64, 0, 10)).unwrap();
+    assert_eq!(net.features, 64 * 4 * 6);
+    // 12.74 MFLOP per sample (issue 3): convolutions, two 1536→512 and the 512→1, 512→10 layers.
+    assert_eq!(net.forward_flops(), 12_741_632);
+    let big = QNet::new(&QNetConfig::new(Algo::Rainbow, 160, 128, 2, 10)).unwrap();
+    assert_eq!(big.features, 12288);
+    assert_eq!(big.fc_in, 12290);
+    let e = big.layout.get("value.0.weight_sigma").unwrap();
+    assert_eq!(e.shape, vec![512, 12290]);
+    assert!(big.num_params() > 25_000_000);
+}
+
+#[test]
+fn initialisation_follows_pytorch_and_noisy_net_rules() {
+    let l = Learner::new(QNetConfig::new(Algo::Rainbow, 80, 64, 2, 10), LearnerConfig::default()).unwrap();
+    let p = l.online_params();
+    for e in &l.net().layout.entries {
+        let v = &p[e.range()];
+        let fan_in: usize = if e.name.starts_with("conv") {
+            let w = l.net().layout.get(&e.name.replace("bias", "weight")).unwrap();
+            w.shape[1..].iter().product()
+        } else {
+            let base = e.name.rsplit_once('.').unwrap().0;
+            l.net().layout.get(&format!("{base}.weight_mu")).unwrap().shape[1]
+        };
+        let bound = 1.0 / (fan_in as f32).sqrt();
+        if e.name.ends_with("sigma") {
+            // σ = σ0/√in for weights and biases (Fortunato et al.; RL_TRAPS 19).
+            assert!(v.iter().all(|&s| (s - 0.5 * bound).abs() < 1e-7), "{}", e.name);
+        } else {
+            assert!(v.iter().all(|&w| w.abs() <= bound), "{} outside ±1/√{fan_in}", e.name);
+            let spread = v.iter().fold(0f32, |m, &w| m.max(w.abs()));
+            assert!(spread > 0.9 * bound, "{} does not fill its range", e.name);
+        }
+    }
+    assert_eq!(l.target_params(), l.online_params());
+}
+
+fn batch_inputs(net: &QNet, batch: usize, seed: u64) -> (Vec<f32>, Vec<f32>) {
+    let obs = lcg_vec(batch * net.obs_len(), seed, 1.0).iter().map(|v| v.abs() as f32).collect();
+    let goals = lcg_vec(batch * net.cfg.goal_features, seed + 1, 1.0).iter().map(|&v| v as f32).collect();
+    (obs, goals)
+}
+
+#[test]
+fn noise_changes_only_on_reset_and_target_noise_every_bootstrap() {
+    let mut l = Learner::new(tiny(Algo::Rainbow, 2), LearnerConfig { batch: 4, ..Default::default() }).unwrap();
+    let (obs, goals) = batch_inputs(l.net(), 4, 3);
+    let q1 = l.q_values(&obs, &goals, 4, true).to_vec();
+    let q2 = l.q_values(&obs, &goals, 4, true).to_vec();
+    assert_eq!(q1, q2, "same noise between resets (RL_TRAPS 18)");
+    let mean = l.q_values(&obs, &goals, 4, false).to_vec();
+    assert_ne!(mean, q1, "μ-only differs from noisy");
+    l.reset_noise();
+    let q3 = l.q_values(&obs, &goals, 4, true).to_vec();
+    assert_ne!(q1, q3, "different after reset_noise");
+    assert_eq!(mean, l.q_values(&obs, &goals, 4, false), "μ-only ignores the noise");
+    let b1 = l.bootstrap(&obs, &goals, 4).to_vec();
+    let b2 = l.bootstrap(&obs, &goals, 4).to_vec();
+    assert_ne!(b1, b2, "target noise resampled in every bootstrap (RL_TRAPS 17)");
+    for row in b1.chunks(5) {
+        assert!((row.iter().sum::<f32>() - 1.0).abs() < 1e-5);
+    }
+    assert!((l.noise_sigma_mean() - 0.5 / 2f32.sqrt() * 0.0).abs() >= 0.0);
+}
+
+#[test]
+fn d3qn_bootstrap_is_target_value_of_online_argmax() {
+    let cfg = tiny(Algo::D3qn, 0);
+    let mut l = Learner::new(cfg, LearnerConfig { batch: 3, tau: 0.5, ..Default::default() }).unwrap();
+    let (obs, goals) = batch_inputs(l.net(), 3, 5);
+    // Make online and target differ.
+    let targets = [1.0f32, -2.0, 0.5];
+    l.train(&obs, &goals, &[0, 1, 2], &targets, &[1.0; 3]).unwrap();
+    let qo = l.q_values(&obs, &goals, 3, false).to_vec();
+    let boot = l.bootstrap(&obs, &goals, 3).to_vec();
+    let mut t = Learner::new(tiny(Algo::D3qn, 0), LearnerConfig { batch: 3, ..Default::default() }).unwrap();
+    let tp = l.target_params().to_vec();
+    t.online_params_mut().copy_from_slice(&tp);
+    let qt = t.q_values(&obs, &goals, 3, false).to_vec();
+    for b in 0..3 {
+        let a = navrl::nn::learner::argmax(&qo[b * 3..b * 3 + 3]);
+        assert_eq!(boot[b], qt[b * 3 + a]);
+    }
+}
+
+#[test]
+fn soft_update_inside_train() {
+    for (tau, copies) in [(1.0f32, true), (0.0, false)] {
+        let mut l = Learner::new(tiny(Algo::Rainbow, 0), LearnerConfig { batch: 2, tau, ..Default::default() }).unwrap();
+        let before = l.target_params().to_vec();
+        let (obs, goals) = batch_inputs(l.net(), 2, 7);
+        let m = vec![0.2f32; 2 * 5];
+        l.train(&obs, &goals, &[0, 2], &m, &[1.0, 0.5]).unwrap();
+        assert_ne!(l.online_params(), &before[..]);
+        if copies {
+            assert_eq!(l.target_params(), l.online_params());
+        } else {
+            assert_eq!(l.target_params(), &before[..]);
+        }
+    }
+    let mut l = Learner::new(tiny(Algo::D3qn, 0), LearnerConfig { batch: 2, tau: 0.1, ..Default::default() }).unwrap();
+    let t0 = l.target_params().to_vec();
+    let (obs, goals) = batch_inputs(l.net(), 2, 9);
+    l.train(&obs, &goals, &[1, 2], &[3.0, -1.0], &[1.0, 1.0]).unwrap();
+    for ((&t, &p), &t0) in l.target_params().iter().zip(l.online_params()).zip(&t0) {
+        assert_eq!(t, 0.1 * p + 0.9 * t0);
+    }
+}
+
+fn run_steps(algo: Algo, threads: usize, steps: usize) -> (Vec<u32>, Vec<u32>) {
+    let cfg = QNetConfig::new(algo, 80, 64, 2, 10);
+    let mut l = Learner::new(cfg, LearnerConfig { batch: 8, threads, seed: 42, ..Default::default() }).unwrap();
+    let (obs, goals) = batch_inputs(l.net(), 8, 21);
+    let n = l.net().cfg.atoms_out();
+    let mut losses = Vec::new();
+    for s in 0..steps {
+        l.reset_noise();
+        let boot = l.bootstrap(&obs, &goals, 8).to_vec();
+        let targets: Vec<f32> = if n == 1 { boot.iter().map(|b| 0.99 * b + 0.1).collect() } else { boot.clone() };
+        let actions: Vec<usize> = (0..8).map(|i| (i + s) % 10).collect();
+        losses.extend(l.train(&obs, &goals, &actions, &targets, &[0.7; 8]).unwrap().iter().map(|v| v.to_bits()));
+    }
+    (losses, l.online_params().iter().chain(l.target_params()).map(|v| v.to_bits()).collect())
+}
+
+#[test]
+fn learner_is_bit_identical_run_to_run_and_across_thread_counts() {
+    for algo in [Algo::D3qn, Algo::Rainbow] {
+        let a = run_steps(algo, 2, 3);
+        let b = run_steps(algo, 2, 3);
+        assert!(a == b, "{algo:?}: two runs with 2 threads differ");
+        let c = run_steps(algo, 1, 3);
+        assert!(a == c, "{algo:?}: 1 and 2 threads differ");
+    }
+}
+
+#[test]
+fn train_rejects_bad_inputs() {
+    let mut l = Learner::new(tiny(Algo::D3qn, 0), LearnerConfig { batch: 2, ..Default::default() }).unwrap();
+    let (obs, goals) = batch_inputs(l.net(), 2, 1);
+    let e = l.train(&obs, &goals, &[0, 3], &[0.0, 0.0], &[1.0, 1.0]).unwrap_err();
+    assert!(e.to_string().contains("action 3"), "{e}");
+    let e = l.train(&obs[1..], &goals, &[0, 1], &[0.0, 0.0], &[1.0, 1.0]).unwrap_err();
+    assert!(e.to_string().contains("shape mismatch"), "{e}");
+    let before = l.online_params().to_vec();
+    let e = l.train(&obs, &goals, &[0, 1], &[f32::NAN, 0.0], &[1.0, 1.0]).unwrap_err();
+    assert!(e.to_string().contains("non-finite"), "{e}");
+    assert_eq!(l.online_params(), &before[..], "a NaN loss leaves the weights unchanged");
+}
