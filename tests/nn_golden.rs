@@ -1,0 +1,84 @@
+//! navrl's whole D3QN and Rainbow networks against PyTorch on fixed weights and inputs.
+//!
+//! The numbers in `tests/golden/*.safetensors` were produced by `benches/pytorch_golden.py`
+//! (PyTorch 2.15, f64 arithmetic on f32-rounded weights, module `benches/navrl_torch.py`):
+//! forward output, per-sample losses, every parameter gradient, μ-only output and one Adam
+//! step. Tolerance: per tensor, `max |navrl − torch| ≤ 1e-4 · max |torch|`.
+
+use std::collections::HashMap;
+
+use navrl::nn::{Algo, Learner, LearnerConfig, QNetConfig};
+use safetensors::SafeTensors;
+
+fn read(path: &str) -> HashMap<String, (Vec<usize>, Vec<f32>)> {
+    let bytes = std::fs::read(format!("{}/tests/golden/{path}", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let st = SafeTensors::deserialize(&bytes).unwrap();
+    st.tensors()
+        .into_iter()
+        .map(|(k, v)| {
+            let data = v.data().chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+            (k, (v.shape().to_vec(), data))
+        })
+        .collect()
+}
+
+fn close(what: &str, got: &[f32], want: &[f32]) {
+    assert_eq!(got.len(), want.len(), "{what}: length");
+    let scale = want.iter().fold(0f32, |m, v| m.max(v.abs()));
+    let err = got.iter().zip(want).fold(0f32, |m, (a, b)| m.max((a - b).abs()));
+    assert!(err <= 1e-4 * scale + 1e-7, "{what}: max abs error {err} vs scale {scale}");
+}
+
+fn run(algo: Algo, file: &str) {
+    let g = read(file);
+    let v = |k: &str| &g.get(k).unwrap_or_else(|| panic!("golden lacks {k}")).1;
+    let c = v("config");
+    let (h, w, b, a, gf) = (c[0] as usize, c[1] as usize, c[2] as usize, c[3] as usize, c[4] as usize);
+    let lr_eps = v("adam_lr_eps");
+    let cfg = QNetConfig::new(algo, w, h, gf, a);
+    let lc = LearnerConfig { lr: lr_eps[0], adam_eps: lr_eps[1], tau: 0.0, batch: b, threads: 2, seed: 0 };
+    let mut l = Learner::new(cfg, lc).unwrap();
+    let layout = l.net().layout.clone();
+    for e in &layout.entries {
+        let (shape, data) = &g[&format!("param.{}", e.name)];
+        assert_eq!(shape, &e.shape, "{}", e.name);
+        l.online_params_mut()[e.range()].copy_from_slice(data);
+    }
+    l.sync_target();
+    let mut noise = l.noise().0.to_vec();
+    for (name, off, len) in l.net().noise_entries() {
+        noise[off..off + len].copy_from_slice(v(&format!("noise.{name}")));
+    }
+    let tn = l.noise().1.to_vec();
+    l.set_noise(&noise, &tn);
+    let (obs, goals) = (v("obs").clone(), v("goals").clone());
+    // μ-only acting values (Rainbow: expectation over the support of the μ-only distribution).
+    let q = l.q_values(&obs, &goals, b, false).to_vec();
+    let om = v("out_mean");
+    let want_q: Vec<f32> = match algo {
+        Algo::D3qn => om.clone(),
+        Algo::Rainbow => om.chunks(51).map(|lp| lp.iter().zip(l.support()).map(|(&x, &z)| x.exp() * z).sum()).collect(),
+    };
+    close("q_values (μ only)", &q, &want_q);
+    let actions: Vec<usize> = v("actions").iter().map(|&x| x as usize).collect();
+    let losses = l.train(&obs, &goals, &actions, v("targets"), v("weights")).unwrap().to_vec();
+    close("forward output", l.last_train_output(), v("out"));
+    close("per-sample losses", &losses, v("losses"));
+    for e in &layout.entries {
+        close(&format!("grad of {}", e.name), &l.last_grads()[e.range()], v(&format!("grad.{}", e.name)));
+        if let Some((_, after)) = g.get(&format!("adam1.{}", e.name)) {
+            close(&format!("{} after one Adam step", e.name), &l.online_params()[e.range()], after);
+        }
+    }
+    assert!(g.keys().any(|k| k.starts_with("adam1.")));
+}
+
+#[test]
+fn d3qn_matches_pytorch() {
+    run(Algo::D3qn, "d3qn.safetensors");
+}
+
+#[test]
+fn rainbow_matches_pytorch() {
+    run(Algo::Rainbow, "rainbow.safetensors");
+}
