@@ -1,12 +1,157 @@
-//! `navrl bench learner`.
+//! `navrl bench learner`: ms per full learner step, acting latency, achieved GFLOP/s.
+//!
+//! A "full learner step" is what the agent does per learning step: `reset_noise`, `bootstrap`
+//! on s' (online + target forwards), the targets (Rainbow: the C51 projection of
+//! `crate::agent::projection`; D3QN: `r + γ Q`), then `train` (forward, loss, backward, Adam,
+//! soft update). Inputs are synthetic (uniform depth in [0, 1]); timings are medians.
 
+use std::time::Instant;
+
+use anyhow::{bail, Context};
 use clap::Args;
+
+use crate::agent::projection::project_batch;
+use crate::nn::{Algo, Learner, LearnerConfig, QNetConfig};
 
 /// Arguments of `navrl bench learner`.
 #[derive(Debug, Args)]
-pub struct BenchLearnerArgs {}
+pub struct BenchLearnerArgs {
+    /// d3qn or rainbow.
+    #[arg(long, default_value = "d3qn")]
+    pub algo: Algo,
+    /// Image size WIDTHxHEIGHT (80x64 or 160x128).
+    #[arg(long, default_value = "80x64")]
+    pub size: String,
+    /// Training batch.
+    #[arg(long, default_value_t = 32)]
+    pub batch: usize,
+    /// Learner threads.
+    #[arg(long, default_value_t = 2)]
+    pub threads: usize,
+    /// Goal features after flatten (0 or 2).
+    #[arg(long, default_value_t = 0)]
+    pub goal_features: usize,
+    /// Timed learner steps (after 2 warm-up steps).
+    #[arg(long, default_value_t = 10)]
+    pub steps: usize,
+    /// Print one JSON object as the last line.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+fn time_ms(reps: usize, mut f: impl FnMut()) -> f64 {
+    median(
+        (0..reps)
+            .map(|_| {
+                let t = Instant::now();
+                f();
+                t.elapsed().as_secs_f64() * 1e3
+            })
+            .collect(),
+    )
+}
 
 /// Runs `navrl bench learner`.
-pub fn run(_args: BenchLearnerArgs) -> anyhow::Result<()> {
-    anyhow::bail!("`navrl bench learner` is not implemented yet")
+pub fn run(args: BenchLearnerArgs) -> anyhow::Result<()> {
+    let (w, h) = args
+        .size
+        .split_once('x')
+        .and_then(|(w, h)| Some((w.parse::<usize>().ok()?, h.parse::<usize>().ok()?)))
+        .with_context(|| format!("--size {}: expected WIDTHxHEIGHT, e.g. 80x64", args.size))?;
+    if args.batch == 0 || args.steps == 0 {
+        bail!("--batch and --steps must be positive");
+    }
+    let b = args.batch;
+    let net = QNetConfig::new(args.algo, w, h, args.goal_features, 10);
+    let mut l = Learner::new(net, LearnerConfig { batch: b, threads: args.threads, ..Default::default() })?;
+    let ol = l.net().obs_len();
+    let g = args.goal_features;
+    let mut s = 0x2545F4914F6CDD1Du64;
+    let mut rnd = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 40) as f32 / (1u64 << 24) as f32
+    };
+    let obs: Vec<f32> = (0..b * ol).map(|_| rnd()).collect();
+    let next_obs: Vec<f32> = (0..b * ol).map(|_| rnd()).collect();
+    let goals: Vec<f32> = (0..b * g).map(|_| rnd() * 2.0 - 1.0).collect();
+    let actions: Vec<usize> = (0..b).map(|i| i % 10).collect();
+    let rewards: Vec<f32> = (0..b).map(|_| rnd() - 0.5).collect();
+    let discounts = vec![0.99f32; b];
+    let weights: Vec<f32> = (0..b).map(|_| 0.5 + 0.5 * rnd()).collect();
+    let n = l.net().cfg.atoms_out();
+    let mut targets = vec![0f32; b * n];
+    let support = l.support().to_vec();
+    let mut phase = [Vec::new(), Vec::new()];
+    let mut step = |l: &mut Learner, phase: &mut [Vec<f64>; 2]| -> anyhow::Result<()> {
+        let t0 = Instant::now();
+        l.reset_noise();
+        let boot = l.bootstrap(&next_obs, &goals, b);
+        if args.algo == Algo::Rainbow {
+            project_batch(&support, boot, &rewards, &discounts, &mut targets);
+        } else {
+            for i in 0..b {
+                targets[i] = rewards[i] + discounts[i] * boot[i];
+            }
+        }
+        let t1 = Instant::now();
+        l.train(&obs, &goals, &actions, &targets, &weights)?;
+        phase[0].push((t1 - t0).as_secs_f64() * 1e3);
+        phase[1].push(t1.elapsed().as_secs_f64() * 1e3);
+        Ok(())
+    };
+    for _ in 0..2 {
+        step(&mut l, &mut phase)?;
+    }
+    phase = [Vec::new(), Vec::new()];
+    let mut totals = Vec::new();
+    for _ in 0..args.steps {
+        let t = Instant::now();
+        step(&mut l, &mut phase)?;
+        totals.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    let step_ms = median(totals);
+    let [boot_v, train_v] = phase;
+    let (boot_ms, train_ms) = (median(boot_v), median(train_v));
+    let noisy = args.algo == Algo::Rainbow;
+    let o1 = obs[..ol].to_vec();
+    let g1 = goals[..g].to_vec();
+    let act_ms = time_ms(30, || {
+        l.q_values(&o1, &g1, 1, noisy);
+    });
+    let fwd_ms = time_ms(10, || {
+        l.q_values(&obs, &goals, b, noisy);
+    });
+    let flops = l.net().forward_flops() as f64;
+    // Nominal step work: 3 forwards (s online, s' online, s' target) + backward ≈ 2 forwards.
+    let step_gflops = 5.0 * flops * b as f64 / (step_ms * 1e6);
+    let fwd_gflops = flops * b as f64 / (fwd_ms * 1e6);
+    let act_gflops = flops / (act_ms * 1e6);
+    println!(
+        "navrl bench learner: {:?} {w}x{h}, batch {b}, {} threads, {:.2} M parameters, {:.2} MFLOP/sample forward",
+        args.algo,
+        args.threads,
+        l.net().num_params() as f64 / 1e6,
+        flops / 1e6
+    );
+    println!("  learner step  {step_ms:8.2} ms  (bootstrap+targets {boot_ms:.2} ms, train {train_ms:.2} ms)  ~{step_gflops:.1} GFLOP/s");
+    println!("  forward b={b:<3} {fwd_ms:8.2} ms  {fwd_gflops:.1} GFLOP/s");
+    println!("  act     b=1   {act_ms:8.3} ms  {act_gflops:.1} GFLOP/s");
+    if args.json {
+        let j = serde_json::json!({
+            "bench": "learner", "algo": args.algo, "width": w, "height": h, "batch": b, "threads": args.threads,
+            "params": l.net().num_params(), "mflop_per_sample": flops / 1e6,
+            "step_ms": step_ms, "bootstrap_ms": boot_ms, "train_ms": train_ms,
+            "forward_batch_ms": fwd_ms, "act_ms": act_ms,
+            "step_gflops": step_gflops, "forward_gflops": fwd_gflops,
+        });
+        println!("{j}");
+    }
+    Ok(())
 }
