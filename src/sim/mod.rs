@@ -1,5 +1,15 @@
 //! The simulator: world files, the rapier world, the differential-drive robot and the laser.
 
+pub mod laser;
+pub mod physics;
+pub mod robot;
 pub mod scene;
+pub mod section;
+pub mod world;
+mod world_file;
 
 pub use scene::{Pose2, Scene, Shape, Solid};
+pub use laser::Laser;
+pub use physics::{Physics, PhysicsConfig};
+pub use section::Section;
+pub use world::{EpisodeRules, World};

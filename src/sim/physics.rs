@@ -1,0 +1,156 @@
+//! The rapier world: static colliders for the scene and the Turtlebot2 as a
+//! dynamic cylinder driven by velocity commands under acceleration limits.
+//!
+//! Each control step ([`CONTROL_PERIOD`]) is split into `substeps` physics
+//! steps. Before each, a velocity smoother moves the drive state (v, ω) toward
+//! the command by at most a·dt (SPEC §1: 1.0 m/s², 2.0 rad/s²) and sets the
+//! body's velocity to v along its heading and ω about z; rapier then resolves
+//! contacts, so against an obstacle the robot stops or slides (zero friction)
+//! and never passes through. The body is locked to the floor plane (z
+//! translation, x/y rotations) and gravity is off: the floor carries no
+//! collider, which keeps the contact set to real obstacles only.
+
+use rapier3d::glamx::{Quat, Vec3};
+use rapier3d::prelude::*;
+
+use super::robot::{
+    CONTROL_PERIOD, MAX_ANGULAR_ACCEL, MAX_ANGULAR_SPEED, MAX_LINEAR_ACCEL, MAX_LINEAR_SPEED, ROBOT_HEIGHT,
+    ROBOT_RADIUS,
+};
+use super::scene::{Pose2, Scene, Shape};
+
+/// Physics settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PhysicsConfig {
+    /// Physics steps per control step (dt = 0.2 s / substeps; ≥ 10 keeps dt ≤ 0.02 s).
+    pub substeps: usize,
+    /// Rapier solver iterations per physics step.
+    pub solver_iterations: usize,
+}
+
+impl Default for PhysicsConfig {
+    /// 10 substeps (dt = 0.02 s, SPEC §1's coarsest allowed) and 1 solver
+    /// iteration: the only dynamic body is the robot against static geometry,
+    /// and rapier's TGS-soft solver resolves a single contact in one pass; more
+    /// iterations change nothing measurable here but cost time.
+    fn default() -> Self {
+        PhysicsConfig { substeps: 10, solver_iterations: 1 }
+    }
+}
+
+/// The simulated robot in its world.
+pub struct Physics {
+    world: PhysicsWorld,
+    robot: RigidBodyHandle,
+    cfg: PhysicsConfig,
+    /// Drive state of the velocity smoother: (v m/s, ω rad/s).
+    drive: (f32, f32),
+}
+
+/// Yaw of a rotation about z, in (−π, π].
+fn yaw_of(q: Quat) -> f32 {
+    let (z, w) = if q.w < 0.0 { (-q.z, -q.w) } else { (q.z, q.w) };
+    let a = 2.0 * z.atan2(w);
+    if a <= -std::f32::consts::PI {
+        a + std::f32::consts::TAU
+    } else {
+        a
+    }
+}
+
+impl Physics {
+    /// Builds the rapier world for `scene` with the robot at `pose`, at rest.
+    pub fn new(scene: &Scene, pose: Pose2, cfg: PhysicsConfig) -> Physics {
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vec3::ZERO;
+        world.integration_parameters.dt = CONTROL_PERIOD / cfg.substeps.max(1) as f32;
+        world.integration_parameters.num_solver_iterations = cfg.solver_iterations.max(1);
+        // z-up: rapier's cylinders stand along y, so they are turned onto z.
+        let upright = Quat::from_rotation_x(std::f32::consts::FRAC_PI_2);
+        for s in &scene.solids {
+            let c = Vec3::new(s.center[0], s.center[1], s.center[2]);
+            let (builder, rot) = match s.shape {
+                Shape::Cuboid { half_extents: h } => (ColliderBuilder::cuboid(h[0], h[1], h[2]), Quat::from_rotation_z(s.yaw)),
+                Shape::Cylinder { radius, half_height } => (ColliderBuilder::cylinder(half_height, radius), upright),
+                Shape::Sphere { radius } => (ColliderBuilder::ball(radius), Quat::IDENTITY),
+            };
+            world.colliders.insert(builder.position(Pose::from_parts(c, rot)).friction(0.0).restitution(0.0).build());
+        }
+        let body = RigidBodyBuilder::dynamic()
+            .pose(Pose::from_parts(Vec3::new(pose.x, pose.y, 0.0), Quat::from_rotation_z(pose.yaw)))
+            .locked_axes(LockedAxes::TRANSLATION_LOCKED_Z | LockedAxes::ROTATION_LOCKED_X | LockedAxes::ROTATION_LOCKED_Y)
+            .can_sleep(false)
+            .build();
+        let robot = world.bodies.insert(body);
+        // The collider's bottom sits 5 mm above the floor so that nothing touches z = 0.
+        let collider = ColliderBuilder::cylinder(ROBOT_HEIGHT / 2.0, ROBOT_RADIUS)
+            .position(Pose::from_parts(Vec3::new(0.0, 0.0, ROBOT_HEIGHT / 2.0 + 0.005), upright))
+            .density(1.0)
+            .friction(0.0)
+            .restitution(0.0)
+            .build();
+        world.colliders.insert_with_parent(collider, robot, &mut world.bodies);
+        Physics { world, robot, cfg, drive: (0.0, 0.0) }
+    }
+
+    /// The robot's pose.
+    pub fn pose(&self) -> Pose2 {
+        let b = &self.world.bodies[self.robot];
+        let t = b.translation();
+        Pose2 { x: t.x, y: t.y, yaw: yaw_of(*b.rotation()) }
+    }
+
+    /// The velocity smoother's state (v m/s, ω rad/s): what the wheels are driving.
+    pub fn drive(&self) -> (f32, f32) {
+        self.drive
+    }
+
+    /// Advances one control period with command (v m/s, ω rad/s), clamped to the robot's limits.
+    pub fn step(&mut self, v: f32, omega: f32) {
+        let v = if v.is_finite() { v.clamp(-MAX_LINEAR_SPEED, MAX_LINEAR_SPEED) } else { 0.0 };
+        let omega = if omega.is_finite() { omega.clamp(-MAX_ANGULAR_SPEED, MAX_ANGULAR_SPEED) } else { 0.0 };
+        let dt = self.world.integration_parameters.dt;
+        let (dv, dw) = (MAX_LINEAR_ACCEL * dt, MAX_ANGULAR_ACCEL * dt);
+        for _ in 0..self.cfg.substeps.max(1) {
+            let (cv, cw) = self.drive;
+            self.drive = (cv + (v - cv).clamp(-dv, dv), cw + (omega - cw).clamp(-dw, dw));
+            let body = &mut self.world.bodies[self.robot];
+            let yaw = yaw_of(*body.rotation());
+            body.set_linvel(Vec3::new(self.drive.0 * yaw.cos(), self.drive.0 * yaw.sin(), 0.0), true);
+            body.set_angvel(Vec3::new(0.0, 0.0, self.drive.1), true);
+            self.world.step();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn empty() -> Scene {
+        Scene { bounds: [-10.0, -10.0, 10.0, 10.0], solids: vec![], floor: true }
+    }
+
+    #[test]
+    fn accelerates_under_limits_and_drives_straight() {
+        let mut p = Physics::new(&empty(), Pose2::default(), PhysicsConfig::default());
+        p.step(0.4, 0.0);
+        // 0.2 s at 1 m/s²: v reaches 0.2 m/s, distance ≈ ½·a·t² = 0.02 m (stepwise: a bit more).
+        assert!((p.drive().0 - 0.2).abs() < 1e-5, "{:?}", p.drive());
+        let x1 = p.pose().x;
+        assert!(x1 > 0.015 && x1 < 0.03, "{x1}");
+        for _ in 0..10 {
+            p.step(0.4, 0.0);
+        }
+        assert!((p.drive().0 - 0.4).abs() < 1e-5);
+        let q = p.pose();
+        assert!(q.y.abs() < 1e-4 && q.yaw.abs() < 1e-4, "{q:?}");
+        // Turning in place: ω = π/6 reached after 0.26 s; yaw grows.
+        let mut p = Physics::new(&empty(), Pose2::default(), PhysicsConfig::default());
+        for _ in 0..10 {
+            p.step(0.0, std::f32::consts::FRAC_PI_6);
+        }
+        let q = p.pose();
+        assert!(q.x.abs() < 1e-4 && q.yaw > 0.9 && q.yaw < 1.05, "{q:?}");
+    }
+}

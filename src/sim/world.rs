@@ -1,0 +1,105 @@
+//! A world: the scene, the start poses, the goals and the episode rules,
+//! loaded from a TOML file in `worlds/` (format: `docs/WORLDS.md`).
+
+use std::path::{Path, PathBuf};
+
+use super::robot::ROBOT_HEIGHT;
+use super::scene::{Pose2, Scene};
+use super::world_file::{resolve, RawWorld};
+use crate::config::{parse_toml, read_toml};
+use crate::error::{Error, Result};
+
+/// How episodes in a world run and end.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EpisodeRules {
+    /// Step limit; reaching it truncates the episode (never terminates it).
+    pub max_steps: usize,
+    /// A collision is a minimum laser range below this, m (from the robot centre).
+    pub collision_distance: f32,
+    /// The goal is reached when the robot centre is within this distance, m (0 when the world has no goals).
+    pub goal_radius: f32,
+    /// Whether a collision terminates the episode (off in navigation evaluation).
+    pub collision_ends_episode: bool,
+    /// Number of episodes of the world's evaluation protocol.
+    pub eval_episodes: usize,
+}
+
+/// A loaded, validated world.
+#[derive(Debug, Clone, PartialEq)]
+pub struct World {
+    /// Name (the file's `name`, else its stem).
+    pub name: String,
+    /// The file it came from.
+    pub path: PathBuf,
+    /// The static geometry: arena walls and every obstacle part.
+    pub scene: Scene,
+    /// Start poses; each has clearance ≥ robot radius + collision distance.
+    pub starts: Vec<Pose2>,
+    /// Goal positions (x, y), m; empty for obstacle-avoidance worlds.
+    pub goals: Vec<[f32; 2]>,
+    /// Episode rules.
+    pub rules: EpisodeRules,
+}
+
+impl World {
+    /// Loads a world by name or path.
+    ///
+    /// A bare name such as `"circuit"` is looked up as `worlds/circuit.toml`
+    /// under the current directory, then under the crate's source directory;
+    /// anything with a `/` or a `.toml` suffix is a path.
+    pub fn load(name_or_path: &str) -> Result<World> {
+        let path = Self::locate(name_or_path)?;
+        let (raw, text): (RawWorld, String) = read_toml(&path)?;
+        resolve(raw, &path, &text)
+    }
+
+    /// Parses world `text` (from `path`, used for messages and the default name).
+    pub fn parse(path: &Path, text: &str) -> Result<World> {
+        let raw: RawWorld = parse_toml(path, text)?;
+        resolve(raw, path, text)
+    }
+
+    /// The file a name or path refers to.
+    pub fn locate(name_or_path: &str) -> Result<PathBuf> {
+        if name_or_path.contains('/') || name_or_path.ends_with(".toml") {
+            return Ok(PathBuf::from(name_or_path));
+        }
+        let file = format!("{name_or_path}.toml");
+        let candidates =
+            [Path::new("worlds").join(&file), Path::new(env!("CARGO_MANIFEST_DIR")).join("worlds").join(&file)];
+        for c in &candidates {
+            if c.is_file() {
+                return Ok(c.clone());
+            }
+        }
+        Err(Error::Argument(format!(
+            "world `{name_or_path}` not found: looked for {} and {}",
+            candidates[0].display(),
+            candidates[1].display()
+        )))
+    }
+
+    /// Length of the arena's diagonal, m (normalises the goal distance).
+    pub fn diagonal(&self) -> f32 {
+        let b = self.scene.bounds;
+        ((b[2] - b[0]).powi(2) + (b[3] - b[1]).powi(2)).sqrt()
+    }
+
+    /// Clearance of point `p` from every solid in the robot's height band
+    /// (signed: negative inside an obstacle), m; +∞ in an empty scene.
+    pub fn clearance(&self, p: [f32; 2]) -> f32 {
+        self.scene.clearance(p, 0.0, ROBOT_HEIGHT)
+    }
+}
+
+impl Scene {
+    /// Smallest signed distance from `p` to the footprint of any solid in the
+    /// height band `z_lo..=z_hi`, m; +∞ if no solid reaches the band.
+    pub fn clearance(&self, p: [f32; 2], z_lo: f32, z_hi: f32) -> f32 {
+        self.solids
+            .iter()
+            .filter_map(|s| s.footprint(z_lo, z_hi))
+            .map(|f| f.signed_distance(p))
+            .fold(f32::INFINITY, f32::min)
+    }
+}
