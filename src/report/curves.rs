@@ -6,7 +6,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::data::{Episode, Run};
-use super::figure::{colour, de, draw_legend, legend_width, size, text, tick, DrawResult, Figure, GRID};
+use super::figure::{colour, de, draw_legend, legend_width, size, text, tick, tick_si, DrawResult, Figure, GRID};
 use super::stats::{band, moving_average, BandPoint};
 
 /// A training metric drawn against the episode index.
@@ -81,6 +81,25 @@ impl Metric {
     }
 }
 
+/// What the x axis counts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum XAxis {
+    /// Episode index (the paper's choice).
+    Episode,
+    /// Env steps so far; for several seeds, their mean env-step count at each
+    /// episode (the band is still over seeds at the same episode).
+    EnvSteps,
+}
+
+impl XAxis {
+    fn label(self) -> &'static str {
+        match self {
+            XAxis::Episode => "episode",
+            XAxis::EnvSteps => "env steps (mean over seeds at each episode)",
+        }
+    }
+}
+
 /// The runs of one config: one curve (a band when there are several seeds).
 #[derive(Debug, Clone)]
 pub struct Group {
@@ -149,18 +168,24 @@ struct Prepared {
     points: Vec<(f64, BandPoint)>,
 }
 
-fn prepare(groups: &[Group], metric: Metric, window: usize) -> Vec<Prepared> {
+fn prepare(groups: &[Group], metric: Metric, window: usize, x: XAxis) -> Vec<Prepared> {
     groups
         .iter()
         .map(|g| {
             let curve = g.curve(metric, window);
+            let xs: Vec<f64> = match x {
+                XAxis::Episode => (0..curve.len()).map(|i| i as f64).collect(),
+                XAxis::EnvSteps => (0..curve.len())
+                    .map(|i| g.runs.iter().map(|r| r[i].env_steps as f64).sum::<f64>() / g.runs.len() as f64)
+                    .collect(),
+            };
             let stride = curve.len().div_ceil(MAX_POINTS).max(1);
             let last = curve.len().saturating_sub(1);
             let points = curve
                 .iter()
                 .enumerate()
                 .filter(|(i, _)| i % stride == 0 || *i == last)
-                .filter_map(|(i, p)| p.map(|p| (i as f64, p)))
+                .filter_map(|(i, p)| p.map(|p| (xs[i], p)))
                 .collect();
             Prepared { label: g.label(), colour: colour(g.colour), many: g.runs.len() > 1, points }
         })
@@ -174,6 +199,7 @@ fn draw_chart<DB: DrawingBackend>(
     series: &[Prepared],
     window: usize,
     compact: bool,
+    x: XAxis,
 ) -> DrawResult {
     let x_max = series.iter().filter_map(|s| s.points.last().map(|p| p.0)).fold(1.0, f64::max);
     let (y_lo, y_hi) = metric.fixed_range().unwrap_or_else(|| {
@@ -200,7 +226,7 @@ fn draw_chart<DB: DrawingBackend>(
         .map_err(de)?;
     chart
         .configure_mesh()
-        .x_desc("episode")
+        .x_desc(x.label())
         .y_desc(metric.y_label())
         .axis_desc_style(text(size::AXIS))
         .label_style(text(size::TICK))
@@ -209,7 +235,7 @@ fn draw_chart<DB: DrawingBackend>(
             .bold_line_style(GRID)
         .x_labels(8)
         .y_labels(8)
-        .x_label_formatter(&tick)
+        .x_label_formatter(&tick_si)
         .y_label_formatter(&tick)
         .draw()
         .map_err(de)?;
@@ -234,6 +260,8 @@ pub struct CurveFigure {
     pub groups: Vec<Group>,
     /// Moving-average window, episodes.
     pub window: usize,
+    /// What the x axis counts.
+    pub x: XAxis,
 }
 
 impl Figure for CurveFigure {
@@ -242,8 +270,8 @@ impl Figure for CurveFigure {
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult {
-        let series = prepare(&self.groups, self.metric, self.window);
-        draw_with_legend(root, &series, |area| draw_chart(area, self.metric, &series, self.window, false))
+        let series = prepare(&self.groups, self.metric, self.window, self.x);
+        draw_with_legend(root, &series, |area| draw_chart(area, self.metric, &series, self.window, false, self.x))
     }
 }
 
@@ -272,7 +300,7 @@ impl Figure for OverviewFigure {
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult {
         let prepared: Vec<Vec<Prepared>> =
-            self.metrics.iter().map(|m| prepare(&self.groups, *m, self.window)).collect();
+            self.metrics.iter().map(|m| prepare(&self.groups, *m, self.window, XAxis::Episode)).collect();
         let Some(first) = prepared.first() else { return Ok(()) };
         // ab_glyph draws glyphs slightly above the text box: keep the title off the edge.
         let body = root
@@ -286,7 +314,7 @@ impl Figure for OverviewFigure {
             let (cols, rows) = self.grid();
             let panels = area.split_evenly((rows as usize, cols as usize));
             for ((panel, metric), series) in panels.iter().zip(&self.metrics).zip(&prepared) {
-                draw_chart(panel, *metric, series, self.window, true)?;
+                draw_chart(panel, *metric, series, self.window, true, XAxis::Episode)?;
             }
             Ok(())
         })

@@ -120,7 +120,9 @@ pub fn save(fig: &impl Figure, dir: &Path, stem: &str) -> Result<FigureFiles> {
     let mut encoded = Vec::new();
     {
         use image::ImageEncoder;
-        image::codecs::png::PngEncoder::new(&mut encoded)
+        use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+        // Best compression: figures are written once and read many times (and committed).
+        PngEncoder::new_with_quality(&mut encoded, CompressionType::Best, FilterType::Adaptive)
             .write_image(&rgb, w, h, image::ExtendedColorType::Rgb8)
             .map_err(|e| plot_err(&png, e.to_string()))?;
     }
@@ -184,6 +186,15 @@ pub fn tick(v: &f64) -> String {
     s.trim_end_matches('0').trim_end_matches('.').to_string()
 }
 
+/// [`tick`] with thousands as `k` and millions as `M` (`250k`, `1.5M`), for step counts.
+pub fn tick_si(v: &f64) -> String {
+    match v.abs() {
+        a if a >= 1e6 => format!("{}M", tick(&(v / 1e6))),
+        a if a >= 1e4 => format!("{}k", tick(&(v / 1e3))),
+        _ => tick(v),
+    }
+}
+
 /// The grid colour of every chart: light, and only at labelled ticks.
 pub const GRID: RGBColor = RGBColor(225, 225, 225);
 
@@ -195,6 +206,8 @@ mod tests {
     fn ticks_drop_useless_decimals() {
         let t: Vec<String> = [40.0, -0.0, 0.25, 2.5, -1.125, 1e6].iter().map(tick).collect();
         assert_eq!(t, ["40", "0", "0.25", "2.5", "-1.125", "1000000"]);
+        let t: Vec<String> = [500.0, 25_000.0, 250_000.0, 1_500_000.0].iter().map(tick_si).collect();
+        assert_eq!(t, ["500", "25k", "250k", "1.5M"]);
     }
 
     #[test]

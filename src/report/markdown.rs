@@ -6,7 +6,7 @@ use std::path::Path;
 use plotters::style::RGBColor;
 
 use super::actions::{pool, ActionFigure};
-use super::curves::{group_runs, CurveFigure, Group, Metric, OverviewFigure};
+use super::curves::{group_runs, CurveFigure, Group, Metric, OverviewFigure, XAxis};
 use super::data::{read_trajectories, Eval, Run};
 use super::figure::{self, save, FigureFiles, BASELINE};
 use super::maps::{MapFigure, MapSeries};
@@ -190,12 +190,19 @@ fn curves_section(
     img(&mut md, "training overview", &f);
     figures.push(f);
     for m in metrics {
-        let fig = CurveFigure { metric: m, groups: groups.to_vec(), window: opts.window };
+        let fig = CurveFigure { metric: m, groups: groups.to_vec(), window: opts.window, x: XAxis::Episode };
         let f = save(&fig, out, m.stem())?;
         let _ = writeln!(md, "### {}\n", m.title());
         img(&mut md, m.title(), &f);
         figures.push(f);
     }
+    // Sample efficiency: the same return against env steps, since configs
+    // whose episodes last longer see more data per episode.
+    let fig = CurveFigure { metric: Metric::Return, groups: groups.to_vec(), window: opts.window, x: XAxis::EnvSteps };
+    let f = save(&fig, out, "train_return_env_steps")?;
+    md += "### Return against env steps\n\n";
+    img(&mut md, "return against env steps", &f);
+    figures.push(f);
     Ok(md)
 }
 
