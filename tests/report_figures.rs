@@ -319,3 +319,39 @@ fn regenerate_docs_figures_from_synthetic_fixture() {
         std::fs::copy(s.out_dir.join(name), docs.join(format!("synthetic_{name}"))).unwrap();
     }
 }
+
+/// Maps of the five real worlds (worlds/*.toml through sim::World::load),
+/// with SYNTHETIC straight-line paths from each start pose.
+#[test]
+fn maps_of_the_real_worlds() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut evals = Vec::new();
+    for world in ["obstacles", "obstacles_eval", "circuit", "navigation", "navigation_eval"] {
+        let w = navrl::sim::World::load(world).unwrap();
+        let dir = tmp.path().join(world);
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut csv = String::from("episode,step,x,y,yaw,action,collided,goal_reached,goal_x,goal_y\n");
+        for (ep, s) in w.starts.iter().enumerate() {
+            let (gx, gy) = w.goals.first().map_or((String::new(), String::new()), |g| (g[0].to_string(), g[1].to_string()));
+            for step in 0..6 {
+                let d = 0.08 * step as f32;
+                let (x, y) = (s.x + d * s.yaw.cos(), s.y + d * s.yaw.sin());
+                let action = if step == 0 { String::new() } else { "7".into() };
+                let _ = writeln!(csv, "{ep},{step},{x},{y},{},{action},0,0,{gx},{gy}", s.yaw);
+            }
+        }
+        std::fs::write(dir.join("trajectories.csv"), csv).unwrap();
+        let eval = serde_json::json!({"agent": "straight", "policy": "rainbow", "world": world, "episodes": w.starts.len(),
+            "collision_pct": 0.0, "goal_pct": 0.0, "avg_steps": 5.0, "trajectories_csv": "trajectories.csv"});
+        std::fs::write(dir.join("eval.json"), eval.to_string()).unwrap();
+        evals.push(dir.join("eval.json"));
+    }
+    let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("report_worlds");
+    let opts = ReportOptions { map_episodes: 100, ..ReportOptions::default() };
+    let s = write_report_with(&[], &evals, &out, &opts).unwrap();
+    assert!(s.notes.is_empty(), "{:?}", s.notes);
+    for world in ["obstacles", "obstacles_eval", "circuit", "navigation", "navigation_eval"] {
+        let f = s.figures.iter().find(|f| f.png.ends_with(format!("map_{world}.png"))).unwrap();
+        assert_eq!(image::image_dimensions(&f.png).unwrap(), f.size);
+    }
+}

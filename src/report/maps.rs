@@ -58,8 +58,14 @@ impl MapFigure {
     /// The drawn extent [x0, y0, x1, y1], m.
     fn bounds(&self) -> [f64; 4] {
         if let Some(w) = &self.world {
-            let b = w.scene.bounds;
-            return [b[0] as f64 - 0.2, b[1] as f64 - 0.2, b[2] as f64 + 0.2, b[3] as f64 + 0.2];
+            // The arena, grown to hold every goal circle (they may reach past the walls).
+            let mut b = w.scene.bounds.map(f64::from);
+            let r = w.goal_radius as f64;
+            for g in &w.goals {
+                let (x, y) = (g[0] as f64, g[1] as f64);
+                b = [b[0].min(x - r), b[1].min(y - r), b[2].max(x + r), b[3].max(y + r)];
+            }
+            return [b[0] - 0.2, b[1] - 0.2, b[2] + 0.2, b[3] + 0.2];
         }
         let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
         for p in self.series.iter().flat_map(|s| s.paths.iter().flat_map(|t| t.points.iter())) {
@@ -211,6 +217,20 @@ fn circle(c: (f64, f64), r: f64, n: usize) -> Vec<(f64, f64)> {
 type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>;
 
 fn draw_world<DB: DrawingBackend>(chart: &mut Chart<'_, DB>, world: &MapWorld) -> DrawResult {
+    let goal_colour = RGBColor(200, 0, 120);
+    let rings: Vec<Vec<(f64, f64)>> = world
+        .goals
+        .iter()
+        .map(|g| {
+            let mut ring = circle((g[0] as f64, g[1] as f64), world.goal_radius as f64, 64);
+            ring.push(ring[0]);
+            ring
+        })
+        .collect();
+    // Goal areas under the obstacles, their outlines and centres above them.
+    for ring in &rings {
+        chart.draw_series(std::iter::once(Polygon::new(ring.clone(), goal_colour.mix(0.06).filled()))).map_err(de)?;
+    }
     // Raised parts first, so that legs and walls that reach the floor stay visible on top.
     let mut solids: Vec<&Solid> = world.scene.solids.iter().collect();
     solids.sort_by_key(|s| bottom(s) <= RAISED);
@@ -218,14 +238,9 @@ fn draw_world<DB: DrawingBackend>(chart: &mut Chart<'_, DB>, world: &MapWorld) -
         let fill = if bottom(s) > RAISED { RGBColor(185, 185, 185) } else { RGBColor(90, 90, 90) };
         chart.draw_series(std::iter::once(Polygon::new(footprint(s), fill.filled()))).map_err(de)?;
     }
-    for g in &world.goals {
-        let c = (g[0] as f64, g[1] as f64);
-        let mut ring = circle(c, world.goal_radius as f64, 64);
-        ring.push(ring[0]);
-        let goal_colour = RGBColor(200, 0, 120);
-        chart.draw_series(std::iter::once(Polygon::new(ring.clone(), goal_colour.mix(0.08).filled()))).map_err(de)?;
-        chart.draw_series(std::iter::once(PathElement::new(ring, goal_colour.stroke_width(1)))).map_err(de)?;
-        chart.draw_series(std::iter::once(Circle::new(c, 5, goal_colour.filled()))).map_err(de)?;
+    for (ring, g) in rings.into_iter().zip(&world.goals) {
+        chart.draw_series(std::iter::once(PathElement::new(ring, goal_colour.mix(0.7).stroke_width(1)))).map_err(de)?;
+        chart.draw_series(std::iter::once(Circle::new((g[0] as f64, g[1] as f64), 5, goal_colour.filled()))).map_err(de)?;
     }
     for p in &world.starts {
         // The Turtlebot2's footprint (SPEC §1) to scale, and a heading line twice its radius long.

@@ -68,11 +68,11 @@ pub struct ReportSummary {
     pub notes: Vec<String>,
 }
 
-/// Loads a world for a map through the simulator's world files.
+/// Loads a world for a map through the simulator's world files
+/// ([`crate::sim::World::load`]: `worlds/<name>.toml` here or in the source tree).
 pub fn load_world(name: &str) -> Result<MapWorld> {
-    Err(Error::Argument(format!(
-        "world `{name}`: world files cannot be loaded yet (crate::sim::World::load has not landed)"
-    )))
+    let w = crate::sim::World::load(name)?;
+    Ok(MapWorld { name: w.name, scene: w.scene, starts: w.starts, goals: w.goals, goal_radius: w.rules.goal_radius })
 }
 
 /// Where `navrl report` writes by default: `RUN_DIR/figures` for one run
