@@ -60,6 +60,9 @@ struct Tables {
     v: Vec<f32>,
     /// `1/v_j` per row (±inf on the horizon row of an odd height).
     inv_v: Vec<f32>,
+    /// tan(hfov/2) and its vertical counterpart (libm's tan is too slow per span).
+    th: f32,
+    tv: f32,
 }
 
 impl Tables {
@@ -73,6 +76,8 @@ impl Tables {
         self.v.extend((0..cam.height).map(|j| cam.v(j)));
         self.inv_v.clear();
         self.inv_v.extend(self.v.iter().map(|v| 1.0 / v));
+        self.th = cam.tan_half_h();
+        self.tv = cam.tan_half_v();
         self.camera = Some(*cam);
     }
 }
@@ -90,6 +95,8 @@ pub struct CpuRenderer {
     tables: Tables,
     /// Render batches on rayon's pool (default true).
     parallel: bool,
+    /// Column-major depth scratch, one `[W, H]` image per view of the largest batch so far.
+    scratch: Vec<f32>,
 }
 
 impl CpuRenderer {
@@ -140,12 +147,20 @@ impl DepthRenderer for CpuRenderer {
         check_render_args(camera, poses, out)?;
         self.tables.update(camera);
         let n = camera.pixels();
+        let parallel = self.parallel && poses.len() > 1;
+        let need = if parallel { out.len() } else { n };
+        if self.scratch.len() < need {
+            self.scratch.resize(need, 0.0);
+        }
         let view = View { cam: camera, t: &self.tables, prisms: &self.prisms, balls: &self.balls, floor: self.floor };
-        if self.parallel && poses.len() > 1 {
-            out.par_chunks_mut(n).zip(poses.par_iter()).for_each(|(img, p)| view.draw(*p, img));
+        if parallel {
+            (out.par_chunks_mut(n), self.scratch[..need].par_chunks_mut(n), poses.par_iter())
+                .into_par_iter()
+                .for_each(|(img, buf, p)| view.draw(*p, buf, img));
         } else {
+            let buf = &mut self.scratch[..n];
             for (img, p) in out.chunks_mut(n).zip(poses) {
-                view.draw(*p, img);
+                view.draw(*p, buf, img);
             }
         }
         Ok(())
@@ -162,97 +177,121 @@ struct View<'a> {
 }
 
 impl View<'_> {
-    /// Renders one robot pose into `img` ([H, W], row-major).
-    fn draw(&self, pose: Pose2, img: &mut [f32]) {
+    /// Renders one robot pose into `img` ([H, W], row-major), through the
+    /// column-major scratch `buf` ([W, H]) so that every span is contiguous.
+    fn draw(&self, pose: Pose2, buf: &mut [f32], img: &mut [f32]) {
         let cam = self.cam;
-        let w = cam.width;
+        let (w, h) = (cam.width, cam.height);
         let fr = cam.frame(pose);
         let (near, far) = (cam.near, cam.max_range);
         let hc = fr.origin[2];
-        // Floor first: per row, z-depth −h/v (the plane z = 0 is below the camera when v < 0).
-        for (row, &iv) in img.chunks_exact_mut(w).zip(&self.t.inv_v) {
+        // Floor first: per row, z-depth −h/v (the plane z = 0 is below the camera when v < 0);
+        // the same profile in every column.
+        let (first, rest) = buf.split_at_mut(h);
+        for (z, &iv) in first.iter_mut().zip(&self.t.inv_v) {
             let s = -hc * iv;
-            let d = if self.floor && s >= near { s } else { f32::INFINITY };
-            row.fill(d);
+            *z = if self.floor && s >= near { s } else { f32::INFINITY };
+        }
+        for col in rest.chunks_exact_mut(h) {
+            col.copy_from_slice(first);
         }
         let o = [fr.origin[0], fr.origin[1]];
-        for (i, &u) in self.t.u.iter().enumerate() {
-            let d = [fr.forward[0] + u * fr.right[0], fr.forward[1] + u * fr.right[1]];
-            for p in self.prisms {
-                let Some((s_in, s_out)) = p.foot.interval(o, d) else { continue };
+        for p in self.prisms {
+            // Cull by the footprint's bounding circle: behind, beyond far, or outside the
+            // horizontal FOV; otherwise visit only the columns its tangents span.
+            let (c, bound) = p.foot.bounding_circle();
+            let rel = [c[0] - o[0], c[1] - o[1]];
+            let zc = rel[0] * fr.forward[0] + rel[1] * fr.forward[1];
+            let xc = rel[0] * fr.right[0] + rel[1] * fr.right[1];
+            if zc + bound < near || zc - bound > far {
+                continue;
+            }
+            let Some((c0, c1)) = self.columns(xc, zc, bound) else { continue };
+            let foot = p.foot.for_view(o, fr.forward, fr.right);
+            let (dz0, dz1) = (p.z0 - hc, p.z1 - hc);
+            for i in c0..=c1 {
+                let Some((s_in, s_out)) = foot.interval(self.t.u[i]) else { continue };
                 if s_out < near || s_in > far {
                     continue;
                 }
-                let (dz0, dz1) = (p.z0 - hc, p.z1 - hc);
+                let col = &mut buf[i * h..(i + 1) * h];
                 if s_in >= near {
                     // Side wall: rows with v in [dz0/s_in, dz1/s_in], depth s_in.
-                    self.fill_const(img, i, dz0 / s_in, dz1 / s_in, s_in);
+                    self.fill_const(col, dz0 / s_in, dz1 / s_in, s_in);
                 } else {
                     // The near plane cuts the prism: the back wall is the first surface.
-                    self.fill_const(img, i, dz0 / s_out, dz1 / s_out, s_out);
+                    self.fill_const(col, dz0 / s_out, dz1 / s_out, s_out);
                 }
                 let a = s_in.max(near);
                 if dz1 < 0.0 {
                     // Camera above the top: the top cap, rows with v in [dz1/a, dz1/s_out].
-                    self.fill_cap(img, i, dz1 / a, dz1 / s_out, dz1);
+                    self.fill_cap(col, dz1 / a, dz1 / s_out, dz1);
                 }
                 if dz0 > 0.0 {
                     // Camera below the bottom: the bottom cap, v in [dz0/s_out, dz0/a].
-                    self.fill_cap(img, i, dz0 / s_out, dz0 / a, dz0);
+                    self.fill_cap(col, dz0 / s_out, dz0 / a, dz0);
                 }
             }
         }
         for b in self.balls {
-            self.draw_ball(&fr, b, img);
+            self.draw_ball(&fr, b, buf);
         }
-        // Beyond the far limit, or nothing at all: no return.
-        for z in img.iter_mut() {
-            if *z > far {
-                *z = 0.0;
-            }
+        // Transpose into the row-major output; beyond the far limit, or nothing at all: no return.
+        transpose_clip(buf, img, w, h, far);
+    }
+
+    /// Columns spanned by a circle of radius `r` at camera coordinates (x, z)
+    /// in the floor plane; all columns when it reaches the camera, None when
+    /// it is outside the horizontal FOV.
+    fn columns(&self, x: f32, z: f32, r: f32) -> Option<(usize, usize)> {
+        let w = self.cam.width;
+        if z <= r * 1.001 {
+            return Some((0, w - 1));
         }
+        let (lo, hi) = tangent_slopes(x, z, r);
+        let (th, hw) = (self.t.th, 0.5 * w as f32);
+        let (c0, c1) = (floor_i(hw * (1.0 + lo / th) - 0.5), ceil_i(hw * (1.0 + hi / th) - 0.5));
+        if c1 < 0 || c0 > w as i64 - 1 {
+            return None;
+        }
+        Some((c0.max(0) as usize, (c1 as usize).min(w - 1)))
     }
 
     /// Rows whose pixel-centre `v_j` lies in `[lo, hi]`, clamped to the image.
-    fn rows(&self, lo: f32, hi: f32) -> std::ops::RangeInclusive<usize> {
+    fn rows(&self, lo: f32, hi: f32) -> std::ops::Range<usize> {
         let hh = 0.5 * self.cam.height as f32;
-        let tv = self.cam.tan_half_v();
-        // v_j = tv·(1 − (j + ½)/hh)  ⇔  j = hh·(1 − v/tv) − ½; v falls as j grows.
-        let first = (hh * (1.0 - hi / tv) - 0.5).ceil().max(0.0);
-        let last = (hh * (1.0 - lo / tv) - 0.5).floor().min(self.cam.height as f32 - 1.0);
-        if !(first <= last) {
-            #[allow(clippy::reversed_empty_ranges)]
-            return 1..=0;
+        let k = hh / self.t.tv;
+        // v_j = tv·(1 − (j + ½)/hh)  ⇔  j = hh − k·v − ½; v falls as j grows.
+        let first = ceil_i(hh - k * hi - 0.5).max(0);
+        let end = (floor_i(hh - k * lo - 0.5) + 1).min(self.cam.height as i64);
+        if first >= end {
+            return 0..0;
         }
-        first as usize..=last as usize
+        first as usize..end as usize
     }
 
-    /// min-writes `depth` into column `col` for rows with `v_j ∈ [lo, hi]`.
-    fn fill_const(&self, img: &mut [f32], col: usize, lo: f32, hi: f32, depth: f32) {
-        let w = self.cam.width;
-        for j in self.rows(lo, hi) {
-            let z = &mut img[j * w + col];
-            if depth < *z {
-                *z = depth;
-            }
+    /// min-writes `depth` into the rows of column `col` with `v_j ∈ [lo, hi]`.
+    #[inline]
+    fn fill_const(&self, col: &mut [f32], lo: f32, hi: f32, depth: f32) {
+        for z in &mut col[self.rows(lo, hi)] {
+            *z = if depth < *z { depth } else { *z };
         }
     }
 
     /// min-writes a horizontal cap at height offset `dz` (depth `dz/v_j`) for rows with `v_j ∈ [lo, hi]`.
-    fn fill_cap(&self, img: &mut [f32], col: usize, lo: f32, hi: f32, dz: f32) {
-        let w = self.cam.width;
+    #[inline]
+    fn fill_cap(&self, col: &mut [f32], lo: f32, hi: f32, dz: f32) {
         let near = self.cam.near;
-        for j in self.rows(lo, hi) {
-            let depth = dz * self.t.inv_v[j];
-            let z = &mut img[j * w + col];
-            if depth >= near && depth < *z {
-                *z = depth;
-            }
+        let r = self.rows(lo, hi);
+        for (z, &iv) in col[r.clone()].iter_mut().zip(&self.t.inv_v[r]) {
+            let depth = dz * iv;
+            *z = if depth >= near && depth < *z { depth } else { *z };
         }
     }
 
-    /// Per-pixel ray–sphere intersection inside the sphere's projected bounding rectangle.
-    fn draw_ball(&self, fr: &super::CameraFrame, b: &Ball, img: &mut [f32]) {
+    /// Per-pixel ray–sphere intersection inside the sphere's projected bounding
+    /// rectangle; `buf` is column-major.
+    fn draw_ball(&self, fr: &super::CameraFrame, b: &Ball, buf: &mut [f32]) {
         let cam = self.cam;
         let rel = [b.c[0] - fr.origin[0], b.c[1] - fr.origin[1]];
         // Sphere centre in camera coordinates (x right, y up, z forward).
@@ -263,24 +302,21 @@ impl View<'_> {
         if zc + r < cam.near || zc - r > cam.max_range {
             return;
         }
-        let (th, tv) = (cam.tan_half_h(), cam.tan_half_v());
-        // Tangent planes x = u·z (resp. y = v·z) bound the silhouette when the sphere is in front.
-        let (u_lo, u_hi, v_lo, v_hi) = if zc > r * 1.001 {
-            let (a, b2) = tangent_slopes(xc, zc, r);
-            let (c, d) = tangent_slopes(yc, zc, r);
-            (a, b2, c, d)
+        let Some((c0, c1)) = self.columns(xc, zc, r) else { return };
+        // Tangent planes y = v·z bound the silhouette vertically when the sphere is in front.
+        let rows = if zc > r * 1.001 {
+            let (lo, hi) = tangent_slopes(yc, zc, r);
+            self.rows(lo, hi)
         } else {
-            (-th - 1.0, th + 1.0, -tv - 1.0, tv + 1.0)
+            0..cam.height
         };
-        let hw = 0.5 * cam.width as f32;
-        let col0 = (hw * (1.0 + u_lo / th) - 0.5).floor().max(0.0) as usize;
-        let col1 = ((hw * (1.0 + u_hi / th) - 0.5).ceil().max(0.0) as usize).min(cam.width - 1);
-        let rows = self.rows(v_lo, v_hi);
+        let h = cam.height;
         let oc2 = xc * xc + yc * yc + zc * zc - r * r;
-        for j in rows {
-            let v = self.t.v[j];
-            for i in col0..=col1 {
-                let u = self.t.u[i];
+        for i in c0..=c1 {
+            let u = self.t.u[i];
+            let col = &mut buf[i * h..(i + 1) * h];
+            for j in rows.clone() {
+                let v = self.t.v[j];
                 // |s·(u, v, 1) − c|² = r²  →  A s² − 2 B s + C = 0.
                 let a = u * u + v * v + 1.0;
                 let bb = u * xc + v * yc + zc;
@@ -293,7 +329,7 @@ impl View<'_> {
                 if s < cam.near {
                     s = (bb + sq) / a;
                 }
-                let z = &mut img[j * cam.width + i];
+                let z = &mut col[j];
                 if s >= cam.near && s < *z {
                     *z = s;
                 }
@@ -302,36 +338,124 @@ impl View<'_> {
     }
 }
 
+/// `dst[j·w + i] = clip(src[i·h + j])`: `src` is `[w, h]` (column-major),
+/// `dst` is `[h, w]` (row-major), and depths beyond `far` (or infinite) become
+/// 0. 8×8 blocks with fixed-size arrays, so that the compiler drops bounds
+/// checks and uses vector compares; the ragged edges go one element at a time.
+fn transpose_clip(src: &[f32], dst: &mut [f32], w: usize, h: usize, far: f32) {
+    let clip = |z: f32| if z > far { 0.0 } else { z };
+    let (wb, hb) = (w / 8 * 8, h / 8 * 8);
+    for i0 in (0..wb).step_by(8) {
+        let cols: &[f32] = &src[i0 * h..(i0 + 8) * h];
+        for j0 in (0..hb).step_by(8) {
+            let mut blk = [[0f32; 8]; 8];
+            for (a, b) in blk.iter_mut().enumerate() {
+                let c: &[f32; 8] = cols[a * h + j0..a * h + j0 + 8].try_into().expect("8 floats");
+                *b = c.map(clip);
+            }
+            for b in 0..8 {
+                let row: &mut [f32; 8] = (&mut dst[(j0 + b) * w + i0..(j0 + b) * w + i0 + 8]).try_into().expect("8 floats");
+                *row = std::array::from_fn(|a| blk[a][b]);
+            }
+        }
+        for j in hb..h {
+            for a in 0..8 {
+                dst[j * w + i0 + a] = clip(cols[a * h + j]);
+            }
+        }
+    }
+    for i in wb..w {
+        for j in 0..h {
+            dst[j * w + i] = clip(src[i * h + j]);
+        }
+    }
+}
+
+/// ⌊x⌋ as an integer without a libm call (saturating for huge or infinite x).
+#[inline]
+fn floor_i(x: f32) -> i64 {
+    let t = x as i64;
+    if (t as f32) > x {
+        t - 1
+    } else {
+        t
+    }
+}
+
+/// ⌈x⌉ as an integer without a libm call.
+#[inline]
+fn ceil_i(x: f32) -> i64 {
+    -floor_i(-x)
+}
+
 /// Slopes `m` of the two lines `x = m·z` through the origin tangent to the
-/// circle of radius `r` at `(x, z)` (requires `z > r`), smaller first.
+/// circle of radius `r` at `(x, z)` (requires `z > r`), smaller first:
+/// the roots of `(z² − r²)m² − 2xz·m + x² − r² = 0`.
 fn tangent_slopes(x: f32, z: f32, r: f32) -> (f32, f32) {
-    let ang = x.atan2(z);
-    let half = (r / (x * x + z * z).sqrt()).min(1.0).asin();
+    let a = z * z - r * r;
+    let sq = r * (x * x + a).max(0.0).sqrt();
     // Widen by a hair so a silhouette exactly on a pixel centre is still visited.
-    ((ang - half).tan() - 1e-4, (ang + half).tan() + 1e-4)
+    ((x * z - sq) / a - 1e-4, (x * z + sq) / a + 1e-4)
+}
+
+/// A footprint seen from one camera: the 2D ray of column `u` is
+/// `o + s·(forward + u·right)`, so everything but `u` is precomputed.
+#[derive(Debug, Clone, Copy)]
+enum ViewFoot {
+    /// Box frame: ray origin, forward and right directions, half extents.
+    Rect { ol: [f32; 2], lf: [f32; 2], lr: [f32; 2], half: [f32; 2] },
+    /// Circle centre in camera coordinates (z forward, x right) and |oc|² − r².
+    Circle { zc: f32, xc: f32, c: f32 },
 }
 
 impl Footprint {
-    /// The parameter interval `[s_in, s_out]` of the 2D ray `o + s·d` inside the footprint.
-    #[inline]
-    fn interval(&self, o: [f32; 2], d: [f32; 2]) -> Option<(f32, f32)> {
+    /// Centre and radius of a circle containing the footprint.
+    fn bounding_circle(&self) -> ([f32; 2], f32) {
         match *self {
-            Footprint::Circle { c, r } => {
+            Footprint::Rect { c, half, .. } => (c, (half[0] * half[0] + half[1] * half[1]).sqrt()),
+            Footprint::Circle { c, r } => (c, r),
+        }
+    }
+
+    /// The per-view precomputation for [`ViewFoot::interval`].
+    fn for_view(&self, o: [f32; 2], f: [f32; 2], r: [f32; 2]) -> ViewFoot {
+        match *self {
+            Footprint::Circle { c, r: rad } => {
                 let oc = [c[0] - o[0], c[1] - o[1]];
-                let a = d[0] * d[0] + d[1] * d[1];
-                let b = d[0] * oc[0] + d[1] * oc[1];
-                let disc = b * b - a * (oc[0] * oc[0] + oc[1] * oc[1] - r * r);
+                ViewFoot::Circle {
+                    zc: oc[0] * f[0] + oc[1] * f[1],
+                    xc: oc[0] * r[0] + oc[1] * r[1],
+                    c: oc[0] * oc[0] + oc[1] * oc[1] - rad * rad,
+                }
+            }
+            Footprint::Rect { c, cs, half } => {
+                // Into the box frame: rotate by −yaw.
+                let rot = |v: [f32; 2]| [cs[0] * v[0] + cs[1] * v[1], -cs[1] * v[0] + cs[0] * v[1]];
+                ViewFoot::Rect { ol: rot([o[0] - c[0], o[1] - c[1]]), lf: rot(f), lr: rot(r), half }
+            }
+        }
+    }
+}
+
+impl ViewFoot {
+    /// The interval `[s_in, s_out]` of z-depths inside the footprint along column `u`'s ray.
+    #[inline]
+    fn interval(&self, u: f32) -> Option<(f32, f32)> {
+        match *self {
+            ViewFoot::Circle { zc, xc, c } => {
+                // d = forward + u·right, |d|² = 1 + u², d·oc = zc + u·xc.
+                let a = 1.0 + u * u;
+                let b = zc + u * xc;
+                let disc = b * b - a * c;
                 if disc < 0.0 {
                     return None;
                 }
                 let sq = disc.sqrt();
-                Some(((b - sq) / a, (b + sq) / a))
+                let inv = 1.0 / a;
+                Some(((b - sq) * inv, (b + sq) * inv))
             }
-            Footprint::Rect { c, cs, half } => {
-                // Into the box frame: rotate by −yaw.
-                let q = [o[0] - c[0], o[1] - c[1]];
-                let ol = [cs[0] * q[0] + cs[1] * q[1], -cs[1] * q[0] + cs[0] * q[1]];
-                let dl = [cs[0] * d[0] + cs[1] * d[1], -cs[1] * d[0] + cs[0] * d[1]];
+            ViewFoot::Rect { ol, lf, lr, half } => {
+                let dl = [lf[0] + u * lr[0], lf[1] + u * lr[1]];
                 let (mut t0, mut t1) = (f32::NEG_INFINITY, f32::INFINITY);
                 for k in 0..2 {
                     if dl[k] == 0.0 {
