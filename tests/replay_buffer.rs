@@ -339,6 +339,10 @@ fn goal_features_follow_their_frames() {
         r.push_step(0, 0, 0.0, &frame(k), &g(k), false, false).unwrap();
     }
     assert!(matches!(r.push_step(0, 0, 0.0, &frame(9), &[0.0], false, false), Err(Error::Shape { .. })));
+    // The acting observation is rebuilt the same way as a sampled one.
+    let (mut obs, mut goal) = ([0.0; 4], [0.0; 2]);
+    r.latest_stack(0, &mut obs, &mut goal).unwrap();
+    assert_eq!((ids(&obs), goal), (vec![4, 5, 6, 7], g(7)));
     let mut batch = SampledBatch::default();
     r.sample(16, 0.4, &mut Pcg64::seed_from_u64(6), &mut batch).unwrap();
     for b in 0..16 {
@@ -388,6 +392,9 @@ fn bad_inputs_are_errors() {
     r.start_episode(0, &[0.0; 4], &[]).unwrap();
     assert!(matches!(r.push_step(0, 0, f32::NAN, &[0.0; 4], &[], false, false), Err(Error::NonFinite { .. })));
     r.push_step(0, 0, 1.0, &[0.0; 4], &[], false, false).unwrap();
+    // [10] A buffer holding a single transition samples it, with weight 1.
+    r.sample(4, 0.4, &mut Pcg64::seed_from_u64(0), &mut batch).unwrap();
+    assert_eq!((batch.indices.as_slice(), batch.weights.as_slice()), (&[0usize; 4][..], &[1.0f32; 4][..]));
     assert!(r.sample(0, 0.4, &mut Pcg64::seed_from_u64(0), &mut batch).is_err());
     assert!(r.sample(4, f64::NAN, &mut Pcg64::seed_from_u64(0), &mut batch).is_err());
     assert!(PrioritizedReplay::new(ReplayConfig::new(4, 2, 2, 3)).is_err());
