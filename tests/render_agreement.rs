@@ -18,41 +18,10 @@
 //! elsewhere it is skipped with a printed notice.
 
 use navrl::render::scenes::{free_poses, room, room_without_floor};
-use navrl::render::{make_renderer, CameraModel, CpuRenderer, DepthRenderer, RendererKind, WgpuRenderer};
-use navrl::sim::{Pose2, Scene};
+use navrl::render::{make_renderer, CameraModel, CpuRenderer, DepthRenderer, RendererKind};
 
-/// The wgpu renderer, or None (with a notice) when there is no adapter and none is required.
-pub fn wgpu_or_skip(test: &str) -> Option<WgpuRenderer> {
-    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
-        let dir = tempfile::tempdir().expect("temp dir").keep();
-        std::env::set_var("XDG_RUNTIME_DIR", dir);
-    }
-    match WgpuRenderer::new() {
-        Ok(r) => Some(r),
-        Err(e) if std::env::var("NAVRL_REQUIRE_WGPU").as_deref() == Ok("1") => {
-            panic!("{test}: NAVRL_REQUIRE_WGPU=1 but no wgpu adapter: {e}")
-        }
-        Err(e) => {
-            eprintln!("NOTICE: {test} skipped: no wgpu adapter ({e}); set NAVRL_REQUIRE_WGPU=1 to make this fail");
-            None
-        }
-    }
-}
-
-/// (pixels off by > 1 cm, pixels, median absolute error of hits both see).
-fn agreement(gpu: &mut WgpuRenderer, scene: &Scene, cam: &CameraModel, poses: &[Pose2]) -> (usize, usize, f32) {
-    let mut cpu = CpuRenderer::new();
-    cpu.set_scene(scene).unwrap();
-    gpu.set_scene(scene).unwrap();
-    let n = poses.len() * cam.pixels();
-    let (mut a, mut b) = (vec![0.0; n], vec![-1.0; n]);
-    cpu.render(cam, poses, &mut a).unwrap();
-    gpu.render(cam, poses, &mut b).unwrap();
-    let bad = a.iter().zip(&b).filter(|(x, y)| (*x - *y).abs() > 0.01).count();
-    let mut both: Vec<f32> = a.iter().zip(&b).filter(|(x, y)| **x > 0.0 && **y > 0.0).map(|(x, y)| (x - y).abs()).collect();
-    both.sort_by(f32::total_cmp);
-    (bad, n, both.get(both.len() / 2).copied().unwrap_or(0.0))
-}
+mod render_common;
+use render_common::{compare, wgpu_or_skip};
 
 #[test]
 fn wgpu_agrees_with_cpu_on_hand_made_scenes() {
@@ -62,7 +31,7 @@ fn wgpu_agrees_with_cpu_on_hand_made_scenes() {
         for (w, h, views) in [(80, 64, 96), (160, 128, 24)] {
             let cam = CameraModel::turtlebot(w, h);
             let poses = free_poses(&scene, views, 0.2, 42);
-            let (bad, n, median) = agreement(&mut gpu, &scene, &cam, &poses);
+            let (bad, n, median) = compare(&mut CpuRenderer::new(), &mut gpu, &scene, &cam, &poses, 0.01);
             println!("{name} {w}x{h}: {bad} of {n} pixels off by > 1 cm ({:.4} %), median error {median:.2e} m",
                 100.0 * bad as f64 / n as f64);
             assert!(bad as f64 <= 1e-3 * n as f64, "{name} {w}x{h}: {bad} of {n} pixels off by > 1 cm");
@@ -98,9 +67,7 @@ fn wgpu_batches_match_single_views() {
 
 #[test]
 fn auto_says_which_renderer_it_picked() {
-    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
-        std::env::set_var("XDG_RUNTIME_DIR", tempfile::tempdir().unwrap().keep());
-    }
+    navrl::render::wgpu::ensure_xdg_runtime_dir();
     let r = make_renderer(RendererKind::Auto).unwrap();
     let name = r.name();
     println!("auto picked: {name}");

@@ -1,12 +1,122 @@
-//! `navrl render`.
+//! `navrl render`: one depth image from a world's start pose, and a top-down map.
 
+use anyhow::Context;
 use clap::Args;
+use crate::render::map::{depth_image, draw_map, MapMarks};
+use crate::render::{make_renderer, normalise_depth, CameraModel, DepthProfile, RendererKind};
+use crate::sim::robot::ROBOT_RADIUS;
+use crate::sim::World;
+use std::path::PathBuf;
 
 /// Arguments of `navrl render`.
 #[derive(Debug, Args)]
-pub struct RenderArgs {}
+pub struct RenderArgs {
+    /// World name (looked up as worlds/NAME.toml) or path to a world file.
+    #[arg(long, default_value = "obstacles")]
+    pub world: String,
+    /// Index of the start pose the robot stands at (0-based, into the world's `starts`).
+    #[arg(long, default_value_t = 0)]
+    pub start: usize,
+    /// Renderer: `auto` (wgpu if an adapter exists, else cpu), `wgpu` or `cpu`.
+    #[arg(long, default_value = "auto")]
+    pub renderer: String,
+    /// Image size in pixels, WIDTHxHEIGHT (80x64 standard, 160x128 for the "L" agents).
+    #[arg(long, default_value = "80x64")]
+    pub size: String,
+    /// Depth profile: `gazebo` (0.05–8 m) or `xtion` (0.8–3.5 m, outside reads 0).
+    #[arg(long, default_value = "gazebo")]
+    pub profile: String,
+    /// Output depth PNG (greyscale: black = no return, white = nearest, dark grey = far clip),
+    /// each pixel upscaled by --scale (nearest neighbour) so it can be seen.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Upscaling factor of the depth PNG (1 = one PNG pixel per camera pixel).
+    #[arg(long, default_value_t = 4)]
+    pub scale: usize,
+    /// Also write a top-down map PNG: obstacles (boxes grey, cylinders blue, spheres brown;
+    /// darker = taller), starts (green rings with a heading tick), goals (red dots in a ring of the goal radius) and the
+    /// robot at the start pose (orange) with its heading and the camera's FOV (2 m lines).
+    #[arg(long)]
+    pub map: Option<PathBuf>,
+    /// Map resolution, pixels per metre.
+    #[arg(long, default_value_t = 80.0)]
+    pub map_scale: f32,
+}
+
+/// Parses `WIDTHxHEIGHT`.
+pub fn parse_size(s: &str) -> anyhow::Result<(usize, usize)> {
+    let (w, h) = s.split_once(['x', 'X']).with_context(|| format!("--size `{s}`: expected WIDTHxHEIGHT, e.g. 80x64"))?;
+    let w: usize = w.trim().parse().with_context(|| format!("--size `{s}`: width `{w}` is not a whole number"))?;
+    let h: usize = h.trim().parse().with_context(|| format!("--size `{s}`: height `{h}` is not a whole number"))?;
+    anyhow::ensure!(w >= 1 && h >= 1 && w <= 4096 && h <= 4096, "--size `{s}`: each side must be 1..=4096");
+    Ok((w, h))
+}
 
 /// Runs `navrl render`.
-pub fn run(_args: RenderArgs) -> anyhow::Result<()> {
-    anyhow::bail!("`navrl render` is not implemented yet")
+pub fn run(args: RenderArgs) -> anyhow::Result<()> {
+    let kind: RendererKind = args.renderer.parse()?;
+    let profile: DepthProfile = args.profile.parse()?;
+    let (w, h) = parse_size(&args.size)?;
+    anyhow::ensure!(args.scale >= 1 && args.scale <= 64, "--scale {}: must be 1..=64", args.scale);
+    anyhow::ensure!(
+        args.map_scale.is_finite() && args.map_scale >= 1.0 && args.map_scale <= 1000.0,
+        "--map-scale {}: must be 1..=1000 pixels per metre",
+        args.map_scale
+    );
+    crate::render::wgpu::ensure_xdg_runtime_dir();
+    let world = World::load(&args.world)?;
+    let pose = *world.starts.get(args.start).with_context(|| {
+        format!("--start {}: world `{}` has {} starts (0..{})", args.start, world.name, world.starts.len(), world.starts.len())
+    })?;
+
+    let mut cam = CameraModel::turtlebot(w, h);
+    cam.max_range = profile.far();
+    let mut renderer = make_renderer(kind)?;
+    renderer.set_scene(&world.scene)?;
+    let mut raw = vec![0.0; cam.pixels()];
+    renderer.render(&cam, &[pose], &mut raw)?;
+    let mut norm = vec![0.0; raw.len()];
+    normalise_depth(profile, &raw, &mut norm);
+
+    let png = encode(depth_image(&norm, w, h, args.scale).into())?;
+    crate::fsutil::atomic_write(&args.out, &png)?;
+    let hits: Vec<f32> = raw.iter().copied().filter(|z| *z > 0.0).collect();
+    let (lo, hi) = hits.iter().fold((f32::INFINITY, 0.0f32), |(a, b), &z| (a.min(z), b.max(z)));
+    println!(
+        "world {} start {} pose ({:.3}, {:.3}, {:.1}°), renderer {}, {w}x{h} {profile}",
+        world.name,
+        args.start,
+        pose.x,
+        pose.y,
+        pose.yaw.to_degrees(),
+        renderer.name()
+    );
+    if hits.is_empty() {
+        println!("depth: no returns");
+    } else {
+        println!("depth: {} of {} pixels hit, {lo:.3}..{hi:.3} m", hits.len(), raw.len());
+    }
+    println!("wrote {} ({}x{} PNG, x{} nearest)", args.out.display(), w * args.scale, h * args.scale, args.scale);
+
+    if let Some(map_path) = &args.map {
+        let marks = MapMarks {
+            starts: &world.starts,
+            goals: &world.goals,
+            goal_radius: world.rules.goal_radius.max(0.05),
+            robot: Some(pose),
+            robot_radius: ROBOT_RADIUS,
+            camera: &cam,
+        };
+        let img = draw_map(&world.scene, &marks, args.map_scale);
+        let (mw, mh) = (img.width(), img.height());
+        crate::fsutil::atomic_write(map_path, &encode(img.into())?)?;
+        println!("wrote {} ({mw}x{mh} PNG map)", map_path.display());
+    }
+    Ok(())
+}
+
+fn encode(img: image::DynamicImage) -> anyhow::Result<Vec<u8>> {
+    let mut bytes = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png).context("encoding PNG")?;
+    Ok(bytes)
 }

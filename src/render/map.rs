@@ -25,7 +25,7 @@ pub fn depth_image(norm: &[f32], width: usize, height: usize, scale: usize) -> G
 pub struct MapMarks<'a> {
     /// Start poses: green rings with a heading tick.
     pub starts: &'a [Pose2],
-    /// Goals: red discs of radius `goal_radius`.
+    /// Goals: red rings of radius `goal_radius` around a red dot.
     pub goals: &'a [[f32; 2]],
     /// Goal radius, m.
     pub goal_radius: f32,
@@ -93,7 +93,8 @@ pub fn draw_map(scene: &Scene, marks: &MapMarks, px_per_m: f32) -> RgbImage {
     let to_px = |x: f32, y: f32| ((x - ox) * px_per_m - 0.5, (oy - y) * px_per_m - 0.5);
     let mut pen = Pen { img: &mut img, to_px: &to_px, px_per_m };
     for g in marks.goals {
-        pen.disc(g[0], g[1], marks.goal_radius, Rgb([230, 60, 50]), true);
+        pen.disc(g[0], g[1], marks.goal_radius, Rgb([230, 60, 50]), false);
+        pen.disc(g[0], g[1], 0.06, Rgb([230, 60, 50]), true);
     }
     for s in marks.starts {
         pen.disc(s.x, s.y, 0.12, Rgb([40, 170, 60]), false);

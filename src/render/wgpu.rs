@@ -62,6 +62,25 @@ pub struct WgpuRenderer {
     mapped: Arc<Mutex<Option<std::result::Result<(), wgpu::BufferAsyncError>>>>,
 }
 
+/// Points `XDG_RUNTIME_DIR` at a fresh 0700 directory when it is unset, so that
+/// the Vulkan loader's window-system probing does not print errors on headless
+/// machines. Changing the environment is only sound while no other thread
+/// reads it: call this from `main`-like code before spawning threads (the CLI
+/// does; tests do it before creating renderers).
+pub fn ensure_xdg_runtime_dir() {
+    #[cfg(unix)]
+    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
+        let dir = std::env::temp_dir().join(format!("navrl-xdg-{}", std::process::id()));
+        let ok = std::fs::create_dir_all(&dir).is_ok() && {
+            use std::os::unix::fs::PermissionsExt;
+            std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700)).is_ok()
+        };
+        if ok {
+            std::env::set_var("XDG_RUNTIME_DIR", dir);
+        }
+    }
+}
+
 fn gpu_err(what: &str, e: impl std::fmt::Display) -> Error {
     Error::Render(format!("wgpu: {what}: {e}"))
 }
