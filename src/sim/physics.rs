@@ -9,6 +9,15 @@
 //! and never passes through. The body is locked to the floor plane (z
 //! translation, x/y rotations) and gravity is off: the floor carries no
 //! collider, which keeps the contact set to real obstacles only.
+//!
+//! Fast path: when the robot's footprint clearance from every solid exceeds
+//! the farthest it can travel in the control period (from its current and
+//! commanded speeds) plus a 2 cm margin, no contact can arise, and rapier's
+//! step would only integrate the velocities we set. Those control steps
+//! integrate the same smoother and the same explicit update (p += v·dt along
+//! the heading before the step, yaw += ω·dt) without rapier; the test
+//! `fast_path_matches_rapier` checks they agree. Rapier runs whenever an
+//! obstacle is within reach, with the body placed at the current pose.
 
 use rapier3d::glamx::{Quat, Vec3};
 use rapier3d::prelude::*;
@@ -18,6 +27,10 @@ use super::robot::{
     ROBOT_RADIUS,
 };
 use super::scene::{Pose2, Scene, Shape};
+use super::section::Section;
+
+/// Extra clearance, beyond the reachable distance, before rapier is skipped, m.
+const FAST_PATH_MARGIN: f32 = 0.02;
 
 /// Physics settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -45,6 +58,14 @@ pub struct Physics {
     cfg: PhysicsConfig,
     /// Drive state of the velocity smoother: (v m/s, ω rad/s).
     drive: (f32, f32),
+    /// The pose (authoritative; rapier's body is synced to it before rapier runs).
+    pose: Pose2,
+    /// Whether rapier's body is at `pose` (false after fast-path steps).
+    synced: bool,
+    /// Footprints of the solids in the robot's height band, for the fast-path test.
+    footprints: Vec<Section>,
+    /// Force rapier on every step (for tests and measurements).
+    pub always_rapier: bool,
 }
 
 /// Yaw of a rotation about z, in (−π, π].
@@ -90,14 +111,13 @@ impl Physics {
             .restitution(0.0)
             .build();
         world.colliders.insert_with_parent(collider, robot, &mut world.bodies);
-        Physics { world, robot, cfg, drive: (0.0, 0.0) }
+        let footprints = scene.solids.iter().filter_map(|s| s.footprint(0.0, ROBOT_HEIGHT)).collect();
+        Physics { world, robot, cfg, drive: (0.0, 0.0), pose, synced: true, footprints, always_rapier: false }
     }
 
     /// The robot's pose.
     pub fn pose(&self) -> Pose2 {
-        let b = &self.world.bodies[self.robot];
-        let t = b.translation();
-        Pose2 { x: t.x, y: t.y, yaw: yaw_of(*b.rotation()) }
+        self.pose
     }
 
     /// The velocity smoother's state (v m/s, ω rad/s): what the wheels are driving.
@@ -105,13 +125,37 @@ impl Physics {
         self.drive
     }
 
-    /// Advances one control period with command (v m/s, ω rad/s), clamped to the robot's limits.
-    pub fn step(&mut self, v: f32, omega: f32) {
+    /// Advances one control period with command (v m/s, ω rad/s), clamped to
+    /// the robot's limits. Returns whether rapier ran (false: fast path).
+    pub fn step(&mut self, v: f32, omega: f32) -> bool {
         let v = if v.is_finite() { v.clamp(-MAX_LINEAR_SPEED, MAX_LINEAR_SPEED) } else { 0.0 };
         let omega = if omega.is_finite() { omega.clamp(-MAX_ANGULAR_SPEED, MAX_ANGULAR_SPEED) } else { 0.0 };
-        let dt = self.world.integration_parameters.dt;
+        let substeps = self.cfg.substeps.max(1);
+        let dt = CONTROL_PERIOD / substeps as f32;
         let (dv, dw) = (MAX_LINEAR_ACCEL * dt, MAX_ANGULAR_ACCEL * dt);
-        for _ in 0..self.cfg.substeps.max(1) {
+        // Speed never exceeds max(|current|, |command|) during the period.
+        let reach = self.drive.0.abs().max(v.abs()) * CONTROL_PERIOD + FAST_PATH_MARGIN + ROBOT_RADIUS;
+        let p = [self.pose.x, self.pose.y];
+        let free = !self.always_rapier && self.footprints.iter().all(|f| f.signed_distance(p) > reach);
+        if free {
+            let (mut x, mut y, mut yaw) = (self.pose.x, self.pose.y, self.pose.yaw);
+            for _ in 0..substeps {
+                let (cv, cw) = self.drive;
+                self.drive = (cv + (v - cv).clamp(-dv, dv), cw + (omega - cw).clamp(-dw, dw));
+                x += self.drive.0 * yaw.cos() * dt;
+                y += self.drive.0 * yaw.sin() * dt;
+                yaw = wrap(yaw + self.drive.1 * dt);
+            }
+            self.pose = Pose2 { x, y, yaw };
+            self.synced = false;
+            return false;
+        }
+        if !self.synced {
+            let pose = Pose::from_parts(Vec3::new(self.pose.x, self.pose.y, 0.0), Quat::from_rotation_z(self.pose.yaw));
+            self.world.bodies[self.robot].set_position(pose, true);
+            self.synced = true;
+        }
+        for _ in 0..substeps {
             let (cv, cw) = self.drive;
             self.drive = (cv + (v - cv).clamp(-dv, dv), cw + (omega - cw).clamp(-dw, dw));
             let body = &mut self.world.bodies[self.robot];
@@ -120,6 +164,22 @@ impl Physics {
             body.set_angvel(Vec3::new(0.0, 0.0, self.drive.1), true);
             self.world.step();
         }
+        let b = &self.world.bodies[self.robot];
+        let t = b.translation();
+        self.pose = Pose2 { x: t.x, y: t.y, yaw: yaw_of(*b.rotation()) };
+        true
+    }
+}
+
+/// `a` wrapped into (−π, π].
+fn wrap(a: f32) -> f32 {
+    use std::f32::consts::{PI, TAU};
+    if a > PI {
+        a - TAU
+    } else if a <= -PI {
+        a + TAU
+    } else {
+        a
     }
 }
 
@@ -152,5 +212,23 @@ mod tests {
         }
         let q = p.pose();
         assert!(q.x.abs() < 1e-4 && q.yaw > 0.9 && q.yaw < 1.05, "{q:?}");
+    }
+
+    #[test]
+    fn fast_path_matches_rapier() {
+        let scene = empty();
+        let start = Pose2 { x: 0.1, y: -0.2, yaw: 2.9 };
+        let mut fast = Physics::new(&scene, start, PhysicsConfig::default());
+        let mut slow = Physics::new(&scene, start, PhysicsConfig::default());
+        slow.always_rapier = true;
+        for k in 0..60 {
+            let (v, w) = (0.2 + 0.2 * (k % 2) as f32, [0.52, 0.26, 0.0, -0.26, -0.52][k % 5]);
+            assert!(!fast.step(v, w));
+            assert!(slow.step(v, w));
+            let (a, b) = (fast.pose(), slow.pose());
+            assert!((a.x - b.x).abs() < 1e-4 && (a.y - b.y).abs() < 1e-4, "step {k}: {a:?} vs {b:?}");
+            assert!(wrap(a.yaw - b.yaw).abs() < 1e-4, "step {k}: {a:?} vs {b:?}");
+            assert_eq!(fast.drive(), slow.drive());
+        }
     }
 }

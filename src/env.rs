@@ -1,1 +1,0 @@
-//! env (to be written).

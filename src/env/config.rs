@@ -1,0 +1,156 @@
+//! The `[env]` table of an agent config: raw serde struct, then the resolved [`EnvConfig`].
+
+use std::f32::consts::PI;
+use std::path::Path;
+
+use serde::Deserialize;
+
+use super::reward::RewardKind;
+use crate::config::invalid;
+use crate::render::{DepthProfile, RendererKind};
+use crate::sim::robot::{MAX_ANGULAR_SPEED, MAX_LINEAR_SPEED};
+use crate::sim::{PhysicsConfig, World};
+use crate::Result;
+
+/// The `[env]` table as written; every key optional except `world` and `reward`.
+#[derive(Debug, Clone, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawEnvConfig {
+    /// World name or path.
+    pub world: Option<String>,
+    /// Reward function name.
+    pub reward: Option<RewardKind>,
+    /// Depth image width, pixels (80).
+    pub width: Option<usize>,
+    /// Depth image height, pixels (64).
+    pub height: Option<usize>,
+    /// `auto`, `wgpu` or `cpu` (auto).
+    pub renderer: Option<RendererKind>,
+    /// `gazebo` or `xtion` (gazebo).
+    pub depth_profile: Option<DepthProfile>,
+    /// Seeded axial depth noise (false).
+    pub depth_noise: Option<bool>,
+    /// Frames per observation (4).
+    pub frame_stack: Option<usize>,
+    /// Discrete actions as [v m/s, ω rad/s] (SPEC §3's ten).
+    pub actions: Option<Vec<[f32; 2]>>,
+    /// c of eqs. 3–4 (0.3).
+    pub turn_penalty: Option<f32>,
+    /// Physics steps per 0.2 s control step (10).
+    pub substeps: Option<usize>,
+    /// Rapier solver iterations per physics step (1).
+    pub solver_iterations: Option<usize>,
+}
+
+/// Everything an [`Env`](super::Env) needs, with defaults filled in.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnvConfig {
+    /// World name or path (see [`World::load`]).
+    pub world: String,
+    /// Reward function (SPEC §4).
+    pub reward: RewardKind,
+    /// Depth image width, pixels (default 80).
+    pub width: usize,
+    /// Depth image height, pixels (default 64).
+    pub height: usize,
+    /// Which depth renderer (default `auto`: wgpu if an adapter exists, else cpu).
+    pub renderer: RendererKind,
+    /// Depth range profile (default `gazebo`: 0.05–8 m).
+    pub depth_profile: DepthProfile,
+    /// Add seeded axial noise to the depth (default false).
+    pub depth_noise: bool,
+    /// Frames per observation (default 4).
+    pub frame_stack: usize,
+    /// Discrete actions (v m/s, ω rad/s); default SPEC §3's 2 × 5 product.
+    pub actions: Vec<(f32, f32)>,
+    /// c of eqs. 3–4 (default 0.3).
+    pub turn_penalty: f32,
+    /// Physics substeps and solver iterations (default 10 and 1).
+    pub physics: PhysicsConfig,
+}
+
+/// SPEC §3: v ∈ {0.2, 0.4} m/s × ω ∈ {π/6, π/12, 0, −π/12, −π/6} rad/s, v-major.
+pub fn default_actions() -> Vec<(f32, f32)> {
+    let omegas = [PI / 6.0, PI / 12.0, 0.0, -PI / 12.0, -PI / 6.0];
+    [0.2f32, 0.4].iter().flat_map(|&v| omegas.iter().map(move |&w| (v, w))).collect()
+}
+
+impl EnvConfig {
+    /// Defaults for `world` and `reward` (CPU renderer left at `auto`).
+    pub fn new(world: &str, reward: RewardKind) -> EnvConfig {
+        EnvConfig {
+            world: world.to_string(),
+            reward,
+            width: 80,
+            height: 64,
+            renderer: RendererKind::Auto,
+            depth_profile: DepthProfile::Gazebo,
+            depth_noise: false,
+            frame_stack: 4,
+            actions: default_actions(),
+            turn_penalty: 0.3,
+            physics: PhysicsConfig::default(),
+        }
+    }
+
+    /// v_max of eq. 3: the largest action speed, m/s.
+    pub fn v_max(&self) -> f32 {
+        self.actions.iter().map(|a| a.0).fold(0.0, f32::max)
+    }
+
+    /// Resolves the `[env]` table `raw` of the file `path` (text `text`),
+    /// whose table name is `table` (e.g. `"env"`), checking every value;
+    /// the world is loaded once to check that it exists and suits the reward.
+    pub fn resolve(raw: RawEnvConfig, path: &Path, text: &str, table: &str) -> Result<EnvConfig> {
+        let key = |k: &str| format!("{table}.{k}");
+        let err = |k: &str, m: String| invalid(path, text, &key(k), m);
+        let world = raw.world.ok_or_else(|| err("world", "is required (a world name such as \"obstacles\" or a path)".into()))?;
+        let reward = raw.reward.ok_or_else(|| err("reward", "is required: simple, behaviour, negative or positive".into()))?;
+        let mut cfg = EnvConfig::new(&world, reward);
+        let w = World::load(&world).map_err(|e| err("world", format!("{e}")))?;
+        if reward.needs_goal() && w.goals.is_empty() {
+            return Err(err("reward", format!("`{}` needs a world with goals; world `{}` has none", reward.name(), w.name)));
+        }
+        cfg.width = raw.width.unwrap_or(cfg.width);
+        cfg.height = raw.height.unwrap_or(cfg.height);
+        for (k, v) in [("width", cfg.width), ("height", cfg.height)] {
+            if !(8..=4096).contains(&v) {
+                return Err(err(k, format!("must lie in 8..=4096 pixels, got {v}")));
+            }
+        }
+        cfg.renderer = raw.renderer.unwrap_or(cfg.renderer);
+        cfg.depth_profile = raw.depth_profile.unwrap_or(cfg.depth_profile);
+        cfg.depth_noise = raw.depth_noise.unwrap_or(cfg.depth_noise);
+        cfg.frame_stack = raw.frame_stack.unwrap_or(cfg.frame_stack);
+        if !(1..=16).contains(&cfg.frame_stack) {
+            return Err(err("frame_stack", format!("must lie in 1..=16, got {}", cfg.frame_stack)));
+        }
+        if let Some(actions) = raw.actions {
+            if actions.is_empty() {
+                return Err(err("actions", "must list at least one [v m/s, ω rad/s]".into()));
+            }
+            for (i, a) in actions.iter().enumerate() {
+                if !(a[0].is_finite() && a[1].is_finite() && a[0].abs() <= MAX_LINEAR_SPEED && a[1].abs() <= MAX_ANGULAR_SPEED) {
+                    return Err(err(
+                        "actions",
+                        format!("action {i} = {a:?} is outside the robot's limits |v| <= {MAX_LINEAR_SPEED} m/s, |ω| <= {MAX_ANGULAR_SPEED} rad/s"),
+                    ));
+                }
+            }
+            cfg.actions = actions.iter().map(|a| (a[0], a[1])).collect();
+        }
+        cfg.turn_penalty = raw.turn_penalty.unwrap_or(cfg.turn_penalty);
+        if !(cfg.turn_penalty.is_finite() && cfg.turn_penalty >= 0.0) {
+            return Err(err("turn_penalty", format!("must be >= 0, got {}", cfg.turn_penalty)));
+        }
+        cfg.physics.substeps = raw.substeps.unwrap_or(cfg.physics.substeps);
+        if !(10..=1000).contains(&cfg.physics.substeps) {
+            return Err(err("substeps", format!("must lie in 10..=1000 (physics dt <= 0.02 s), got {}", cfg.physics.substeps)));
+        }
+        cfg.physics.solver_iterations = raw.solver_iterations.unwrap_or(cfg.physics.solver_iterations);
+        if !(1..=64).contains(&cfg.physics.solver_iterations) {
+            return Err(err("solver_iterations", format!("must lie in 1..=64, got {}", cfg.physics.solver_iterations)));
+        }
+        Ok(cfg)
+    }
+}

@@ -1,0 +1,163 @@
+//! One environment's state without a renderer: physics, laser, task, frame
+//! stack and timers. [`Env`](super::Env) pairs it with its own renderer;
+//! [`VecEnv`](super::VecEnv) runs many of these and renders all views at once.
+
+use std::f32::consts::PI;
+use std::time::{Duration, Instant};
+
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+
+use super::config::EnvConfig;
+use super::reward::{reward, terminates, StepEvent};
+use super::{StageTimes, StepInfo, StepOutcome};
+use crate::render::{normalise_depth, DepthNoise};
+use crate::sim::{Laser, Physics, Pose2, World};
+
+/// `a` wrapped into (−π, π].
+pub(super) fn wrap_angle(a: f32) -> f32 {
+    let mut a = a % (2.0 * PI);
+    if a <= -PI {
+        a += 2.0 * PI;
+    } else if a > PI {
+        a -= 2.0 * PI;
+    }
+    a
+}
+
+/// Goal distance (m) and heading error θ (rad, (−π, π]) from `pose`.
+pub(super) fn goal_polar(pose: Pose2, goal: [f32; 2]) -> (f32, f32) {
+    let (dx, dy) = (goal[0] - pose.x, goal[1] - pose.y);
+    ((dx * dx + dy * dy).sqrt(), wrap_angle(dy.atan2(dx) - pose.yaw))
+}
+
+pub(super) struct EnvCore {
+    pub cfg: EnvConfig,
+    pub world: World,
+    physics: Physics,
+    laser: Laser,
+    noise: Option<DepthNoise>,
+    /// [stack, H, W], oldest first.
+    pub frames: Vec<f32>,
+    pub goal: Option<[f32; 2]>,
+    pub steps: usize,
+    pub times: StageTimes,
+    pixels: usize,
+}
+
+impl EnvCore {
+    pub fn new(cfg: &EnvConfig, world: World) -> EnvCore {
+        let start = world.starts[0];
+        let pixels = cfg.width * cfg.height;
+        EnvCore {
+            physics: Physics::new(&world.scene, start, cfg.physics),
+            laser: Laser::new(&world.scene),
+            noise: None,
+            frames: vec![0.0; cfg.frame_stack * pixels],
+            goal: None,
+            steps: 0,
+            times: StageTimes::default(),
+            pixels,
+            cfg: cfg.clone(),
+            world,
+        }
+    }
+
+    pub fn pose(&self) -> Pose2 {
+        self.physics.pose()
+    }
+
+    pub fn laser(&self) -> &[f32] {
+        self.laser.ranges()
+    }
+
+    /// Draws a start (and a goal, for goal-seeking rewards) from `seed`.
+    pub fn draw(&self, seed: u64) -> (usize, Option<usize>) {
+        let mut rng = Pcg64Mcg::seed_from_u64(seed);
+        let start = rng.random_range(0..self.world.starts.len());
+        let goal = (self.cfg.reward.needs_goal() && !self.world.goals.is_empty())
+            .then(|| rng.random_range(0..self.world.goals.len()));
+        (start, goal)
+    }
+
+    /// Puts the robot at rest on start `start` (a fresh rapier world, so no
+    /// contact state carries over between episodes) and scans.
+    pub fn begin_reset(&mut self, start: usize, goal: Option<usize>, seed: u64) {
+        let pose = self.world.starts[start.min(self.world.starts.len() - 1)];
+        self.physics = Physics::new(&self.world.scene, pose, self.cfg.physics);
+        self.goal = goal.and_then(|g| self.world.goals.get(g).copied());
+        self.steps = 0;
+        // Noise gets its own stream derived from the episode seed.
+        self.noise = self.cfg.depth_noise.then(|| DepthNoise::new(seed ^ 0x9E37_79B9_7F4A_7C15));
+        self.laser.scan(pose);
+    }
+
+    /// Fills every slot of the stack with the first frame (SPEC §2).
+    pub fn finish_reset(&mut self, raw: &mut [f32]) {
+        if let Some(n) = &mut self.noise {
+            n.apply(raw);
+        }
+        let p = self.pixels;
+        normalise_depth(self.cfg.depth_profile, raw, &mut self.frames[..p]);
+        for k in 1..self.cfg.frame_stack {
+            self.frames.copy_within(0..p, k * p);
+        }
+    }
+
+    /// Physics, laser and task for command (v m/s, ω rad/s); the reward sees
+    /// these commanded velocities (SPEC §4).
+    pub fn begin_step(&mut self, v: f32, omega: f32) -> StepOutcome {
+        let t0 = Instant::now();
+        if self.physics.step(v, omega) {
+            self.times.rapier_steps += 1;
+        }
+        let pose = self.physics.pose();
+        let t1 = Instant::now();
+        self.laser.scan(pose);
+        let collided = self.laser.min_range() < self.world.rules.collision_distance;
+        let t2 = Instant::now();
+        self.steps += 1;
+        let polar = self.goal.map(|g| goal_polar(pose, g));
+        let goal_reached = polar.is_some_and(|(d, _)| d <= self.world.rules.goal_radius);
+        let e = StepEvent { collided, goal_reached, v, omega, theta: polar.map_or(0.0, |p| p.1) };
+        let r = reward(self.cfg.reward, e, self.cfg.turn_penalty, self.cfg.v_max());
+        let terminated = terminates(self.cfg.reward, e, self.world.rules.collision_ends_episode);
+        let truncated = !terminated && self.steps >= self.world.rules.max_steps;
+        self.times.physics += t1 - t0;
+        self.times.laser += t2 - t1;
+        self.times.steps += 1;
+        StepOutcome {
+            reward: r,
+            terminated,
+            truncated,
+            info: StepInfo { collided, goal_reached, goal_distance: polar.map(|p| p.0), pose, command: (v, omega) },
+        }
+    }
+
+    /// Shifts the stack by one frame and writes the newest from `raw` (z-depth, m).
+    pub fn push_frame(&mut self, raw: &mut [f32]) {
+        if let Some(n) = &mut self.noise {
+            n.apply(raw);
+        }
+        let p = self.pixels;
+        let len = self.frames.len();
+        self.frames.copy_within(p..len, 0);
+        normalise_depth(self.cfg.depth_profile, raw, &mut self.frames[len - p..]);
+    }
+
+    pub fn newest_frame(&self) -> &[f32] {
+        &self.frames[self.frames.len() - self.pixels..]
+    }
+
+    /// Goal features (d / diagonal, θ / π) at the current pose.
+    pub fn goal_features(&self) -> Option<[f32; 2]> {
+        self.goal.map(|g| {
+            let (d, th) = goal_polar(self.pose(), g);
+            [d / self.world.diagonal(), th / PI]
+        })
+    }
+
+    pub fn add_render_time(&mut self, d: Duration) {
+        self.times.render += d;
+    }
+}

@@ -1,0 +1,158 @@
+//! The four reward functions of SPEC §4, as pure functions of one control step.
+
+use serde::Deserialize;
+
+/// Which reward function an agent trains on (SPEC §4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RewardKind {
+    /// Eq. 1: −10 on collision, else +0.1 per step (obstacle avoidance).
+    Simple,
+    /// Eq. 2: −10 on collision, else v − |ω| (obstacle avoidance, prefers straight motion).
+    Behaviour,
+    /// Eq. 3: ±10 on collision/goal, else (v − c|ω|)·cos θ − v_max ∈ [−0.8, 0] (navigation).
+    Negative,
+    /// Eq. 4: ±10 on collision/goal, else (v − c|ω|)·cos θ (navigation).
+    Positive,
+}
+
+impl RewardKind {
+    /// Whether the reward needs a goal (eqs. 3 and 4).
+    pub fn needs_goal(self) -> bool {
+        matches!(self, RewardKind::Negative | RewardKind::Positive)
+    }
+
+    /// The config spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            RewardKind::Simple => "simple",
+            RewardKind::Behaviour => "behaviour",
+            RewardKind::Negative => "negative",
+            RewardKind::Positive => "positive",
+        }
+    }
+}
+
+impl std::str::FromStr for RewardKind {
+    type Err = crate::Error;
+    fn from_str(s: &str) -> crate::Result<Self> {
+        match s {
+            "simple" => Ok(RewardKind::Simple),
+            "behaviour" => Ok(RewardKind::Behaviour),
+            "negative" => Ok(RewardKind::Negative),
+            "positive" => Ok(RewardKind::Positive),
+            _ => Err(crate::Error::Argument(format!(
+                "reward `{s}`: expected `simple`, `behaviour`, `negative` or `positive`"
+            ))),
+        }
+    }
+}
+
+/// Reward on a collision step (all four functions).
+pub const COLLISION_REWARD: f32 = -10.0;
+/// Reward on reaching the goal (eqs. 3 and 4).
+pub const GOAL_REWARD: f32 = 10.0;
+/// Per-step reward of eq. 1.
+pub const SIMPLE_STEP_REWARD: f32 = 0.1;
+
+/// What happened in one control step, as the reward sees it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepEvent {
+    /// Minimum laser range fell below the collision distance.
+    pub collided: bool,
+    /// The robot centre is within the goal radius (only for worlds with a goal).
+    pub goal_reached: bool,
+    /// Commanded linear velocity of the action, m/s.
+    pub v: f32,
+    /// Commanded angular velocity of the action, rad/s.
+    pub omega: f32,
+    /// Heading error to the goal after the step, rad in (−π, π] (0 without a goal).
+    pub theta: f32,
+}
+
+/// Reward of one step. `c` is the turn penalty of eqs. 3–4 (0.3) and
+/// `v_max` the largest action speed (0.4 m/s). A collision outranks reaching
+/// the goal in the same step.
+pub fn reward(kind: RewardKind, e: StepEvent, c: f32, v_max: f32) -> f32 {
+    if e.collided {
+        return COLLISION_REWARD;
+    }
+    match kind {
+        RewardKind::Simple => SIMPLE_STEP_REWARD,
+        RewardKind::Behaviour => e.v - e.omega.abs(),
+        RewardKind::Negative | RewardKind::Positive if e.goal_reached => GOAL_REWARD,
+        RewardKind::Negative => (e.v - c * e.omega.abs()) * e.theta.cos() - v_max,
+        RewardKind::Positive => (e.v - c * e.omega.abs()) * e.theta.cos(),
+    }
+}
+
+/// Whether the step ends the episode: a collision when the world's rules say
+/// so, or the goal reached with a goal-seeking reward. Never the step limit
+/// (that is a truncation).
+pub fn terminates(kind: RewardKind, e: StepEvent, collision_ends_episode: bool) -> bool {
+    (e.collided && collision_ends_episode) || (e.goal_reached && kind.needs_goal())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f32::consts::{FRAC_PI_3, FRAC_PI_6, PI};
+
+    fn ev(collided: bool, goal: bool, v: f32, omega: f32, theta: f32) -> StepEvent {
+        StepEvent { collided, goal_reached: goal, v, omega, theta }
+    }
+
+    // Values by hand from SPEC §4 with c = 0.3, v_max = 0.4.
+    #[test]
+    fn simple_eq1() {
+        assert_eq!(reward(RewardKind::Simple, ev(true, false, 0.4, 0.0, 0.0), 0.3, 0.4), -10.0);
+        assert_eq!(reward(RewardKind::Simple, ev(false, false, 0.2, FRAC_PI_6, 0.0), 0.3, 0.4), 0.1);
+        // No goal in eq. 1: reaching one is not rewarded and does not end the episode.
+        assert_eq!(reward(RewardKind::Simple, ev(false, true, 0.2, 0.0, 0.0), 0.3, 0.4), 0.1);
+        assert!(!terminates(RewardKind::Simple, ev(false, true, 0.2, 0.0, 0.0), true));
+    }
+
+    #[test]
+    fn behaviour_eq2() {
+        // 0.4 − π/6 = 0.4 − 0.5235988 = −0.1235988
+        let r = reward(RewardKind::Behaviour, ev(false, false, 0.4, -FRAC_PI_6, 0.0), 0.3, 0.4);
+        assert!((r - (-0.123_598_8)).abs() < 1e-6, "{r}");
+        assert_eq!(reward(RewardKind::Behaviour, ev(false, false, 0.2, 0.0, 0.0), 0.3, 0.4), 0.2);
+        assert_eq!(reward(RewardKind::Behaviour, ev(true, false, 0.2, 0.0, 0.0), 0.3, 0.4), -10.0);
+    }
+
+    #[test]
+    fn negative_eq3() {
+        // Straight at the goal at full speed: (0.4 − 0)·cos 0 − 0.4 = 0.
+        assert_eq!(reward(RewardKind::Negative, ev(false, false, 0.4, 0.0, 0.0), 0.3, 0.4), 0.0);
+        // v = 0.2, ω = π/6, θ = π/3: (0.2 − 0.3·0.5235988)·0.5 − 0.4 = 0.0429204·0.5 − 0.4 = −0.3785398
+        let r = reward(RewardKind::Negative, ev(false, false, 0.2, FRAC_PI_6, FRAC_PI_3), 0.3, 0.4);
+        assert!((r - (-0.378_539_8)).abs() < 1e-6, "{r}");
+        // Facing away (θ = π) at 0.4: −0.4 − 0.4 = −0.8, the bottom of [−0.8, 0].
+        let r = reward(RewardKind::Negative, ev(false, false, 0.4, 0.0, PI), 0.3, 0.4);
+        assert!((r + 0.8).abs() < 1e-6, "{r}");
+        assert_eq!(reward(RewardKind::Negative, ev(false, true, 0.4, 0.0, 0.0), 0.3, 0.4), 10.0);
+        assert_eq!(reward(RewardKind::Negative, ev(true, false, 0.4, 0.0, 0.0), 0.3, 0.4), -10.0);
+        assert!(terminates(RewardKind::Negative, ev(false, true, 0.4, 0.0, 0.0), false));
+    }
+
+    #[test]
+    fn positive_eq4() {
+        // v = 0.4, ω = −π/12, θ = −π/3: (0.4 − 0.3·0.2617994)·0.5 = 0.3214602·0.5 = 0.1607301
+        let r = reward(RewardKind::Positive, ev(false, false, 0.4, -PI / 12.0, -FRAC_PI_3), 0.3, 0.4);
+        assert!((r - 0.160_730_1).abs() < 1e-6, "{r}");
+        assert_eq!(reward(RewardKind::Positive, ev(false, true, 0.2, 0.0, 1.0), 0.3, 0.4), 10.0);
+        // A collision outranks the goal in the same step.
+        assert_eq!(reward(RewardKind::Positive, ev(true, true, 0.2, 0.0, 1.0), 0.3, 0.4), -10.0);
+    }
+
+    #[test]
+    fn termination_rules() {
+        let hit = ev(true, false, 0.2, 0.0, 0.0);
+        for k in [RewardKind::Simple, RewardKind::Behaviour, RewardKind::Negative, RewardKind::Positive] {
+            assert!(terminates(k, hit, true));
+            assert!(!terminates(k, hit, false), "collision termination off: the episode goes on");
+            assert!(!terminates(k, ev(false, false, 0.2, 0.0, 0.0), true));
+        }
+    }
+}

@@ -1,0 +1,205 @@
+//! The environment: observations, rewards per SPEC §4 on real steps,
+//! termination vs truncation, determinism bit for bit, VecEnv = N Envs.
+
+use std::path::Path;
+
+use navrl::env::{Env, EnvConfig, RewardKind, VecEnv};
+use navrl::render::RendererKind;
+use navrl::sim::World;
+
+fn cfg(world: &str, reward: RewardKind) -> EnvConfig {
+    let mut c = EnvConfig::new(world, reward);
+    c.renderer = RendererKind::Cpu;
+    c
+}
+
+/// A 10 m arena with a wall whose face is x = 1.5; one start at the origin facing it.
+fn wall_world(max_steps: usize, ends: bool, goal: Option<[f32; 2]>) -> World {
+    let goals = goal.map(|g| format!("goals = [[{}, {}]]\n", g[0], g[1])).unwrap_or_default();
+    let text = format!(
+        r#"
+starts = [[0.0, 0.0, 0]]
+{goals}
+[arena]
+size = [10.0, 10.0]
+
+[rules]
+max_steps = {max_steps}
+collision_distance = 0.3
+goal_radius = 0.8
+collision_ends_episode = {ends}
+eval_episodes = 1
+
+[[obstacle]]
+kind = "box"
+at = [1.6, 0.0]
+size = [0.2, 4.0, 0.5]
+"#
+    );
+    World::parse(Path::new("wall.toml"), &text).unwrap()
+}
+
+#[test]
+fn reset_stacks_the_first_frame_four_times() {
+    let mut env = Env::new(&cfg("navigation", RewardKind::Negative)).unwrap();
+    let obs = env.reset(3).unwrap();
+    let p = 80 * 64;
+    assert_eq!(obs.frames.len(), 4 * p);
+    for k in 1..4 {
+        assert_eq!(&obs.frames[..p], &obs.frames[k * p..(k + 1) * p]);
+    }
+    assert!(obs.frames.iter().all(|v| (0.0..=1.0).contains(v)));
+    assert!(obs.frames.iter().any(|&v| v > 0.0), "the camera sees something");
+    let g = obs.goal.expect("navigation has goal features");
+    assert!(g[0] > 0.0 && g[0] <= 1.0 && g[1] > -1.0 && g[1] <= 1.0, "{g:?}");
+    // d is normalised by the 6 m arena's diagonal.
+    let (pose, goal) = (env.pose(), env.goal().unwrap());
+    let d = (goal[0] - pose.x).hypot(goal[1] - pose.y);
+    assert!((g[0] - d / 72f32.sqrt()).abs() < 1e-6);
+    // Obstacle worlds have no goal features.
+    let mut env = Env::new(&cfg("obstacles", RewardKind::Simple)).unwrap();
+    assert_eq!(env.reset(0).unwrap().goal, None);
+    // A step shifts the stack: the old newest frame is now channel 2.
+    let before = env.newest_frame().to_vec();
+    let s = env.step(7).unwrap();
+    assert_eq!(&s.obs.frames[2 * p..3 * p], &before[..]);
+}
+
+#[test]
+fn step_limit_truncates_never_terminates() {
+    let mut env = Env::with_world(&cfg("unused", RewardKind::Simple), wall_world(3, true, None)).unwrap();
+    env.reset(0).unwrap();
+    for k in 1..=3 {
+        // Turning on the spot in a 10 m arena with the wall 1.5 m away: no collision.
+        let s = env.step_velocity(0.0, 0.5).unwrap();
+        assert!(!s.terminated && !s.info.collided);
+        assert_eq!(s.truncated, k == 3, "step {k}");
+        assert_eq!(s.reward, 0.1);
+    }
+}
+
+#[test]
+fn collision_terminates_only_when_the_rules_say_so() {
+    for ends in [true, false] {
+        let mut env = Env::with_world(&cfg("unused", RewardKind::Behaviour), wall_world(200, ends, None)).unwrap();
+        env.reset(0).unwrap();
+        let mut first = None;
+        for k in 0..60 {
+            let s = env.step(7).unwrap(); // action 7 = (0.4 m/s, 0 rad/s): straight at the wall
+            let (collided, reward, terminated, pose) = (s.info.collided, s.reward, s.terminated, s.info.pose);
+            let laser_min = env.laser().iter().copied().fold(f32::MAX, f32::min);
+            assert_eq!(collided, laser_min < 0.3);
+            if collided {
+                assert_eq!(reward, -10.0);
+                assert_eq!(terminated, ends);
+                first.get_or_insert(k);
+                if ends {
+                    break;
+                }
+            } else {
+                // Eq. 2 with the commanded action: 0.4 − |0|.
+                assert!((reward - 0.4).abs() < 1e-6);
+                assert!(!terminated);
+            }
+            assert!(pose.x < 1.5 - 0.176 + 0.012, "inside the wall: {pose:?}");
+        }
+        assert!(first.is_some(), "never reached the wall (ends = {ends})");
+    }
+}
+
+#[test]
+fn goal_reached_terminates_with_plus_ten_and_shaping_matches_eq3() {
+    let mut env =
+        Env::with_world(&cfg("unused", RewardKind::Negative), wall_world(100, true, Some([-1.0, 0.0]))).unwrap();
+    env.reset(0).unwrap();
+    // Circle left (radius 0.38 m) until within 0.8 m of the goal behind: every non-terminal
+    // step's reward is (v − 0.3|ω|)·cos θ − 0.4 with θ after the step.
+    let mut reached = false;
+    for _ in 0..60 {
+        let s = env.step(0).unwrap(); // (0.2, π/6)
+        if s.terminated {
+            assert!(s.info.goal_reached && s.reward == 10.0);
+            assert!(s.info.goal_distance.unwrap() <= 0.8);
+            reached = true;
+            break;
+        }
+        let p = s.info.pose;
+        let theta = navrl_wrap((0.0 - p.y).atan2(-1.0 - p.x) - p.yaw);
+        let want = (0.2 - 0.3 * std::f32::consts::FRAC_PI_6) * theta.cos() - 0.4;
+        assert!((s.reward - want).abs() < 1e-5, "{} vs {want}", s.reward);
+        let g = s.obs.goal.unwrap();
+        assert!((g[1] - theta / std::f32::consts::PI).abs() < 1e-5);
+    }
+    assert!(reached, "circling at 0.2 m/s with ω = π/6 (radius 0.38 m about (0, 0.38)) passes within 0.8 m of a goal 1 m behind");
+}
+
+fn navrl_wrap(a: f32) -> f32 {
+    let mut a = a % std::f32::consts::TAU;
+    if a <= -std::f32::consts::PI {
+        a += std::f32::consts::TAU;
+    } else if a > std::f32::consts::PI {
+        a -= std::f32::consts::TAU;
+    }
+    a
+}
+
+/// Observation and pose bits after a fixed action sequence.
+fn trace(env: &mut Env, seed: u64) -> Vec<u32> {
+    let mut bits: Vec<u32> = env.reset(seed).unwrap().frames.iter().map(|v| v.to_bits()).collect();
+    for k in 0..40 {
+        let s = env.step((k * 7 + seed as usize) % 10).unwrap();
+        bits.extend(s.obs.frames.iter().map(|v| v.to_bits()));
+        bits.extend([s.info.pose.x.to_bits(), s.info.pose.y.to_bits(), s.info.pose.yaw.to_bits(), s.reward.to_bits()]);
+        if s.terminated || s.truncated {
+            bits.extend(env.reset(seed + 1).unwrap().frames.iter().map(|v| v.to_bits()));
+        }
+    }
+    bits
+}
+
+#[test]
+fn same_seed_same_bits() {
+    for (world, reward) in [("obstacles", RewardKind::Simple), ("navigation_eval", RewardKind::Positive)] {
+        let c = cfg(world, reward);
+        let (mut a, mut b) = (Env::new(&c).unwrap(), Env::new(&c).unwrap());
+        // b has a different history first: it must not matter.
+        b.reset(99).unwrap();
+        for _ in 0..5 {
+            b.step(3).unwrap();
+        }
+        assert_eq!(trace(&mut a, 11), trace(&mut b, 11), "{world}");
+    }
+}
+
+#[test]
+fn vec_env_matches_single_envs() {
+    let c = cfg("navigation", RewardKind::Negative);
+    let seeds = [5u64, 6, 7];
+    let mut v = VecEnv::new(&c, 3).unwrap();
+    v.reset_all(&seeds).unwrap();
+    let mut singles: Vec<Env> = seeds.iter().map(|_| Env::new(&c).unwrap()).collect();
+    for (e, &s) in singles.iter_mut().zip(&seeds) {
+        e.reset(s).unwrap();
+    }
+    let starts: Vec<_> = (0..3).map(|i| v.pose(i)).collect();
+    assert!(starts[0] != starts[1] || starts[1] != starts[2], "independent seeds draw different starts");
+    for k in 0..25 {
+        let actions = [k % 10, (k * 3) % 10, (k * 7 + 1) % 10];
+        let outs = v.step(&actions).unwrap().to_vec();
+        for i in 0..3 {
+            let s = singles[i].step(actions[i]).unwrap();
+            assert_eq!(outs[i].reward.to_bits(), s.reward.to_bits());
+            assert_eq!(outs[i].info.pose, s.info.pose);
+            assert_eq!((outs[i].terminated, outs[i].truncated), (s.terminated, s.truncated));
+            let same = v.observation(i).frames.iter().zip(s.obs.frames).all(|(a, b)| a.to_bits() == b.to_bits());
+            assert!(same, "env {i} step {k}: batched render differs");
+        }
+        for i in 0..3 {
+            if outs[i].terminated || outs[i].truncated {
+                v.reset(i, 100 + k as u64).unwrap();
+                singles[i].reset(100 + k as u64).unwrap();
+            }
+        }
+    }
+    assert!(v.times().steps == 75);
+}
