@@ -75,7 +75,8 @@ impl Metric {
 
     fn fixed_range(self) -> Option<(f64, f64)> {
         match self {
-            Metric::Collision | Metric::Goal => Some((0.0, 100.0)),
+            // A little past 0 and 100 so that a rate stuck at either is not hidden by the frame.
+            Metric::Collision | Metric::Goal => Some((-2.0, 102.0)),
             _ => None,
         }
     }

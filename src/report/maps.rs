@@ -7,7 +7,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::data::Trajectory;
-use super::figure::{de, draw_legend, legend_width, size, text, tick, DrawResult, Figure, GRID};
+use super::figure::{de, draw_legend, legend_width, size, text, tick, DrawResult, Figure, BASELINE, GRID};
 use crate::sim::{Pose2, Scene, Shape, Solid};
 
 /// What a map needs to know about a world.
@@ -156,9 +156,12 @@ impl Figure for MapFigure {
             draw_world(&mut chart, world)?;
         }
         for s in &self.series {
+            // Translucent so that overlapping paths show density; black (the
+            // baseline) would turn a neutral grey at the same opacity.
+            let alpha = if s.colour == BASELINE { 0.8 } else { 0.55 };
             for t in &s.paths {
                 chart
-                    .draw_series(std::iter::once(PathElement::new(t.points.clone(), s.colour.mix(0.55).stroke_width(2))))
+                    .draw_series(std::iter::once(PathElement::new(t.points.clone(), s.colour.mix(alpha).stroke_width(2))))
                     .map_err(de)?;
                 if let (true, Some(end)) = (t.collided, t.points.last()) {
                     chart.draw_series(std::iter::once(Cross::new(*end, 5, s.colour.stroke_width(2)))).map_err(de)?;
