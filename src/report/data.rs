@@ -257,6 +257,9 @@ pub struct Trajectory {
     pub points: Vec<(f64, f64)>,
     /// Whether a collision happened in the episode.
     pub collided: bool,
+    /// Index in `points` of the first pose flagged as colliding (episodes in
+    /// worlds where a collision does not end the episode go on after it).
+    pub first_collision: Option<usize>,
     /// Whether the goal was reached.
     pub goal_reached: bool,
     /// The episode's goal, for worlds with goals.
@@ -295,6 +298,9 @@ pub fn read_trajectories(path: &Path) -> Result<Vec<Trajectory>> {
                 });
             }
             t.points.push(p);
+            if collided && !t.collided {
+                t.first_collision = Some(t.points.len() - 1);
+            }
             t.collided |= collided;
             t.goal_reached |= reached;
         } else {
@@ -306,8 +312,36 @@ pub fn read_trajectories(path: &Path) -> Result<Vec<Trajectory>> {
                     message: format!("episode {episode} starts at step {step}; expected 0 (the start pose)"),
                 });
             }
-            out.push(Trajectory { episode, points: vec![p], collided, goal_reached: reached, goal });
+            let first_collision = collided.then_some(0);
+            out.push(Trajectory { episode, points: vec![p], collided, first_collision, goal_reached: reached, goal });
         }
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn trajectories_split_by_episode_and_mark_the_first_collision() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.csv");
+        let rows = "episode,step,x,y,yaw,action,collided,goal_reached,goal_x,goal_y\n\
+                    0,0,0,0,0,,0,0,1,2\n0,1,0.1,0,0,3,1,0,1,2\n0,2,0.1,0,0,3,1,0,1,2\n0,3,0.2,0,0,3,0,1,1,2\n\
+                    4,0,5,5,0,,0,0,,\n";
+        std::fs::write(&path, rows).unwrap();
+        let t = read_trajectories(&path).unwrap();
+        assert_eq!(t.len(), 2);
+        assert_eq!((t[0].points.len(), t[0].first_collision, t[0].collided, t[0].goal_reached), (4, Some(1), true, true));
+        assert_eq!(t[0].goal, Some((1.0, 2.0)));
+        assert_eq!((t[1].episode, t[1].points.clone(), t[1].first_collision, t[1].goal), (4, vec![(5.0, 5.0)], None, None));
+    }
+
+    #[test]
+    fn config_name_from_directory() {
+        assert_eq!(config_from_dir_name(Path::new("runs/simple_rainbow-20261213T001500")), "simple_rainbow");
+        assert_eq!(config_from_dir_name(Path::new("runs/simple_rainbow_l-2026-12-13")), "simple_rainbow_l");
+        assert_eq!(config_from_dir_name(Path::new("runs/simple_d3qn_reduced")), "simple_d3qn_reduced");
+    }
 }

@@ -105,7 +105,7 @@ impl MapFigure {
             legend.push((format!("{} ({n} episode{})", s.label, if n == 1 { "" } else { "s" }), s.colour, false));
         }
         if self.series.iter().any(|s| s.paths.iter().any(|t| t.collided)) {
-            legend.push(("× = episode ended in a collision".into(), RGBColor(60, 60, 60), false));
+            legend.push(("× = first collision of an episode".into(), RGBColor(60, 60, 60), false));
         }
         legend
     }
@@ -163,8 +163,8 @@ impl Figure for MapFigure {
                 chart
                     .draw_series(std::iter::once(PathElement::new(t.points.clone(), s.colour.mix(alpha).stroke_width(2))))
                     .map_err(de)?;
-                if let (true, Some(end)) = (t.collided, t.points.last()) {
-                    chart.draw_series(std::iter::once(Cross::new(*end, 5, s.colour.stroke_width(2)))).map_err(de)?;
+                if let Some(hit) = t.first_collision.and_then(|i| t.points.get(i)) {
+                    chart.draw_series(std::iter::once(Cross::new(*hit, 5, s.colour.stroke_width(2)))).map_err(de)?;
                 }
             }
         }
