@@ -73,3 +73,21 @@ fn deterministic() {
         assert_eq!((p.x.to_bits(), p.y.to_bits(), p.yaw.to_bits()), (q.x.to_bits(), q.y.to_bits(), q.yaw.to_bits()));
     }
 }
+
+#[test]
+fn rapier_episodes_on_navigation_eval_reach_their_goals() {
+    use navrl::planner::evaluate::{episode_list, evaluate_baseline, EvalOptions};
+    let world = navrl::sim::World::load("navigation_eval").unwrap();
+    let specs = episode_list(&world, 8, 1_000_000);
+    let eval = evaluate_baseline(&world, &specs, &EvalOptions::new(Envelope::Agent, 1_000_000)).unwrap();
+    assert_eq!(eval.records.len(), 8);
+    assert!(eval.goal_pct() >= 87.5, "goal {} %", eval.goal_pct());
+    assert_eq!(eval.collision_pct(), 0.0);
+    let json = eval.to_json(&world, None);
+    assert_eq!(json["map_given"], true);
+    assert_eq!(json["episodes"], 8);
+    let (counts, other) = eval.action_histogram();
+    assert_eq!(counts.iter().sum::<u64>() + other, eval.records.iter().map(|r| r.commands.len() as u64).sum::<u64>());
+    // SPL ≤ goal fraction, and positive when goals are reached.
+    assert!(eval.spl() > 0.0 && eval.spl() <= eval.goal_pct() / 100.0 + 1e-9);
+}

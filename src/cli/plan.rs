@@ -1,12 +1,182 @@
-//! `navrl plan`.
+//! `navrl plan`: plan and drive one episode with the classical baseline and draw
+//! it, or (`--all`) evaluate the baseline on the world's whole episode list.
 
+use std::path::PathBuf;
+
+use anyhow::Context;
 use clap::Args;
+
+use crate::planner::draw::{draw, Overlay, LEGEND};
+use crate::planner::evaluate::{episode_list, evaluate_with, Driver, EpisodeSpec, EvalOptions, KinematicDriver, RapierDriver, MAP_NOTE};
+use crate::planner::{Algorithm, Envelope};
+use crate::sim::World;
 
 /// Arguments of `navrl plan`.
 #[derive(Debug, Args)]
-pub struct PlanArgs {}
+pub struct PlanArgs {
+    /// World name (worlds/<name>.toml) or path.
+    #[arg(long)]
+    pub world: String,
+    /// Index of the start pose in the world's list.
+    #[arg(long, default_value_t = 0)]
+    pub start: usize,
+    /// Index of the goal in the world's list.
+    #[arg(long, default_value_t = 0)]
+    pub goal: usize,
+    /// Write a top-down PNG of the grid, paths and driven trajectory here.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// DWA velocity envelope: `agent` (v ≤ 0.4 m/s, abs(ω) ≤ π/6) or `turtlebot`.
+    #[arg(long, default_value = "agent")]
+    pub envelope: Envelope,
+    /// Global search: `astar` or `dijkstra` (same path cost).
+    #[arg(long, default_value = "astar", value_parser = parse_algorithm)]
+    pub algorithm: Algorithm,
+    /// Drive the kinematic unicycle instead of the rapier robot.
+    #[arg(long)]
+    pub kinematic: bool,
+    /// Evaluate the world's full episode list instead of one episode.
+    #[arg(long)]
+    pub all: bool,
+    /// Episodes for `--all` (default: the world's `eval_episodes`).
+    #[arg(long)]
+    pub episodes: Option<usize>,
+    /// Seed of the episode list for `--all`.
+    #[arg(long, default_value_t = 1_000_000)]
+    pub seed: u64,
+    /// Directory for `eval.json` and `trajectories.csv` (with `--all`).
+    #[arg(long)]
+    pub out_dir: Option<PathBuf>,
+    /// Print the result as one JSON object on the last line of stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn parse_algorithm(s: &str) -> Result<Algorithm, String> {
+    match s {
+        "astar" | "a*" => Ok(Algorithm::AStar),
+        "dijkstra" => Ok(Algorithm::Dijkstra),
+        other => Err(format!("unknown algorithm `{other}` (expected `astar` or `dijkstra`)")),
+    }
+}
 
 /// Runs `navrl plan`.
-pub fn run(_args: PlanArgs) -> anyhow::Result<()> {
-    anyhow::bail!("`navrl plan` is not implemented yet")
+pub fn run(args: PlanArgs) -> anyhow::Result<()> {
+    let world = World::load(&args.world)?;
+    if world.goals.is_empty() {
+        anyhow::bail!("world `{}` has no goals: the baseline plans to a goal", world.name);
+    }
+    let (mut driver, driver_name) = make_driver(&world, args.kinematic)?;
+    if args.all {
+        return run_all(&args, &world, driver.as_mut(), &driver_name);
+    }
+    if args.start >= world.starts.len() || args.goal >= world.goals.len() {
+        anyhow::bail!(
+            "--start {} / --goal {} out of range: world `{}` has {} starts and {} goals",
+            args.start,
+            args.goal,
+            world.name,
+            world.starts.len(),
+            world.goals.len()
+        );
+    }
+    let spec = EpisodeSpec { start: args.start, goal: Some(args.goal), seed: args.seed };
+    let eval = evaluate_with(driver.as_mut(), &driver_name, &world, &[spec], &options(&args))?;
+    let rec = &eval.records[0];
+    let plan = &rec.plan;
+    // The grid the baseline planned on, for the drawing.
+    let cfg = crate::planner::BaselineConfig::for_collision_distance(args.envelope, world.rules.collision_distance, 0.05);
+    let grid = crate::planner::CostGrid::from_scene(&world.scene, cfg.grid)?;
+    let grid_pts: Vec<[f32; 2]> =
+        plan.grid_path.iter().flat_map(|p| p.cells.iter().map(|&c| grid.cell_center(c))).collect();
+    let outcome = if rec.goal_reached {
+        "goal"
+    } else if rec.collided.iter().any(|&c| c) && world.rules.collision_ends_episode {
+        "collision"
+    } else {
+        "timeout"
+    };
+    println!("world {} start {} goal {} envelope {} driver {}", world.name, args.start, args.goal, args.envelope.name(), driver_name);
+    println!("note: {MAP_NOTE}");
+    match &plan.grid_path {
+        Some(p) => println!(
+            "global path: {} cells, cost {:.1}, {} cells expanded ({:?}); smoothed by QP: {} ({} iterations)",
+            p.cells.len(),
+            p.cost,
+            p.expanded,
+            args.algorithm,
+            plan.smooth.smoothed,
+            plan.smooth.iterations
+        ),
+        None => println!("global path: none found (DWA followed the goal distance map)"),
+    }
+    let collisions = rec.collided.iter().filter(|&&c| c).count();
+    println!(
+        "driven: {outcome} after {} steps, {:.2} m, {collisions} steps in collision, shortest {:?} m",
+        rec.commands.len(),
+        rec.path_length(),
+        rec.shortest
+    );
+    if let Some(out) = &args.out {
+        let overlay = Overlay {
+            grid_path: &grid_pts,
+            smooth: &plan.smooth.points,
+            driven: &rec.poses,
+            start: Some(plan.start),
+            goal: Some((plan.goal, world.rules.goal_radius)),
+        };
+        let img = draw(&grid, &overlay, 4);
+        let mut bytes = Vec::new();
+        img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png).context("encoding PNG")?;
+        crate::fsutil::atomic_write(out, &bytes)?;
+        println!("wrote {} ({LEGEND})", out.display());
+    }
+    if args.json {
+        println!("{}", eval.to_json(&world, None));
+    }
+    Ok(())
+}
+
+fn options(args: &PlanArgs) -> EvalOptions {
+    EvalOptions { algorithm: args.algorithm, ..EvalOptions::new(args.envelope, args.seed) }
+}
+
+fn make_driver(world: &World, kinematic: bool) -> anyhow::Result<(Box<dyn Driver>, String)> {
+    Ok(if kinematic {
+        (Box::new(KinematicDriver::new(world)?), "kinematic".to_string())
+    } else {
+        (Box::new(RapierDriver::new(world)), "rapier".to_string())
+    })
+}
+
+fn run_all(args: &PlanArgs, world: &World, driver: &mut dyn Driver, driver_name: &str) -> anyhow::Result<()> {
+    let n = args.episodes.unwrap_or(world.rules.eval_episodes);
+    let specs = episode_list(world, n, args.seed);
+    let t0 = std::time::Instant::now();
+    let eval = evaluate_with(driver, driver_name, world, &specs, &options(args))?;
+    let secs = t0.elapsed().as_secs_f64();
+    let json = match &args.out_dir {
+        Some(dir) => eval.write(world, dir)?,
+        None => eval.to_json(world, None),
+    };
+    println!("note: {MAP_NOTE}");
+    println!(
+        "baseline ({} envelope, {driver_name}) on {}: {n} episodes, goal {:.1} %, collision {:.1} %, timeout {:.1} %, \
+         avg steps {:.1}, avg path {:.2} m, SPL {:.3} ({secs:.1} s)",
+        args.envelope.name(),
+        world.name,
+        eval.goal_pct(),
+        eval.collision_pct(),
+        eval.timeout_pct(world.rules.collision_ends_episode),
+        eval.avg_steps(),
+        eval.avg_path_length(),
+        eval.spl()
+    );
+    if let Some(dir) = &args.out_dir {
+        println!("wrote {}/eval.json and trajectories.csv", dir.display());
+    }
+    if args.json {
+        println!("{json}");
+    }
+    Ok(())
 }

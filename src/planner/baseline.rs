@@ -84,7 +84,7 @@ impl BaselineConfig {
 }
 
 /// One episode's plan.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct EpisodePlan {
     /// The start pose.
     pub start: Pose2,
@@ -105,6 +105,7 @@ pub struct Baseline {
     search: Search,
     path_dist: Vec<f32>,
     goal_dist: Vec<f32>,
+    labels: Vec<u32>,
     heap: BinaryHeap<(std::cmp::Reverse<u64>, u32)>,
     dwa: Dwa,
     plan: Option<EpisodePlan>,
@@ -121,6 +122,7 @@ impl Baseline {
             search: Search::new(),
             path_dist: vec![0.0; n],
             goal_dist: vec![0.0; n],
+            labels: vec![0; n],
             heap: BinaryHeap::new(),
             dwa: Dwa::new(config.dwa),
             plan: None,
@@ -169,7 +171,6 @@ impl Baseline {
         let view = super::search::CostView { width: self.grid.width, height: self.grid.height, costs: self.grid.costs() };
         let res = self.grid.config.resolution;
         let goal_cell = self.endpoints([start.x, start.y], goal).map_or(self.grid.clamped_cell_of(goal[0], goal[1]), |e| e.1);
-        distance_field(view, res, &[goal_cell], 10.0, &mut self.goal_dist, &mut self.heap);
         let smooth_path = match &grid_path {
             Some(path) => {
                 let wps = waypoints(&self.grid, &path.cells, self.config.smooth.stride, [start.x, start.y], goal);
@@ -177,8 +178,17 @@ impl Baseline {
             }
             None => SmoothPath { points: vec![[start.x, start.y], goal], smoothed: false, iterations: 0 },
         };
-        let sources = if grid_path.is_some() { rasterise(&self.grid, &smooth_path.points) } else { vec![goal_cell] };
-        distance_field(view, res, &sources, 10.0, &mut self.path_dist, &mut self.heap);
+        // path_dist: grid distance to the path. goal_dist: path_dist plus the remaining
+        // path length from the *nearest* path cell, i.e. progress along the plan (what ROS
+        // gets from a local goal on the path). A free geodesic to the goal would pull the
+        // robot towards shortcuts the global planner rejected (a gap too narrow for the
+        // inflated robot) and trap it between the two pulls.
+        let sources = if grid_path.is_some() { rasterise(&self.grid, &smooth_path.points) } else { vec![(goal_cell, 0.0)] };
+        let path_sources: Vec<(Cell, f32)> = sources.iter().map(|&(c, _)| (c, 0.0)).collect();
+        distance_field(view, res, &path_sources, INSCRIBED_PENALTY, &mut self.path_dist, Some(&mut self.labels), &mut self.heap);
+        for ((g, &d), &l) in self.goal_dist.iter_mut().zip(&self.path_dist).zip(&self.labels) {
+            *g = if l == u32::MAX { f32::INFINITY } else { d + sources[l as usize].1 };
+        }
         self.plan = Some(EpisodePlan { start, goal, grid_path, smooth: smooth_path });
         Ok(self.plan.as_ref().expect("just set"))
     }
@@ -191,20 +201,31 @@ impl Baseline {
     }
 }
 
-/// The cells a polyline passes through, sampled every half cell, without repeats.
-pub fn rasterise(grid: &CostGrid, points: &[[f32; 2]]) -> Vec<Cell> {
+/// Length multiplier of cells inside the inscribed radius in the DWA's distance maps:
+/// large enough that no shortcut through a gap the robot does not fit is ever cheaper
+/// than a detour, finite so that a robot inside the inflation still sees a way out.
+const INSCRIBED_PENALTY: f32 = 1000.0;
+
+/// The cells a polyline passes through (sampled every half cell, without repeats),
+/// each with the polyline's remaining length from there to its end, m.
+pub fn rasterise(grid: &CostGrid, points: &[[f32; 2]]) -> Vec<(Cell, f32)> {
     let step = grid.config.resolution * 0.5;
-    let mut cells: Vec<Cell> = Vec::new();
+    let total: f32 = points.windows(2).map(|s| (s[1][0] - s[0][0]).hypot(s[1][1] - s[0][1])).sum();
+    let mut done = 0.0;
+    let mut cells: Vec<(Cell, f32)> = Vec::new();
     for seg in points.windows(2) {
         let len = (seg[1][0] - seg[0][0]).hypot(seg[1][1] - seg[0][1]);
         let k = (len / step).ceil().max(1.0) as usize;
         for j in 0..=k {
             let t = j as f32 / k as f32;
             let c = grid.clamped_cell_of(seg[0][0] + t * (seg[1][0] - seg[0][0]), seg[0][1] + t * (seg[1][1] - seg[0][1]));
-            if cells.last() != Some(&c) {
-                cells.push(c);
+            let remaining = (total - done - t * len).max(0.0);
+            match cells.last_mut() {
+                Some(last) if last.0 == c => last.1 = last.1.min(remaining),
+                _ => cells.push((c, remaining)),
             }
         }
+        done += len;
     }
     cells
 }

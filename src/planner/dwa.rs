@@ -14,8 +14,10 @@
 //! same thing), `nose` the point `forward_point_distance` ahead of the rollout's
 //! end (ROS's alignment and goal-front critics; the alignment term is dropped
 //! within `forward_point_distance` of the goal, as ROS does), `path_dist` the
-//! grid distance to the global path and `goal_dist` the grid distance to the
-//! goal. A rollout that enters the inscribed radius is invalid, except that a
+//! grid distance to the global path and `goal_dist` the distance still to go
+//! along the plan (path_dist plus the path's remaining length from the nearest
+//! path cell; ROS scores the distance to a local goal on the path, which has the
+//! same effect: the robot is never pulled off the plan's homotopy class). A rollout that enters the inscribed radius is invalid, except that a
 //! robot already inside it may take rollouts that do not get any closer (the
 //! way out). As in ROS, samples slower than `min_trans_vel` that also turn
 //! slower than `min_rot_vel` are skipped, and an oscillation guard forbids

@@ -10,6 +10,7 @@
 pub mod baseline;
 pub mod draw;
 pub mod dwa;
+pub mod evaluate;
 pub mod grid;
 pub mod kinematic;
 pub mod search;

@@ -203,27 +203,43 @@ impl Search {
     }
 }
 
-/// Geodesic distance (m) from the nearest of `sources` to every cell, through cells
-/// that are not [`LETHAL`]; cells of cost ≥ [`INSCRIBED`] count `inscribed_penalty`
-/// times their length, so that the field leads out of the inflation but not through it.
-/// Unreachable cells get `f32::INFINITY`. `out` is `[height, width]`.
+/// Geodesic distance (m) to every cell from the best of `sources`, each a cell and the
+/// value (m) it starts with: out(x) = min over sources s of (offset(s) + geodesic(s, x)).
+/// The walk goes through cells that are not [`LETHAL`]; cells of cost ≥ [`INSCRIBED`]
+/// count `inscribed_penalty` times their length, so that the field leads out of the
+/// inflation but not through it. Unreachable cells get `f32::INFINITY`. `out` is
+/// `[height, width]`; `heap` is scratch, reused between calls. When `labels` is given
+/// (`[height, width]`), each reached cell gets the index into `sources` of the source
+/// its value comes from (`u32::MAX` when unreached).
 pub fn distance_field(
     view: CostView<'_>,
     resolution: f32,
-    sources: &[Cell],
+    sources: &[(Cell, f32)],
     inscribed_penalty: f32,
     out: &mut [f32],
+    mut labels: Option<&mut [u32]>,
     heap: &mut BinaryHeap<(std::cmp::Reverse<u64>, u32)>,
 ) {
     let (w, h) = (view.width, view.height);
     out.fill(f32::INFINITY);
+    if let Some(l) = labels.as_deref_mut() {
+        l.fill(u32::MAX);
+    }
     heap.clear();
     // Distances are kept as fixed-point integers (µm) so the heap order is exact.
     let scale = 1e6_f64 * resolution as f64;
-    for &(c, r) in sources {
+    for (k, &((c, r), offset)) in sources.iter().enumerate() {
         if c < w && r < h {
-            out[r * w + c] = 0.0;
-            heap.push((std::cmp::Reverse(0), (r * w + c) as u32));
+            let key = (offset.max(0.0) as f64 * 1e6).round() as u64;
+            let i = r * w + c;
+            let value = (key as f64 / 1e6) as f32;
+            if value < out[i] {
+                out[i] = value;
+                if let Some(l) = labels.as_deref_mut() {
+                    l[i] = k as u32;
+                }
+                heap.push((std::cmp::Reverse(key), i as u32));
+            }
         }
     }
     while let Some((std::cmp::Reverse(d), index)) = heap.pop() {
@@ -251,6 +267,9 @@ pub fn distance_field(
             let nd_m = (nd as f64 / 1e6) as f32;
             if nd_m < out[j] {
                 out[j] = nd_m;
+                if let Some(l) = labels.as_deref_mut() {
+                    l[j] = l[i];
+                }
                 heap.push((std::cmp::Reverse(nd), j as u32));
             }
         }
@@ -344,7 +363,10 @@ mod tests {
         costs[4] = LETHAL; // centre blocked
         let mut out = vec![0.0; 9];
         let mut heap = BinaryHeap::new();
-        distance_field(view(3, 3, &costs), 0.1, &[(0, 0)], 10.0, &mut out, &mut heap);
+        let mut labels = vec![0; 9];
+        distance_field(view(3, 3, &costs), 0.1, &[((0, 0), 0.0), ((2, 2), 5.0)], 10.0, &mut out, Some(&mut labels), &mut heap);
+        assert_eq!(labels[1], 0);
+        assert_eq!(labels[4], u32::MAX);
         assert_eq!(out[0], 0.0);
         assert!(out[4].is_infinite());
         assert!((out[2] - 0.2).abs() < 1e-6);

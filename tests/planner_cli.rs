@@ -1,0 +1,45 @@
+//! `navrl plan` smoke tests in a temporary directory.
+
+use std::process::Command;
+
+fn navrl() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_navrl"))
+}
+
+#[test]
+fn plan_draws_png_and_all_writes_eval_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("traj.png");
+    let out = navrl().args(["plan", "--world", "navigation_eval", "--start", "0", "--goal", "0", "--out"]).arg(&png).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("given the map"), "{stdout}");
+    let img = image::open(&png).unwrap();
+    assert_eq!((img.width(), img.height()), (480, 480));
+
+    let out = navrl()
+        .args(["plan", "--world", "navigation_eval", "--all", "--episodes", "3", "--json", "--out-dir"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let last: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+    assert_eq!(last["episodes"], 3);
+    assert_eq!(last["policy"], "baseline");
+    let written: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("eval.json")).unwrap()).unwrap();
+    assert_eq!(written["trajectories_csv"], "trajectories.csv");
+    let csv = std::fs::read_to_string(dir.path().join("trajectories.csv")).unwrap();
+    assert!(csv.starts_with("episode,step,x,y,yaw,action,collided,goal_reached,goal_x,goal_y\n"));
+}
+
+#[test]
+fn plan_rejects_bad_indices_and_goalless_worlds() {
+    let out = navrl().args(["plan", "--world", "navigation_eval", "--start", "99"]).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("out of range"));
+    let out = navrl().args(["plan", "--world", "circuit"]).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no goals"));
+}
