@@ -6,7 +6,8 @@
 //! once, instead of building a 12288×512 noisy matrix for every forward (Fortunato et al. 2018,
 //! eq. 10–11, factorised noise f(x) = sgn(x)√|x|).
 
-use crate::tensor::conv::{add_bias_rows, column_sums};
+use crate::tensor::conv::column_sums;
+use crate::tensor::gemm::{gemm_raw, Epilogue, MR};
 use crate::tensor::{gemm, MatMut, MatRef, Par, Real, SharedMut};
 
 /// Parameters of a dense layer, borrowed from a flat buffer.
@@ -31,9 +32,10 @@ pub struct DenseGrads<'a, T> {
     pub sigma: Option<(&'a mut [T], &'a mut [T])>,
 }
 
-/// `y[B, out] = x[B, in]·Wᵀ + b`, with noise if `p.noise` is set.
+/// `y[B, out] = x[B, in]·Wᵀ + b` (then ReLU if `relu`), with noise if `p.noise` is set.
 ///
-/// `xe [B, in]` and `t [B, out]` are scratch (noisy only); `xe` must be kept for the backward.
+/// One parallel region over output features (plus one for `xe` when noisy). `xe [B, in]` and
+/// `t [B, out]` are scratch (noisy only); `xe` is kept for the backward.
 #[allow(clippy::too_many_arguments)]
 pub fn dense_forward<T: Real>(
     par: Par,
@@ -42,29 +44,53 @@ pub fn dense_forward<T: Real>(
     batch: usize,
     x: &[T],
     p: DenseParams<T>,
+    relu: bool,
     y: &mut [T],
     xe: &mut [T],
     t: &mut [T],
 ) {
-    let (x, y) = (&x[..batch * inp], &mut y[..batch * out]);
-    // yᵀ[out, B] = W[out, in] · xᵀ[in, B]
-    gemm(par, out, batch, inp, MatRef::rows(p.w, inp), MatRef::trans(x, inp), MatMut::trans(y, out), false);
+    let x = &x[..batch * inp];
+    assert!(y.len() >= batch * out && p.w.len() >= out * inp && p.b.len() >= out, "dense forward: buffers too short");
+    let yp = SharedMut::new(&mut y[..batch * out]);
     match p.noise {
-        None => add_bias_rows(par, y, p.b),
+        None => {
+            let ep = Epilogue { row_bias: Some(p.b), col_bias: None, relu };
+            // yᵀ[out, B] = W[out, in] · xᵀ[in, B]; rows of yᵀ (features) split across threads.
+            par.for_ranges(out, MR, &|r| unsafe {
+                // SAFETY: each thread writes the features in `r` only.
+                gemm_raw(r, 0..batch, inp, MatRef::rows(p.w, inp), MatRef::trans(x, inp), yp.ptr(), 1, out, false, ep)
+            });
+        }
         Some((sw, sb, ein, eout)) => {
-            let xe = &mut xe[..batch * inp];
-            for (row_e, row) in xe.chunks_exact_mut(inp).zip(x.chunks_exact(inp)) {
-                for ((d, &v), &e) in row_e.iter_mut().zip(row).zip(ein) {
-                    *d = v * e;
+            assert!(xe.len() >= batch * inp && t.len() >= batch * out, "dense forward: scratch too short");
+            let xp = SharedMut::new(&mut xe[..batch * inp]);
+            par.for_ranges(batch, 1, &|r| {
+                // SAFETY: disjoint sample rows.
+                let rows = unsafe { xp.slice(r.start * inp..r.end * inp) };
+                for (row_e, row) in rows.chunks_exact_mut(inp).zip(x[r.start * inp..r.end * inp].chunks_exact(inp)) {
+                    for ((d, &v), &e) in row_e.iter_mut().zip(row).zip(ein) {
+                        *d = v * e;
+                    }
                 }
-            }
-            let t = &mut t[..batch * out];
-            gemm(par, out, batch, inp, MatRef::rows(sw, inp), MatRef::trans(xe, inp), MatMut::trans(t, out), false);
-            for (yr, tr) in y.chunks_exact_mut(out).zip(t.chunks_exact(out)) {
-                for o in 0..out {
-                    yr[o] += eout[o] * tr[o] + p.b[o] + sb[o] * eout[o];
+            });
+            let xe = &xe[..batch * inp];
+            let tp = SharedMut::new(&mut t[..batch * out]);
+            par.for_ranges(out, MR, &|r| unsafe {
+                // SAFETY: each thread reads and writes the features in `r` only.
+                let none = Epilogue::none();
+                gemm_raw(r.clone(), 0..batch, inp, MatRef::rows(p.w, inp), MatRef::trans(x, inp), yp.ptr(), 1, out, false, none);
+                gemm_raw(r.clone(), 0..batch, inp, MatRef::rows(sw, inp), MatRef::trans(xe, inp), tp.ptr(), 1, out, false, none);
+                for b in 0..batch {
+                    for o in r.clone() {
+                        let yo = yp.ptr().add(b * out + o);
+                        let mut v = *yo + eout[o] * *tp.ptr().add(b * out + o) + p.b[o] + sb[o] * eout[o];
+                        if relu && v < T::ZERO {
+                            v = T::ZERO;
+                        }
+                        *yo = v;
+                    }
                 }
-            }
+            });
         }
     }
 }
@@ -195,14 +221,14 @@ mod tests {
             let noise = noisy.then_some((&pt[3][..], &pt[4][..], &ein[..], &eout[..]));
             let p = DenseParams { w: &pt[1], b: &pt[2], noise };
             let (mut y, mut xe, mut t) = (vec![0.0; batch * out], vec![0.0; batch * inp], vec![0.0; batch * out]);
-            dense_forward(Par::Seq, inp, out, batch, &pt[0], p, &mut y, &mut xe, &mut t);
+            dense_forward(Par::Seq, inp, out, batch, &pt[0], p, false, &mut y, &mut xe, &mut t);
             y.iter().zip(&up).map(|(a, b)| a * b).sum::<f64>()
         };
         let pt = split(&theta);
         let noise = noisy.then_some((&pt[3][..], &pt[4][..], &ein[..], &eout[..]));
         let p = DenseParams { w: &pt[1], b: &pt[2], noise };
         let (mut y, mut xe, mut t) = (vec![0.0; batch * out], vec![0.0; batch * inp], vec![0.0; batch * out]);
-        dense_forward(Par::Seq, inp, out, batch, &pt[0], p, &mut y, &mut xe, &mut t);
+        dense_forward(Par::Seq, inp, out, batch, &pt[0], p, false, &mut y, &mut xe, &mut t);
         let (mut dx, mut dw, mut db, mut dsw, mut dsb) =
             (vec![7.0; x.len()], vec![0.0; w.len()], vec![0.0; b.len()], vec![9.0; sw.len()], vec![9.0; sb.len()]);
         let (mut dye, mut t2) = (vec![0.0; batch * out], vec![0.0; batch * inp]);

@@ -11,11 +11,11 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::dense::{dense_backward, dense_forward, relu, relu_backward, DenseGrads, DenseParams};
+use super::dense::{dense_backward, dense_forward, relu_backward, DenseGrads, DenseParams};
 use super::head::{dueling_backward, dueling_forward, log_softmax, log_softmax_backward};
 use super::params::{ParamKind, ParamLayout};
 use crate::error::{Error, Result};
-use crate::tensor::conv::{conv_backward, conv_forward, im2row, row2im, weight_from_ohwi, weight_to_ohwi, ConvShape, Layout};
+use crate::tensor::conv::{conv_backward, conv_relu_forward, row2im, weight_from_ohwi, weight_to_ohwi, ConvShape, Layout};
 use crate::tensor::{Par, Real, SharedMut};
 
 /// Which learner: D3QN (dueling double DQN) or Rainbow (C51 + noisy + n-step + PER).
@@ -267,17 +267,13 @@ impl QNet {
         };
         // conv1: NCHW input, OIHW weights in (c, ky, kx) window order. y0 [B, P1, 32] NHWC
         let (w1, b1) = cw(0);
-        im2row(par, c1, Layout::Nchw, obs, batch, &mut a.rows[0]);
-        conv_forward(par, c1, &a.rows[0], w1, b1, batch, &mut a.y[0]);
-        relu(&mut a.y[0][..batch * c1.out_len()]);
+        conv_relu_forward(par, c1, Layout::Nchw, obs, w1, b1, batch, &mut a.rows[0], &mut a.y[0]);
         // conv2, conv3: NHWC input, OHWI weights.
         for (i, s) in [(1, c2), (2, c3)] {
             let (w, b) = cw(i);
             weight_to_ohwi(s, w, &mut a.wperm[i - 1]);
             let (prev, rest) = a.y.split_at_mut(i);
-            im2row(par, s, Layout::Nhwc, &prev[i - 1], batch, &mut a.rows[i]);
-            conv_forward(par, s, &a.rows[i], &a.wperm[i - 1], b, batch, &mut rest[0]);
-            relu(&mut rest[0][..batch * s.out_len()]);
+            conv_relu_forward(par, s, Layout::Nhwc, &prev[i - 1], &a.wperm[i - 1], b, batch, &mut a.rows[i], &mut rest[0]);
         }
         // flatten to PyTorch's (c, h, w) order, then the goal features: flat [B, F + G]
         let (p3, fin, g) = (c3.positions(), self.fc_in, self.cfg.goal_features);
@@ -294,13 +290,12 @@ impl QNet {
         // value.0 / advantage.0 + ReLU: h [B, hidden]
         for (i, hi) in [(0, 0), (2, 1)] {
             let f = &self.fc[i];
-            dense_forward(par, f.inp, f.out, batch, &a.flat, self.dense(i, params, noise), &mut a.h[hi], &mut a.xe[i], &mut a.t[i]);
-            relu(&mut a.h[hi][..batch * f.out]);
+            dense_forward(par, f.inp, f.out, batch, &a.flat, self.dense(i, params, noise), true, &mut a.h[hi], &mut a.xe[i], &mut a.t[i]);
         }
         let f1 = &self.fc[1];
-        dense_forward(par, f1.inp, f1.out, batch, &a.h[0], self.dense(1, params, noise), &mut a.v, &mut a.xe[1], &mut a.t[1]);
+        dense_forward(par, f1.inp, f1.out, batch, &a.h[0], self.dense(1, params, noise), false, &mut a.v, &mut a.xe[1], &mut a.t[1]);
         let f3 = &self.fc[3];
-        dense_forward(par, f3.inp, f3.out, batch, &a.h[1], self.dense(3, params, noise), &mut a.adv, &mut a.xe[3], &mut a.t[3]);
+        dense_forward(par, f3.inp, f3.out, batch, &a.h[1], self.dense(3, params, noise), false, &mut a.adv, &mut a.xe[3], &mut a.t[3]);
         let n = self.cfg.atoms_out();
         match self.cfg.algo {
             Algo::D3qn => dueling_forward(&a.v, &a.adv, batch, self.cfg.actions, 1, &mut a.out),

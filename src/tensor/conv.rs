@@ -7,7 +7,7 @@
 //! `(c, ky, kx)` order, which is exactly the OIHW weight's row, so conv1 needs no weight
 //! permutation. Weights are always stored OIHW, as in PyTorch.
 
-use super::gemm::{gemm, MatMut, MatRef};
+use super::gemm::{gemm, gemm_ex, gemm_raw, Epilogue, MatMut, MatRef, MR};
 use super::pool::{Par, SharedMut};
 use super::real::Real;
 
@@ -75,35 +75,70 @@ pub fn im2row<T: Real>(par: Par, s: &ConvShape, layout: Layout, src: &[T], batch
     let (p, kdim) = (s.positions(), s.window());
     assert!(src.len() >= batch * s.in_len() && rows.len() >= batch * p * kdim, "im2row: buffers too short");
     let out = SharedMut::new(rows);
-    par.for_ranges(batch, 1, &|bs| {
-        for b in bs {
-            // SAFETY: each sample's rows are written by one thread only.
-            let dst = unsafe { out.slice(b * p * kdim..(b + 1) * p * kdim) };
-            let x = &src[b * s.in_len()..(b + 1) * s.in_len()];
-            let (ow, k, st) = (s.ow(), s.k, s.stride);
-            for oy in 0..s.oh() {
-                for ox in 0..ow {
-                    let row = &mut dst[(oy * ow + ox) * kdim..(oy * ow + ox + 1) * kdim];
-                    match layout {
-                        Layout::Nchw => {
-                            for c in 0..s.cin {
-                                for ky in 0..k {
-                                    let from = c * s.h * s.w + (oy * st + ky) * s.w + ox * st;
-                                    row[(c * k + ky) * k..(c * k + ky + 1) * k].copy_from_slice(&x[from..from + k]);
-                                }
-                            }
-                        }
-                        Layout::Nhwc => {
-                            for ky in 0..k {
-                                let from = ((oy * st + ky) * s.w + ox * st) * s.cin;
-                                let n = k * s.cin;
-                                row[ky * n..(ky + 1) * n].copy_from_slice(&x[from..from + n]);
-                            }
-                        }
+    // SAFETY: each row range is written by one thread only.
+    par.for_ranges(batch * p, 1, &|r| unsafe { im2row_range(s, layout, src, r, out) });
+}
+
+/// Rows `range` (of `B·P`) of the im2row matrix.
+///
+/// # Safety
+/// `rows` must hold `range.end · K` values and no other thread may write rows in `range`.
+unsafe fn im2row_range<T: Real>(s: &ConvShape, layout: Layout, src: &[T], range: std::ops::Range<usize>, rows: SharedMut<T>) {
+    let (p, kdim, ow, k, st) = (s.positions(), s.window(), s.ow(), s.k, s.stride);
+    for q in range {
+        let (b, pos) = (q / p, q % p);
+        let (oy, ox) = (pos / ow, pos % ow);
+        let x = &src[b * s.in_len()..(b + 1) * s.in_len()];
+        let row = rows.slice(q * kdim..(q + 1) * kdim);
+        match layout {
+            Layout::Nchw => {
+                for c in 0..s.cin {
+                    for ky in 0..k {
+                        let from = c * s.h * s.w + (oy * st + ky) * s.w + ox * st;
+                        copy_small(&mut row[(c * k + ky) * k..(c * k + ky + 1) * k], &x[from..from + k]);
                     }
                 }
             }
+            Layout::Nhwc => {
+                let n = k * s.cin;
+                for ky in 0..k {
+                    let from = ((oy * st + ky) * s.w + ox * st) * s.cin;
+                    copy_small(&mut row[ky * n..(ky + 1) * n], &x[from..from + n]);
+                }
+            }
         }
+    }
+}
+
+/// `d.copy_from_slice(s)` for short runs (8–192 values) without a libc `memcpy` call each.
+#[inline(always)]
+fn copy_small<T: Copy>(d: &mut [T], s: &[T]) {
+    let (d8, dr) = d.as_chunks_mut::<8>();
+    let (s8, sr) = s.as_chunks::<8>();
+    for (x, y) in d8.iter_mut().zip(s8) {
+        *x = *y;
+    }
+    for (x, y) in dr.iter_mut().zip(sr) {
+        *x = *y;
+    }
+}
+
+/// Convolution + bias + ReLU in one parallel region: each thread builds the im2row rows of its
+/// share of the `B·P` output positions and multiplies them, so the rows are still in cache.
+/// `rows` (kept for the backward pass) and `y [B·P, cout]` (NHWC) are overwritten.
+#[allow(clippy::too_many_arguments)]
+pub fn conv_relu_forward<T: Real>(par: Par, s: &ConvShape, layout: Layout, src: &[T], w: &[T], bias: &[T], batch: usize, rows: &mut [T], y: &mut [T]) {
+    let (m, kdim, co) = (batch * s.positions(), s.window(), s.cout);
+    assert!(src.len() >= batch * s.in_len() && rows.len() >= m * kdim && y.len() >= m * co, "conv forward: buffers too short");
+    assert!(w.len() >= co * kdim && bias.len() >= co, "conv forward: weights too short");
+    let (rp, yp) = (SharedMut::new(rows), SharedMut::new(y));
+    let ep = Epilogue { row_bias: None, col_bias: Some(bias), relu: true };
+    par.for_ranges(m, MR, &|r| unsafe {
+        // SAFETY: rows `r` of `rows` and `y` belong to this thread; the A view covers only them.
+        im2row_range(s, layout, src, r.clone(), rp);
+        let len = r.end - r.start;
+        let a = MatRef::rows(std::slice::from_raw_parts(rp.ptr().add(r.start * kdim), len * kdim), kdim);
+        gemm_raw(0..len, 0..co, kdim, a, MatRef::trans(w, kdim), yp.ptr().add(r.start * co), co, 1, false, ep);
     });
 }
 
@@ -164,8 +199,8 @@ pub fn weight_from_ohwi<T: Real>(s: &ConvShape, w: &[T], out: &mut [T]) {
 /// `w` is the weight in the window order of `rows`: OIHW for NCHW input, OHWI for NHWC.
 pub fn conv_forward<T: Real>(par: Par, s: &ConvShape, rows: &[T], w: &[T], bias: &[T], batch: usize, y: &mut [T]) {
     let (m, kdim, co) = (batch * s.positions(), s.window(), s.cout);
-    gemm(par, m, co, kdim, MatRef::rows(rows, kdim), MatRef::trans(w, kdim), MatMut::rows(y, co), false);
-    add_bias_rows(par, &mut y[..m * co], bias);
+    let ep = Epilogue { row_bias: None, col_bias: Some(bias), relu: false };
+    gemm_ex(par, m, co, kdim, MatRef::rows(rows, kdim), MatRef::trans(w, kdim), MatMut::rows(y, co), false, ep);
 }
 
 /// Adds `bias[j]` to column `j` of a row-major `[rows, bias.len()]` matrix.

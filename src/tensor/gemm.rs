@@ -79,31 +79,107 @@ fn check_bounds(what: &str, len: usize, rows: usize, cols: usize, rs: usize, cs:
     }
 }
 
+/// What to apply to each element of `C` after the product: `c = relu(c + row_bias[i] + col_bias[j])`.
+#[derive(Clone, Copy, Debug)]
+pub struct Epilogue<'a, T> {
+    /// Added to row `i` (e.g. the bias of a transposed linear output).
+    pub row_bias: Option<&'a [T]>,
+    /// Added to column `j` (e.g. the bias of a convolution's NHWC output).
+    pub col_bias: Option<&'a [T]>,
+    /// Clamp at zero after the biases.
+    pub relu: bool,
+}
+
+impl<T> Epilogue<'_, T> {
+    /// Nothing after the product.
+    pub fn none() -> Self {
+        Epilogue { row_bias: None, col_bias: None, relu: false }
+    }
+
+    fn is_none(&self) -> bool {
+        self.row_bias.is_none() && self.col_bias.is_none() && !self.relu
+    }
+}
+
 /// `C[m,n] = A[m,k]·B[k,n]`, or `C += A·B` when `accumulate`.
 ///
 /// Panics if a view is too short for its shape (an internal invariant: layers check shapes first).
 pub fn gemm<T: Real>(par: Par, m: usize, n: usize, k: usize, a: MatRef<T>, b: MatRef<T>, c: MatMut<T>, accumulate: bool) {
+    gemm_ex(par, m, n, k, a, b, c, accumulate, Epilogue::none())
+}
+
+/// [`gemm`] followed by an [`Epilogue`] (fused into the store of each tile).
+#[allow(clippy::too_many_arguments)]
+pub fn gemm_ex<T: Real>(par: Par, m: usize, n: usize, k: usize, a: MatRef<T>, b: MatRef<T>, c: MatMut<T>, accumulate: bool, ep: Epilogue<T>) {
     check_bounds("A", a.data.len(), m, k, a.rs, a.cs);
     check_bounds("B", b.data.len(), k, n, b.rs, b.cs);
     check_bounds("C", c.data.len(), m, n, c.rs, c.cs);
+    if let Some(rb) = ep.row_bias {
+        assert!(rb.len() >= m, "gemm: row bias too short");
+    }
+    if let Some(cb) = ep.col_bias {
+        assert!(cb.len() >= n, "gemm: column bias too short");
+    }
     if m == 0 || n == 0 {
         return;
     }
     let (crs, ccs) = (c.rs, c.cs);
-    let cptr = SharedMut::new(c.data);
+    let cptr = c.data.as_mut_ptr();
+    let cp = SharedMut(cptr);
     let work = m * n * k.max(1);
     let par = if work < 64 * 64 * 64 { Par::Seq } else { par };
-    // Small n (acting at batch 1): dot products over contiguous rows of A beat padded panels.
+    // SAFETY (all three): bounds checked above; threads get disjoint row or column ranges.
     if n <= 2 && a.cs == 1 {
-        par.for_ranges(m, 16, &|rows| unsafe { gemv_rows(rows, n, k, a, b, cptr, crs, ccs, accumulate) });
+        par.for_ranges(m, 16, &|rows| unsafe { gemm_raw(rows, 0..n, k, a, b, cp.ptr(), crs, ccs, accumulate, ep) });
+    } else if m >= n {
+        par.for_ranges(m, MR, &|rows| unsafe { gemm_raw(rows, 0..n, k, a, b, cp.ptr(), crs, ccs, accumulate, ep) });
+    } else {
+        par.for_ranges(n, NR, &|cols| unsafe { gemm_raw(0..m, cols, k, a, b, cp.ptr(), crs, ccs, accumulate, ep) });
+    }
+}
+
+/// The block `C[rows, cols]` of `A·B` on the calling thread (for kernels that parallelise
+/// around the product themselves).
+///
+/// # Safety
+/// `C` must be valid for every `(i, j)` in the block at `c + i*crs + j*ccs`, `A` and `B` must
+/// hold the full `[rows.end, k]` and `[k, cols.end]` views, and no other thread may touch the block.
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn gemm_raw<T: Real>(
+    rows: std::ops::Range<usize>,
+    cols: std::ops::Range<usize>,
+    k: usize,
+    a: MatRef<T>,
+    b: MatRef<T>,
+    c: *mut T,
+    crs: usize,
+    ccs: usize,
+    accumulate: bool,
+    ep: Epilogue<T>,
+) {
+    if rows.is_empty() || cols.is_empty() {
         return;
     }
-    let kernel = T::fast_kernel().unwrap_or(generic_kernel::<T>);
-    if m >= n {
-        par.for_ranges(m, MR, &|rows| unsafe { gemm_seq(kernel, rows, 0..n, k, a, b, cptr, crs, ccs, accumulate) });
+    if cols.end - cols.start <= 2 && a.cs == 1 {
+        gemv_rows(rows, cols, k, a, b, c, crs, ccs, accumulate, ep);
     } else {
-        par.for_ranges(n, NR, &|cols| unsafe { gemm_seq(kernel, 0..m, cols, k, a, b, cptr, crs, ccs, accumulate) });
+        let kernel = T::fast_kernel().unwrap_or(generic_kernel::<T>);
+        gemm_seq(kernel, rows, cols, k, a, b, SharedMut(c), crs, ccs, accumulate, ep);
     }
+}
+
+#[inline(always)]
+fn finish<T: Real>(mut v: T, i: usize, j: usize, ep: &Epilogue<T>) -> T {
+    if let Some(rb) = ep.row_bias {
+        v += rb[i];
+    }
+    if let Some(cb) = ep.col_bias {
+        v += cb[j];
+    }
+    if ep.relu && v < T::ZERO {
+        v = T::ZERO;
+    }
+    v
 }
 
 thread_local! {
@@ -123,19 +199,17 @@ unsafe fn gemm_seq<T: Real>(
     crs: usize,
     ccs: usize,
     accumulate: bool,
+    ep: Epilogue<T>,
 ) {
     if k == 0 {
-        if !accumulate {
-            for i in rows.clone() {
-                for j in cols.clone() {
-                    *c.0.add(i * crs + j * ccs) = T::ZERO;
-                }
+        for i in rows.clone() {
+            for j in cols.clone() {
+                let o = c.0.add(i * crs + j * ccs);
+                *o = finish(if accumulate { *o } else { T::ZERO }, i, j, &ep);
             }
         }
         return;
     }
-    let m_last = a.data.len(); // only for the row clamp below
-    let _ = m_last;
     PACK.with(|cell| {
         let mut buf = cell.borrow_mut();
         let need = (KC * NC * std::mem::size_of::<T>()).div_ceil(8);
@@ -153,6 +227,7 @@ unsafe fn gemm_seq<T: Real>(
                 let kc = KC.min(k - pc);
                 pack_b(b, pc, kc, jc, nc, packed);
                 let acc = accumulate || pc > 0;
+                let last = pc + kc == k;
                 let mut ic = rows.start;
                 while ic < rows.end {
                     let mc = MC.min(rows.end - ic);
@@ -170,7 +245,11 @@ unsafe fn gemm_seq<T: Real>(
                             }
                             kernel(kc, &ptrs, a.cs as isize, bp, tile.as_mut_ptr());
                             let c0 = c.0.add(ir * crs + (jc + p * NR) * ccs);
-                            store_tile(&tile, mr, nr, c0, crs, ccs, acc);
+                            if last && !ep.is_none() {
+                                store_tile_ep(&tile, mr, nr, c0, crs, ccs, acc, ir, jc + p * NR, &ep);
+                            } else {
+                                store_tile(&tile, mr, nr, c0, crs, ccs, acc);
+                            }
                             ir += MR;
                         }
                     }
@@ -190,13 +269,19 @@ unsafe fn pack_b<T: Real>(b: MatRef<T>, pc: usize, kc: usize, jc: usize, nc: usi
         let j0 = jc + p * NR;
         let w = NR.min(jc + nc - j0);
         let dst = out.add(p * kc * NR);
-        if b.cs == 1 {
+        if b.cs == 1 && w == NR {
+            // Fixed-size copies compile to vector moves (a libc memcpy call per 128 bytes cost
+            // more than the copy).
+            for kk in 0..kc {
+                let s = src.add((pc + kk) * b.rs + j0) as *const [T; NR];
+                *(dst.add(kk * NR) as *mut [T; NR]) = *s;
+            }
+        } else if b.cs == 1 {
             for kk in 0..kc {
                 let s = src.add((pc + kk) * b.rs + j0);
                 let d = dst.add(kk * NR);
-                std::ptr::copy_nonoverlapping(s, d, w);
-                for j in w..NR {
-                    *d.add(j) = T::ZERO;
+                for j in 0..NR {
+                    *d.add(j) = if j < w { *s.add(j) } else { T::ZERO };
                 }
             }
         } else {
@@ -215,7 +300,17 @@ unsafe fn store_tile<T: Real>(tile: &[T; MR * NR], mr: usize, nr: usize, c: *mut
     for i in 0..mr {
         let row = &tile[i * NR..i * NR + nr];
         let ci = c.add(i * crs);
-        if ccs == 1 {
+        if ccs == 1 && nr == NR {
+            let out = &mut *(ci as *mut [T; NR]);
+            let row = &*(row.as_ptr() as *const [T; NR]);
+            if acc {
+                for j in 0..NR {
+                    out[j] += row[j];
+                }
+            } else {
+                *out = *row;
+            }
+        } else if ccs == 1 {
             let out = std::slice::from_raw_parts_mut(ci, nr);
             if acc {
                 for (o, &t) in out.iter_mut().zip(row) {
@@ -229,6 +324,29 @@ unsafe fn store_tile<T: Real>(tile: &[T; MR * NR], mr: usize, nr: usize, c: *mut
                 let o = ci.add(j * ccs);
                 *o = if acc { *o + t } else { t };
             }
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+unsafe fn store_tile_ep<T: Real>(
+    tile: &[T; MR * NR],
+    mr: usize,
+    nr: usize,
+    c: *mut T,
+    crs: usize,
+    ccs: usize,
+    acc: bool,
+    i0: usize,
+    j0: usize,
+    ep: &Epilogue<T>,
+) {
+    for i in 0..mr {
+        for j in 0..nr {
+            let o = c.add(i * crs + j * ccs);
+            let v = if acc { *o + tile[i * NR + j] } else { tile[i * NR + j] };
+            *o = finish(v, i0 + i, j0 + j, ep);
         }
     }
 }
@@ -252,26 +370,27 @@ unsafe fn generic_kernel<T: Real>(kc: usize, a: &[*const T; MR], csa: isize, b: 
     }
 }
 
-/// Rows of `C = A·B` for `n ≤ 2` as dot products of contiguous rows of A with columns of B.
+/// `C[rows, cols]` for at most two columns, as dot products of contiguous rows of A with columns of B.
 #[allow(clippy::too_many_arguments)]
 unsafe fn gemv_rows<T: Real>(
     rows: std::ops::Range<usize>,
-    n: usize,
+    cols: std::ops::Range<usize>,
     k: usize,
     a: MatRef<T>,
     b: MatRef<T>,
-    c: SharedMut<T>,
+    c: *mut T,
     crs: usize,
     ccs: usize,
     accumulate: bool,
+    ep: Epilogue<T>,
 ) {
-    for j in 0..n {
+    for j in cols {
         for i in rows.clone() {
             let ar = std::slice::from_raw_parts(a.data.as_ptr().add(i * a.rs), k);
             let bcol = b.data.as_ptr().add(j * b.cs);
             let s = if b.rs == 1 { dot(ar, std::slice::from_raw_parts(bcol, k)) } else { dot_strided(ar, bcol, b.rs) };
-            let o = c.0.add(i * crs + j * ccs);
-            *o = if accumulate { *o + s } else { s };
+            let o = c.add(i * crs + j * ccs);
+            *o = finish(if accumulate { *o + s } else { s }, i, j, &ep);
         }
     }
 }

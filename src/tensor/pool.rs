@@ -6,30 +6,36 @@
 //! threads (the caller is thread 0) and returns when all are done; callers partition work by
 //! `tid` statically, so every result is the same bits run to run for a fixed thread count.
 
+use std::cell::UnsafeCell;
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
 
 type Job = dyn Fn(usize) + Sync;
 
-struct State {
-    /// Incremented for each job, so a worker runs each job exactly once.
-    epoch: u64,
-    /// The current job; the pointer is valid until `pending` reaches 0 (see `run`).
-    job: Option<*const Job>,
-    pending: usize,
-    panicked: bool,
-    shutdown: bool,
-}
-
-// SAFETY: the raw job pointer is only dereferenced while `run` keeps the closure alive.
-unsafe impl Send for State {}
+/// Spin iterations before a thread blocks: a learner step runs tens of parallel regions a few
+/// hundred microseconds apart, and a futex wake-up per region would cost more than the work.
+const SPIN: u32 = 1 << 14;
 
 struct Shared {
-    state: Mutex<State>,
+    /// Incremented (under `lock`) for each job, so a worker runs each job exactly once.
+    epoch: AtomicU64,
+    /// Workers still running the current job.
+    pending: AtomicUsize,
+    /// The current job; written before `epoch` is published, valid until `pending` is 0.
+    job: UnsafeCell<Option<*const Job>>,
+    panicked: AtomicBool,
+    shutdown: AtomicBool,
+    lock: Mutex<()>,
     work: Condvar,
     done: Condvar,
 }
+
+// SAFETY: `job` is written only by the thread in `run` while no worker reads it (between
+// jobs), and read by workers only after observing the new epoch (acquire/release).
+unsafe impl Sync for Shared {}
+unsafe impl Send for Shared {}
 
 /// A pool of `threads` threads (the calling thread included).
 pub struct ThreadPool {
@@ -49,7 +55,12 @@ impl ThreadPool {
     pub fn new(threads: usize) -> ThreadPool {
         let threads = threads.max(1);
         let shared = Arc::new(Shared {
-            state: Mutex::new(State { epoch: 0, job: None, pending: 0, panicked: false, shutdown: false }),
+            epoch: AtomicU64::new(0),
+            pending: AtomicUsize::new(0),
+            job: UnsafeCell::new(None),
+            panicked: AtomicBool::new(false),
+            shutdown: AtomicBool::new(false),
+            lock: Mutex::new(()),
             work: Condvar::new(),
             done: Condvar::new(),
         });
@@ -72,31 +83,38 @@ impl ThreadPool {
 
     /// Calls `f(tid)` for every `tid` in `0..threads`, in parallel, and waits for all.
     ///
-    /// Nested calls from inside `f` run sequentially on the calling thread (`f` sees a pool of
-    /// one through [`Par::Seq`] instead; use that inside jobs).
+    /// Not re-entrant: inside `f`, kernels must run with [`Par::Seq`].
     pub fn run(&self, f: &(dyn Fn(usize) + Sync)) {
         if self.threads == 1 {
             f(0);
             return;
         }
+        let sh = &*self.shared;
         // SAFETY: the lifetime is erased only for the duration of this call: we wait below until
         // every worker has finished with the pointer before returning.
         let ptr: *const Job = unsafe { std::mem::transmute::<&(dyn Fn(usize) + Sync), &'static Job>(f) };
+        // SAFETY: no worker reads `job` between jobs (pending was 0).
+        unsafe { *sh.job.get() = Some(ptr) };
+        sh.pending.store(self.threads - 1, Ordering::Release);
         {
-            let mut st = self.shared.state.lock().unwrap_or_else(|e| e.into_inner());
-            st.job = Some(ptr);
-            st.epoch += 1;
-            st.pending = self.threads - 1;
-            self.shared.work.notify_all();
+            let _g = sh.lock.lock().unwrap_or_else(|e| e.into_inner());
+            sh.epoch.fetch_add(1, Ordering::AcqRel);
+            sh.work.notify_all();
         }
         let mine = catch_unwind(AssertUnwindSafe(|| f(0)));
-        let mut st = self.shared.state.lock().unwrap_or_else(|e| e.into_inner());
-        while st.pending > 0 {
-            st = self.shared.done.wait(st).unwrap_or_else(|e| e.into_inner());
+        let mut spins = 0;
+        while sh.pending.load(Ordering::Acquire) != 0 {
+            if spins < SPIN {
+                spins += 1;
+                std::hint::spin_loop();
+            } else {
+                let mut g = sh.lock.lock().unwrap_or_else(|e| e.into_inner());
+                while sh.pending.load(Ordering::Acquire) != 0 {
+                    g = sh.done.wait(g).unwrap_or_else(|e| e.into_inner());
+                }
+            }
         }
-        st.job = None;
-        let panicked = std::mem::take(&mut st.panicked);
-        drop(st);
+        let panicked = sh.panicked.swap(false, Ordering::AcqRel);
         if let Err(p) = mine {
             std::panic::resume_unwind(p);
         }
@@ -104,32 +122,39 @@ impl ThreadPool {
     }
 }
 
-fn worker(tid: usize, shared: &Shared) {
+fn worker(tid: usize, sh: &Shared) {
     let mut seen = 0u64;
     loop {
-        let job = {
-            let mut st = shared.state.lock().unwrap_or_else(|e| e.into_inner());
-            while st.epoch == seen && !st.shutdown {
-                st = shared.work.wait(st).unwrap_or_else(|e| e.into_inner());
-            }
-            if st.shutdown {
+        let mut spins = 0;
+        loop {
+            if sh.shutdown.load(Ordering::Acquire) {
                 return;
             }
-            seen = st.epoch;
-            st.job
-        };
-        let ok = match job {
-            // SAFETY: `run` keeps the closure alive until `pending` reaches 0.
-            Some(j) => catch_unwind(AssertUnwindSafe(|| unsafe { (*j)(tid) })).is_ok(),
-            None => true,
-        };
-        let mut st = shared.state.lock().unwrap_or_else(|e| e.into_inner());
-        if !ok {
-            st.panicked = true;
+            if sh.epoch.load(Ordering::Acquire) != seen {
+                break;
+            }
+            if spins < SPIN {
+                spins += 1;
+                std::hint::spin_loop();
+                continue;
+            }
+            let mut g = sh.lock.lock().unwrap_or_else(|e| e.into_inner());
+            while sh.epoch.load(Ordering::Acquire) == seen && !sh.shutdown.load(Ordering::Acquire) {
+                g = sh.work.wait(g).unwrap_or_else(|e| e.into_inner());
+            }
         }
-        st.pending -= 1;
-        if st.pending == 0 {
-            shared.done.notify_all();
+        seen = sh.epoch.load(Ordering::Acquire);
+        // SAFETY: published before the epoch we observed; `run` keeps it alive until pending is 0.
+        let job = unsafe { *sh.job.get() };
+        if let Some(j) = job {
+            // SAFETY: as above.
+            if catch_unwind(AssertUnwindSafe(|| unsafe { (*j)(tid) })).is_err() {
+                sh.panicked.store(true, Ordering::Release);
+            }
+        }
+        if sh.pending.fetch_sub(1, Ordering::AcqRel) == 1 {
+            let _g = sh.lock.lock().unwrap_or_else(|e| e.into_inner());
+            sh.done.notify_all();
         }
     }
 }
@@ -137,8 +162,8 @@ fn worker(tid: usize, shared: &Shared) {
 impl Drop for ThreadPool {
     fn drop(&mut self) {
         {
-            let mut st = self.shared.state.lock().unwrap_or_else(|e| e.into_inner());
-            st.shutdown = true;
+            let _g = self.shared.lock.lock().unwrap_or_else(|e| e.into_inner());
+            self.shared.shutdown.store(true, Ordering::Release);
             self.shared.work.notify_all();
         }
         for w in self.workers.drain(..) {
@@ -200,6 +225,10 @@ impl<T> SharedMut<T> {
     /// Wraps a mutable slice.
     pub fn new(s: &mut [T]) -> Self {
         SharedMut(s.as_mut_ptr())
+    }
+    /// The raw pointer (a method, so closures capture the `Sync` wrapper, not the pointer).
+    pub fn ptr(&self) -> *mut T {
+        self.0
     }
     /// The sub-slice `range`.
     ///

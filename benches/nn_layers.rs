@@ -1,0 +1,76 @@
+//! Per-layer forward and backward of the 80×64 networks at batch 32 (`cargo bench --bench nn_layers`).
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use navrl::nn::dense::{dense_backward, dense_forward, DenseGrads, DenseParams};
+use navrl::nn::qnet::{Acts, BackWs};
+use navrl::nn::{Algo, QNet, QNetConfig};
+use navrl::tensor::conv::{conv_backward, conv_forward, im2row, ConvShape, Layout};
+use navrl::tensor::{Par, ThreadPool};
+
+fn bench(c: &mut Criterion) {
+    let pool = ThreadPool::new(2);
+    let par = Par::Pool(&pool);
+    let b = 32;
+    let mut g = c.benchmark_group("layers");
+    g.sample_size(10).measurement_time(std::time::Duration::from_secs(1)).warm_up_time(std::time::Duration::from_millis(300));
+    let convs = [
+        ("conv1", ConvShape { cin: 4, cout: 32, k: 8, stride: 4, h: 64, w: 80 }, Layout::Nchw),
+        ("conv2", ConvShape { cin: 32, cout: 64, k: 4, stride: 2, h: 15, w: 19 }, Layout::Nhwc),
+        ("conv3", ConvShape { cin: 64, cout: 64, k: 3, stride: 1, h: 6, w: 8 }, Layout::Nhwc),
+    ];
+    for (name, s, layout) in convs {
+        let x = vec![0.5f32; b * s.in_len()];
+        let w = vec![0.01f32; s.cout * s.window()];
+        let bias = vec![0.0f32; s.cout];
+        let mut rows = vec![0f32; b * s.positions() * s.window()];
+        let mut y = vec![0f32; b * s.out_len()];
+        let (mut dw, mut db, mut dr) = (vec![0f32; w.len()], vec![0f32; s.cout], vec![0f32; rows.len()]);
+        g.throughput(Throughput::Elements((s.flops() * b) as u64));
+        g.bench_function(BenchmarkId::new("forward", name), |bch| {
+            bch.iter(|| {
+                im2row(par, &s, layout, &x, b, &mut rows);
+                conv_forward(par, &s, &rows, &w, &bias, b, &mut y);
+            })
+        });
+        g.bench_function(BenchmarkId::new("backward", name), |bch| {
+            bch.iter(|| conv_backward(par, &s, &rows, &w, &y, b, &mut dw, &mut db, (name != "conv1").then_some(&mut dr[..])))
+        });
+    }
+    for (name, inp, out, noisy) in [("fc1536", 1536, 512, false), ("noisy1536", 1536, 512, true), ("noisy12288", 12288, 512, true)] {
+        let x = vec![0.5f32; b * inp];
+        let w = vec![0.01f32; out * inp];
+        let sw = w.clone();
+        let (bias, ein, eout) = (vec![0f32; out], vec![0.3f32; inp], vec![0.2f32; out]);
+        let p = DenseParams { w: &w, b: &bias, noise: noisy.then_some((&sw[..], &bias[..], &ein[..], &eout[..])) };
+        let (mut y, mut xe, mut t) = (vec![0f32; b * out], vec![0f32; b * inp], vec![0f32; b * out]);
+        let (mut dw, mut db, mut dsw, mut dsb, mut dx) = (vec![0f32; w.len()], vec![0f32; out], vec![0f32; w.len()], vec![0f32; out], vec![0f32; b * inp]);
+        let (mut dye, mut t2) = (vec![0f32; b * out], vec![0f32; b * inp]);
+        g.throughput(Throughput::Elements((2 * inp * out * b) as u64));
+        g.bench_function(BenchmarkId::new("forward", name), |bch| bch.iter(|| dense_forward(par, inp, out, b, &x, p, true, &mut y, &mut xe, &mut t)));
+        g.bench_function(BenchmarkId::new("backward", name), |bch| {
+            bch.iter(|| {
+                let gr = DenseGrads { w: &mut dw, b: &mut db, sigma: noisy.then_some((&mut dsw[..], &mut dsb[..])) };
+                dense_backward(par, inp, out, b, &x, &xe, &y, p, gr, Some(&mut dx), false, &mut dye, &mut t2)
+            })
+        });
+    }
+    for algo in [Algo::D3qn, Algo::Rainbow] {
+        let net = QNet::new(&QNetConfig::new(algo, 80, 64, 0, 10)).unwrap();
+        let params = vec![0.01f32; net.num_params()];
+        let noise = vec![0.5f32; net.noise_len];
+        let nz = (algo == Algo::Rainbow).then_some(&noise[..]);
+        let obs = vec![0.5f32; b * net.obs_len()];
+        let (mut acts, mut ws) = (Acts::new(), BackWs::new());
+        let mut grads = vec![0f32; net.num_params()];
+        let dout = vec![0.01f32; b * net.out_len()];
+        g.throughput(Throughput::Elements((net.forward_flops() * b) as u64));
+        let name = format!("{algo:?}_80x64");
+        g.bench_function(BenchmarkId::new("net_forward", &name), |bch| bch.iter(|| net.forward(par, &params, nz, &obs, &[], b, &mut acts)));
+        net.forward(par, &params, nz, &obs, &[], b, &mut acts);
+        g.bench_function(BenchmarkId::new("net_backward", &name), |bch| bch.iter(|| net.backward(par, &params, nz, &acts, &dout, &mut grads, &mut ws)));
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
