@@ -82,3 +82,29 @@ fn d3qn_matches_pytorch() {
 fn rainbow_matches_pytorch() {
     run(Algo::Rainbow, "rainbow.safetensors");
 }
+
+fn small_rainbow() -> Learner {
+    Learner::new(QNetConfig::new(Algo::Rainbow, 36, 36, 2, 4), LearnerConfig { batch: 2, seed: 7, ..Default::default() }).unwrap()
+}
+
+/// Writes the checkpoint that `benches/pytorch_golden.py --check-navrl` loads (run with
+/// `cargo test --test nn_golden -- --ignored`, then the script, then copy its output to
+/// `tests/golden/navrl_load.safetensors`).
+#[test]
+#[ignore]
+fn write_navrl_checkpoint_for_pytorch() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/navrl_ckpt");
+    small_rainbow().save(&dir).unwrap();
+}
+
+/// PyTorch's `load_state_dict` of a navrl-written `online.safetensors` under the documented
+/// module (docs/PYTORCH.md) reproduces navrl's μ-only outputs.
+#[test]
+fn pytorch_loading_a_navrl_checkpoint_reproduces_navrl() {
+    let g = read("navrl_load.safetensors");
+    let mut l = small_rainbow();
+    let (obs, goals) = (&g["obs"].1, &g["goals"].1);
+    let want: Vec<f32> = g["out_mean"].1.chunks(51).map(|lp| lp.iter().zip(l.support()).map(|(&x, &z)| x.exp() * z).sum()).collect();
+    let q = l.q_values(obs, goals, 2, false).to_vec();
+    close("q_values of PyTorch-loaded navrl weights", &q, &want);
+}
