@@ -109,7 +109,7 @@ impl Learner {
             rng,
             step: 0,
             acts_train: Acts::new(),
-            acts_infer: Acts::new(),
+            acts_infer: Acts::inference(),
             back: BackWs::new(),
             support,
             q_out: Vec::new(),

@@ -15,7 +15,10 @@ use super::dense::{dense_backward, dense_forward, relu_backward, DenseGrads, Den
 use super::head::{dueling_backward, dueling_forward, log_softmax, log_softmax_backward};
 use super::params::{ParamKind, ParamLayout};
 use crate::error::{Error, Result};
-use crate::tensor::conv::{conv_backward, conv_relu_forward, row2im, weight_from_ohwi, weight_to_ohwi, ConvShape, Layout};
+use crate::tensor::conv::{
+    conv_backward, conv_relu_forward, row2im, space_to_depth, weight_from_ohwi, weight_from_s2d, weight_to_ohwi, weight_to_s2d, ConvShape,
+    Layout,
+};
 use crate::tensor::{Par, Real, SharedMut};
 
 /// Which learner: D3QN (dueling double DQN) or Rainbow (C51 + noisy + n-step + PER).
@@ -136,6 +139,8 @@ pub struct QNet {
     pub cfg: QNetConfig,
     /// The three convolutions.
     pub convs: [ConvShape; 3],
+    /// conv1 as a stride-1 convolution of the space-to-depth input, when the size allows.
+    conv1_s2d: Option<ConvShape>,
     conv_p: [(usize, usize); 3],
     /// Flattened conv features F (before goal features).
     pub features: usize,
@@ -194,7 +199,7 @@ impl QNet {
                 Fc { inp, out, w, b, sigma: None, noise: 0 }
             }
         });
-        Ok(QNet { cfg: cfg.clone(), convs, conv_p, features, fc_in, fc, layout, noise_len })
+        Ok(QNet { cfg: cfg.clone(), convs, conv1_s2d: c1.space_to_depth(), conv_p, features, fc_in, fc, layout, noise_len })
     }
 
     /// Number of parameters (μ and σ both count for Rainbow).
@@ -258,6 +263,7 @@ impl QNet {
         assert!(obs.len() >= batch * self.obs_len(), "forward: obs too short");
         assert!(goals.len() >= batch * self.cfg.goal_features, "forward: goals too short");
         acts.ensure(self, batch);
+        let keep = acts.keep_rows;
         let a = acts;
         let [c1, c2, c3] = &self.convs;
         let cw = |i: usize| {
@@ -267,13 +273,20 @@ impl QNet {
         };
         // conv1: NCHW input, OIHW weights in (c, ky, kx) window order. y0 [B, P1, 32] NHWC
         let (w1, b1) = cw(0);
-        conv_relu_forward(par, c1, Layout::Nchw, obs, w1, b1, batch, &mut a.rows[0], &mut a.y[0]);
+        match &self.conv1_s2d {
+            Some(t) => {
+                space_to_depth(par, c1.cin, c1.h, c1.w, c1.stride, obs, batch, &mut a.s2d);
+                weight_to_s2d(c1, w1, &mut a.w1s);
+                conv_relu_forward(par, t, Layout::Nhwc, &a.s2d, &a.w1s, b1, batch, keep.then_some(&mut a.rows[0][..]), &mut a.y[0]);
+            }
+            None => conv_relu_forward(par, c1, Layout::Nchw, obs, w1, b1, batch, keep.then_some(&mut a.rows[0][..]), &mut a.y[0]),
+        }
         // conv2, conv3: NHWC input, OHWI weights.
         for (i, s) in [(1, c2), (2, c3)] {
             let (w, b) = cw(i);
             weight_to_ohwi(s, w, &mut a.wperm[i - 1]);
             let (prev, rest) = a.y.split_at_mut(i);
-            conv_relu_forward(par, s, Layout::Nhwc, &prev[i - 1], &a.wperm[i - 1], b, batch, &mut a.rows[i], &mut rest[0]);
+            conv_relu_forward(par, s, Layout::Nhwc, &prev[i - 1], &a.wperm[i - 1], b, batch, keep.then_some(&mut a.rows[i][..]), &mut rest[0]);
         }
         // flatten to PyTorch's (c, h, w) order, then the goal features: flat [B, F + G]
         let (p3, fin, g) = (c3.positions(), self.fc_in, self.cfg.goal_features);
@@ -314,6 +327,7 @@ impl QNet {
     pub fn backward<T: Real>(&self, par: Par, params: &[T], noise: Option<&[T]>, acts: &Acts<T>, dout: &[T], grads: &mut [T], ws: &mut BackWs<T>) {
         assert_eq!(grads.len(), self.layout.total, "backward: gradient buffer length");
         let batch = acts.batch;
+        assert!(acts.keep_rows, "backward: the forward did not keep its im2row matrices");
         ws.ensure(self, batch);
         let a = acts;
         let (na, n) = (self.cfg.actions, self.cfg.atoms_out());
@@ -378,7 +392,13 @@ impl QNet {
         let (w, b) = self.conv_p[0];
         // SAFETY: disjoint tensors of the layout.
         let (dw, db) = unsafe { (g.slice(w..w + c1.cout * c1.window()), g.slice(b..b + c1.cout)) };
-        conv_backward(par, c1, &a.rows[0], &params[w..w + c1.cout * c1.window()], &ws.dy[0], batch, dw, db, None);
+        match &self.conv1_s2d {
+            Some(t) => {
+                conv_backward(par, t, &a.rows[0], &a.w1s, &ws.dy[0], batch, &mut ws.dwperm, db, None);
+                weight_from_s2d(c1, &ws.dwperm, dw);
+            }
+            None => conv_backward(par, c1, &a.rows[0], &params[w..w + c1.cout * c1.window()], &ws.dy[0], batch, dw, db, None),
+        }
     }
 }
 
@@ -388,9 +408,14 @@ pub struct Acts<T> {
     cap: usize,
     /// Batch of the last forward.
     pub batch: usize,
+    /// Keep the im2row matrices for a backward pass (true by default; inference-only
+    /// activations set it to false and never store them).
+    pub keep_rows: bool,
     rows: [Vec<T>; 3],
     y: [Vec<T>; 3],
     wperm: [Vec<T>; 2],
+    s2d: Vec<T>,
+    w1s: Vec<T>,
     flat: Vec<T>,
     h: [Vec<T>; 2],
     xe: [Vec<T>; 4],
@@ -411,7 +436,12 @@ fn grow<T: Real>(v: &mut Vec<T>, n: usize) {
 impl<T: Real> Acts<T> {
     /// Empty buffers (they grow on first use).
     pub fn new() -> Self {
-        Acts { cap: 0, batch: 0, ..Default::default() }
+        Acts { cap: 0, batch: 0, keep_rows: true, ..Default::default() }
+    }
+
+    /// Buffers for inference only: the im2row matrices are never stored (no backward).
+    pub fn inference() -> Self {
+        Acts { keep_rows: false, ..Acts::new() }
     }
 
     /// Grows the buffers to hold `batch` samples (allocates only when the capacity grows).
@@ -420,12 +450,19 @@ impl<T: Real> Acts<T> {
             return;
         }
         for (i, s) in net.convs.iter().enumerate() {
-            grow(&mut self.rows[i], batch * s.positions() * s.window());
+            if self.keep_rows {
+                grow(&mut self.rows[i], batch * s.positions() * s.window());
+            }
             grow(&mut self.y[i], batch * s.out_len());
         }
         for i in 0..2 {
             let s = &net.convs[i + 1];
             grow(&mut self.wperm[i], s.cout * s.window());
+        }
+        if net.conv1_s2d.is_some() {
+            let c1 = &net.convs[0];
+            grow(&mut self.s2d, batch * c1.in_len());
+            grow(&mut self.w1s, c1.cout * c1.window());
         }
         grow(&mut self.flat, batch * net.fc_in);
         for h in &mut self.h {

@@ -7,6 +7,8 @@
 //! `(c, ky, kx)` order, which is exactly the OIHW weight's row, so conv1 needs no weight
 //! permutation. Weights are always stored OIHW, as in PyTorch.
 
+use std::cell::RefCell;
+
 use super::gemm::{gemm, gemm_ex, gemm_raw, Epilogue, MatMut, MatRef, MR};
 use super::pool::{Par, SharedMut};
 use super::real::Real;
@@ -76,20 +78,21 @@ pub fn im2row<T: Real>(par: Par, s: &ConvShape, layout: Layout, src: &[T], batch
     assert!(src.len() >= batch * s.in_len() && rows.len() >= batch * p * kdim, "im2row: buffers too short");
     let out = SharedMut::new(rows);
     // SAFETY: each row range is written by one thread only.
-    par.for_ranges(batch * p, 1, &|r| unsafe { im2row_range(s, layout, src, r, out) });
+    par.for_ranges(batch * p, 1, &|r| unsafe { im2row_range(s, layout, src, r.clone(), out.ptr().add(r.start * kdim)) });
 }
 
-/// Rows `range` (of `B·P`) of the im2row matrix.
+/// Rows `range` (of `B·P`) of the im2row matrix, row `q` written at `dst + (q − range.start)·K`.
 ///
 /// # Safety
-/// `rows` must hold `range.end · K` values and no other thread may write rows in `range`.
-unsafe fn im2row_range<T: Real>(s: &ConvShape, layout: Layout, src: &[T], range: std::ops::Range<usize>, rows: SharedMut<T>) {
+/// `dst` must hold `range.len() · K` values that no other thread accesses.
+unsafe fn im2row_range<T: Real>(s: &ConvShape, layout: Layout, src: &[T], range: std::ops::Range<usize>, dst: *mut T) {
+    let q0 = range.start;
     let (p, kdim, ow, k, st) = (s.positions(), s.window(), s.ow(), s.k, s.stride);
     for q in range {
         let (b, pos) = (q / p, q % p);
         let (oy, ox) = (pos / ow, pos % ow);
         let x = &src[b * s.in_len()..(b + 1) * s.in_len()];
-        let row = rows.slice(q * kdim..(q + 1) * kdim);
+        let row = std::slice::from_raw_parts_mut(dst.add((q - q0) * kdim), kdim);
         match layout {
             Layout::Nchw => {
                 for c in 0..s.cin {
@@ -123,22 +126,66 @@ fn copy_small<T: Copy>(d: &mut [T], s: &[T]) {
     }
 }
 
+thread_local! {
+    /// im2row rows of forwards that do not keep them (inference): one cache-sized chunk.
+    static CHUNK: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
+}
+
+/// Output positions per im2row chunk: the chunk (≤ 96 × 576 floats) stays in L2 between
+/// being written and being multiplied.
+const CHUNK_ROWS: usize = 8 * MR;
+
 /// Convolution + bias + ReLU in one parallel region: each thread builds the im2row rows of its
-/// share of the `B·P` output positions and multiplies them, so the rows are still in cache.
-/// `rows` (kept for the backward pass) and `y [B·P, cout]` (NHWC) are overwritten.
+/// share of the `B·P` output positions, a cache-sized chunk at a time, and multiplies them
+/// while they are hot. With `rows = Some(..)` the im2row matrix is kept there for the backward
+/// pass; with `None` (inference) it only ever lives in a per-thread chunk. `y [B·P, cout]`
+/// (NHWC) is overwritten.
 #[allow(clippy::too_many_arguments)]
-pub fn conv_relu_forward<T: Real>(par: Par, s: &ConvShape, layout: Layout, src: &[T], w: &[T], bias: &[T], batch: usize, rows: &mut [T], y: &mut [T]) {
+pub fn conv_relu_forward<T: Real>(
+    par: Par,
+    s: &ConvShape,
+    layout: Layout,
+    src: &[T],
+    w: &[T],
+    bias: &[T],
+    batch: usize,
+    rows: Option<&mut [T]>,
+    y: &mut [T],
+) {
     let (m, kdim, co) = (batch * s.positions(), s.window(), s.cout);
-    assert!(src.len() >= batch * s.in_len() && rows.len() >= m * kdim && y.len() >= m * co, "conv forward: buffers too short");
+    assert!(src.len() >= batch * s.in_len() && y.len() >= m * co, "conv forward: buffers too short");
     assert!(w.len() >= co * kdim && bias.len() >= co, "conv forward: weights too short");
-    let (rp, yp) = (SharedMut::new(rows), SharedMut::new(y));
+    let keep = rows.map(|r| {
+        assert!(r.len() >= m * kdim, "conv forward: rows buffer too short");
+        SharedMut::new(r)
+    });
+    let yp = SharedMut::new(y);
     let ep = Epilogue { row_bias: None, col_bias: Some(bias), relu: true };
-    par.for_ranges(m, MR, &|r| unsafe {
-        // SAFETY: rows `r` of `rows` and `y` belong to this thread; the A view covers only them.
-        im2row_range(s, layout, src, r.clone(), rp);
-        let len = r.end - r.start;
-        let a = MatRef::rows(std::slice::from_raw_parts(rp.ptr().add(r.start * kdim), len * kdim), kdim);
-        gemm_raw(0..len, 0..co, kdim, a, MatRef::trans(w, kdim), yp.ptr().add(r.start * co), co, 1, false, ep);
+    par.for_ranges(m, MR, &|r| {
+        CHUNK.with(|cell| {
+            let mut scratch = cell.borrow_mut();
+            let need = (CHUNK_ROWS * kdim * std::mem::size_of::<T>()).div_ceil(8);
+            if keep.is_none() && scratch.len() < need {
+                scratch.resize(need, 0.0);
+            }
+            let mut q0 = r.start;
+            while q0 < r.end {
+                let q1 = (q0 + CHUNK_ROWS).min(r.end);
+                let len = q1 - q0;
+                // SAFETY: rows `q0..q1` of `rows` and `y` belong to this thread; the A view
+                // covers only the chunk just written.
+                unsafe {
+                    let dst = match keep {
+                        Some(k) => k.ptr().add(q0 * kdim),
+                        None => scratch.as_mut_ptr() as *mut T,
+                    };
+                    im2row_range(s, layout, src, q0..q1, dst);
+                    let a = MatRef::rows(std::slice::from_raw_parts(dst as *const T, len * kdim), kdim);
+                    gemm_raw(0..len, 0..co, kdim, a, MatRef::trans(w, kdim), yp.ptr().add(q0 * co), co, 1, false, ep);
+                }
+                q0 = q1;
+            }
+        })
     });
 }
 
@@ -259,6 +306,82 @@ pub fn column_sums<T: Real>(par: Par, x: &[T], n: usize, out: &mut [T]) {
     });
 }
 
+/// Space-to-depth for a convolution whose stride divides the kernel and the input:
+/// NCHW `[B, C, H, W]` -> NHWC `[B, H/s, W/s, C·s·s]` with channel `(c, dy, dx)`.
+///
+/// A k×k stride-s convolution of the input is then a (k/s)×(k/s) stride-1 convolution of this
+/// tensor, whose im2row copies runs of `C·s·s` contiguous values instead of `k` — for conv1
+/// (8×8 stride 4 on 4 channels) 2 runs of 128 floats per row instead of 32 runs of 8.
+pub fn space_to_depth<T: Real>(par: Par, c: usize, h: usize, w: usize, s: usize, src: &[T], batch: usize, out: &mut [T]) {
+    let (hs, ws, cs) = (h / s, w / s, c * s * s);
+    assert!(src.len() >= batch * c * h * w && out.len() >= batch * hs * ws * cs, "space_to_depth: buffers too short");
+    let o = SharedMut::new(out);
+    par.for_ranges(batch * hs, 1, &|r| {
+        for q in r {
+            let (b, y) = (q / hs, q % hs);
+            // SAFETY: each output row `(b, y)` is written by one thread only.
+            let dst = unsafe { o.slice(q * ws * cs..(q + 1) * ws * cs) };
+            for ch in 0..c {
+                for dy in 0..s {
+                    let row = &src[((b * c + ch) * h + y * s + dy) * w..][..w];
+                    for x in 0..ws {
+                        let d = &mut dst[x * cs + (ch * s + dy) * s..][..s];
+                        d.copy_from_slice(&row[x * s..x * s + s]);
+                    }
+                }
+            }
+        }
+    });
+}
+
+/// OIHW weight of a k×k stride-s convolution -> the weight of its space-to-depth form
+/// `[cout, k/s, k/s, cin·s·s]` (window order of [`space_to_depth`] + NHWC im2row).
+pub fn weight_to_s2d<T: Real>(sh: &ConvShape, w: &[T], out: &mut [T]) {
+    s2d_permute(sh, w, out, false)
+}
+
+/// The inverse of [`weight_to_s2d`] (used for the weight gradient).
+pub fn weight_from_s2d<T: Real>(sh: &ConvShape, w: &[T], out: &mut [T]) {
+    s2d_permute(sh, w, out, true)
+}
+
+fn s2d_permute<T: Real>(sh: &ConvShape, w: &[T], out: &mut [T], inverse: bool) {
+    let (s, k, cin) = (sh.stride, sh.k, sh.cin);
+    let kk = k / s;
+    for o in 0..sh.cout {
+        for c in 0..cin {
+            for ky in 0..k {
+                for kx in 0..k {
+                    let oihw = ((o * cin + c) * k + ky) * k + kx;
+                    let (ky2, dy, kx2, dx) = (ky / s, ky % s, kx / s, kx % s);
+                    let s2d = (((o * kk + ky2) * kk + kx2) * cin + c) * s * s + dy * s + dx;
+                    if inverse {
+                        out[oihw] = w[s2d];
+                    } else {
+                        out[s2d] = w[oihw];
+                    }
+                }
+            }
+        }
+    }
+}
+
+impl ConvShape {
+    /// The stride-1 convolution equivalent to this one on the [`space_to_depth`] input, when
+    /// the stride divides the kernel and the input size.
+    pub fn space_to_depth(&self) -> Option<ConvShape> {
+        let s = self.stride;
+        (s > 1 && self.k % s == 0 && self.h % s == 0 && self.w % s == 0).then(|| ConvShape {
+            cin: self.cin * s * s,
+            cout: self.cout,
+            k: self.k / s,
+            stride: 1,
+            h: self.h / s,
+            w: self.w / s,
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -329,6 +452,36 @@ mod tests {
         im2row(Par::Seq, &s, Layout::Nhwc, &xh, batch, &mut rows);
         conv_forward(Par::Seq, &s, &rows, &wp, &b, batch, &mut y);
         check(&y);
+    }
+
+    #[test]
+    fn space_to_depth_form_matches_direct() {
+        let s = ConvShape { cin: 2, cout: 3, k: 4, stride: 2, h: 10, w: 12 };
+        let batch = 2;
+        let x: Vec<f64> = (0..batch * s.in_len()).map(|i| ((i * 31 % 89) as f64 - 44.0) / 40.0).collect();
+        let w: Vec<f64> = (0..s.cout * s.window()).map(|i| ((i * 17 % 53) as f64 - 26.0) / 30.0).collect();
+        let b = vec![0.1, -0.2, 0.3];
+        let want = direct(&s, &x, &w, &b, batch);
+        let t = s.space_to_depth().unwrap();
+        assert_eq!((t.oh(), t.ow(), t.window()), (s.oh(), s.ow(), s.window()));
+        let mut xs = vec![0.0; x.len()];
+        space_to_depth(Par::Seq, s.cin, s.h, s.w, s.stride, &x, batch, &mut xs);
+        let (mut ws, mut back) = (vec![0.0; w.len()], vec![0.0; w.len()]);
+        weight_to_s2d(&s, &w, &mut ws);
+        weight_from_s2d(&s, &ws, &mut back);
+        assert_eq!(back, w);
+        let mut rows = vec![0.0; batch * t.positions() * t.window()];
+        let mut y = vec![0.0; batch * t.positions() * t.cout];
+        im2row(Par::Seq, &t, Layout::Nhwc, &xs, batch, &mut rows);
+        conv_forward(Par::Seq, &t, &rows, &ws, &b, batch, &mut y);
+        let p = t.positions();
+        for n in 0..batch {
+            for q in 0..p {
+                for o in 0..3 {
+                    assert!((y[(n * p + q) * 3 + o] - want[(n * 3 + o) * p + q]).abs() < 1e-12);
+                }
+            }
+        }
     }
 }
 

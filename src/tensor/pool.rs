@@ -16,7 +16,7 @@ type Job = dyn Fn(usize) + Sync;
 
 /// Spin iterations before a thread blocks: a learner step runs tens of parallel regions a few
 /// hundred microseconds apart, and a futex wake-up per region would cost more than the work.
-const SPIN: u32 = 1 << 14;
+const SPIN: u32 = 1 << 11;
 
 struct Shared {
     /// Incremented (under `lock`) for each job, so a worker runs each job exactly once.
