@@ -6,7 +6,7 @@
 //! (K = 32). Both crates allocate packing buffers on every call, which the learner step may
 //! not do; this bench is the measurement behind writing `tensor::gemm`.
 
-use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use navrl::tensor::{gemm, MatMut, MatRef, Par, ThreadPool};
 
 const SHAPES: &[(&str, usize, usize, usize)] = &[
@@ -33,9 +33,9 @@ fn bench(c: &mut Criterion) {
         });
         g.bench_function(BenchmarkId::new("gemm_crate", name), |bch| {
             bch.iter(|| unsafe {
-                gemm::gemm(
+                ::gemm::gemm(
                     m, n, k, cbuf.as_mut_ptr(), 1, n as isize, false, a.as_ptr(), 1, k as isize, b.as_ptr(), 1, n as isize,
-                    0.0, 1.0, false, false, false, gemm::Parallelism::Rayon(threads),
+                    0.0, 1.0, false, false, false, ::gemm::Parallelism::Rayon(threads),
                 )
             })
         });
@@ -44,7 +44,7 @@ fn bench(c: &mut Criterion) {
                 matrixmultiply::sgemm(m, k, n, 1.0, a.as_ptr(), k as isize, 1, b.as_ptr(), n as isize, 1, 0.0, cbuf.as_mut_ptr(), n as isize, 1)
             })
         });
-        black_box(&cbuf);
+        std::hint::black_box(&cbuf);
     }
     g.finish();
 }
