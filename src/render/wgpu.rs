@@ -3,7 +3,9 @@
 //! Layout of one batch: an atlas texture of `cols × rows` tiles of `W × H`,
 //! one tile per view. Every view is drawn in the same render pass with its
 //! own viewport and scissor (so no triangle can bleed into a neighbour),
-//! selecting its camera by `instance_index` from a storage buffer. The colour
+//! selecting its camera by `instance_index` from a storage buffer, and drawing
+//! only the index ranges of solids whose bounding circle meets its frustum
+//! (on lavapipe vertex work dominates). The colour
 //! target receives linear z-depth (R32Float, or R32Uint holding the same bits
 //! when the adapter cannot render R32Float); a Depth32Float buffer resolves
 //! visibility. The atlas is copied once into a staging buffer with
@@ -13,7 +15,7 @@
 
 use super::mesh::Mesh;
 use super::{check_render_args, CameraModel, DepthRenderer};
-use crate::sim::{Pose2, Scene};
+use crate::sim::{Pose2, Scene, Shape};
 use crate::{Error, Result};
 use std::sync::{Arc, Mutex};
 use wgpu::util::DeviceExt;
@@ -55,7 +57,11 @@ pub struct WgpuRenderer {
     bind_group: wgpu::BindGroup,
     vertices: Option<wgpu::Buffer>,
     indices: Option<wgpu::Buffer>,
-    index_count: u32,
+    /// Per solid: its index range in the mesh and its bounding circle in the floor plane
+    /// (centre x, y, radius), for per-view culling.
+    parts: Vec<(std::ops::Range<u32>, [f32; 3])>,
+    /// Index ranges of the current view's visible solids, merged (reused).
+    runs: Vec<std::ops::Range<u32>>,
     floor: bool,
     targets: Option<Targets>,
     scratch: Vec<GpuView>,
@@ -190,7 +196,8 @@ impl WgpuRenderer {
             bind_group,
             vertices: None,
             indices: None,
-            index_count: 0,
+            parts: Vec::new(),
+            runs: Vec::new(),
             floor: false,
             targets: None,
             scratch: Vec::new(),
@@ -331,10 +338,17 @@ impl WgpuRenderer {
                     pass.draw(0..6, inst.clone());
                 }
                 if let (Some(vb), Some(ib)) = (&self.vertices, &self.indices) {
-                    pass.set_pipeline(&self.scene_pipeline);
-                    pass.set_vertex_buffer(0, vb.slice(..));
-                    pass.set_index_buffer(ib.slice(..), wgpu::IndexFormat::Uint32);
-                    pass.draw_indexed(0..self.index_count, 0, inst);
+                    // Only the solids whose bounding circle meets this view's frustum:
+                    // on a software rasteriser, vertex work is most of the cost.
+                    visible_runs(cam, &cam.frame(poses[k]), &self.parts, &mut self.runs);
+                    if !self.runs.is_empty() {
+                        pass.set_pipeline(&self.scene_pipeline);
+                        pass.set_vertex_buffer(0, vb.slice(..));
+                        pass.set_index_buffer(ib.slice(..), wgpu::IndexFormat::Uint32);
+                        for r in &self.runs {
+                            pass.draw_indexed(r.clone(), 0, inst.clone());
+                        }
+                    }
                 }
             }
         }
@@ -389,15 +403,54 @@ impl WgpuRenderer {
     }
 }
 
+/// Merged index ranges of the parts whose bounding circle (x, y, r) can be
+/// seen by the camera at `fr`: not behind the near plane, not beyond the far
+/// limit, not outside the horizontal field of view. Conservative: it never
+/// drops a visible part.
+fn visible_runs(cam: &CameraModel, fr: &super::CameraFrame, parts: &[(std::ops::Range<u32>, [f32; 3])], runs: &mut Vec<std::ops::Range<u32>>) {
+    runs.clear();
+    let th = cam.tan_half_h();
+    // Unit normals of the left and right side planes of the frustum, in (z, x) camera coordinates.
+    let norm = 1.0 / (1.0 + th * th).sqrt();
+    for (range, [x, y, r]) in parts {
+        let rel = [x - fr.origin[0], y - fr.origin[1]];
+        let zc = rel[0] * fr.forward[0] + rel[1] * fr.forward[1];
+        let xc = rel[0] * fr.right[0] + rel[1] * fr.right[1];
+        // Signed distances to the planes x = ±th·z (negative = inside).
+        let visible = zc + r >= cam.near
+            && zc - r <= cam.max_range
+            && (xc - th * zc) * norm <= *r
+            && (-xc - th * zc) * norm <= *r;
+        if !visible {
+            continue;
+        }
+        match runs.last_mut() {
+            Some(last) if last.end == range.start => last.end = range.end,
+            _ => runs.push(range.clone()),
+        }
+    }
+}
+
 impl DepthRenderer for WgpuRenderer {
     fn name(&self) -> String {
         self.name.clone()
     }
 
     fn set_scene(&mut self, scene: &Scene) -> Result<()> {
-        let mesh = Mesh::from_scene(scene);
+        let mut mesh = Mesh::default();
+        self.parts.clear();
+        for solid in &scene.solids {
+            let start = mesh.indices.len() as u32;
+            mesh.add_solid(solid);
+            let r = match solid.shape {
+                Shape::Cuboid { half_extents: [hx, hy, _] } => (hx * hx + hy * hy).sqrt(),
+                Shape::Cylinder { radius, .. } | Shape::Sphere { radius } => radius,
+            };
+            // Pad by the tessellation's outward error.
+            let bound = [solid.center[0], solid.center[1], r * 1.01 + 1e-3];
+            self.parts.push((start..mesh.indices.len() as u32, bound));
+        }
         self.floor = scene.floor;
-        self.index_count = mesh.indices.len() as u32;
         if mesh.indices.is_empty() {
             self.vertices = None;
             self.indices = None;
