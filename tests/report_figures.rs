@@ -304,20 +304,16 @@ fn runs_without_summary_and_a_torn_last_row_still_report() {
     assert!(md.contains("| simple_d3qn | – |"), "config from the directory name:\n{md}");
 }
 
-/// Regenerates docs/figures/ from the synthetic fixture (run by hand:
-/// `cargo test --release --test report_figures -- --ignored`).
+/// Writes the fixture's report where it survives the test, for looking at
+/// every figure by eye: `cargo test --test report_figures -- --ignored`,
+/// then open target/tmp/report_fixture/report.md.
 #[test]
 #[ignore]
-fn regenerate_docs_figures_from_synthetic_fixture() {
+fn write_fixture_report_for_viewing() {
     let mut f = fixture();
-    // Kept after the test, for looking at every figure: target/tmp/report_fixture/.
     f.out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("report_fixture");
     let s = build(&f);
-    let docs = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/figures");
-    std::fs::create_dir_all(&docs).unwrap();
-    for name in ["training_overview.png", "map_obstacles_eval.png"] {
-        std::fs::copy(s.out_dir.join(name), docs.join(format!("synthetic_{name}"))).unwrap();
-    }
+    assert!(s.report_md.is_file());
 }
 
 /// Maps of the five real worlds (worlds/*.toml through sim::World::load),

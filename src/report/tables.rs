@@ -8,7 +8,7 @@
 use super::data::Eval;
 use super::stats::{bootstrap_iqm_ci, iqm};
 
-/// One result the paper reports (Quiñones-Ramírez et al. 2023, Tables 5–8; SPEC §8).
+/// One result the paper reports (Quiñones-Ramírez et al. 2023, its evaluation tables; SPEC §8).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PaperResult {
     /// navrl world name.
@@ -42,8 +42,17 @@ pub const PAPER: [PaperResult; 12] = [
 ];
 
 /// The paper's result for `agent` on `world`, if it reported one.
+///
+/// A config derived from a paper agent by a `_suffix` (`simple_rainbow_reduced`,
+/// `simple_rainbow_l_long`) is compared with that agent: the longest paper
+/// name that the config starts with, followed by `_` or the end. The table
+/// prints the paper's agent name beside the number, so the pairing is visible.
 pub fn paper_result(world: &str, agent: &str) -> Option<&'static PaperResult> {
-    PAPER.iter().find(|p| p.world == world && p.agent == agent)
+    PAPER
+        .iter()
+        .filter(|p| p.world == world)
+        .filter(|p| agent.strip_prefix(p.agent).is_some_and(|rest| rest.is_empty() || rest.starts_with('_')))
+        .max_by_key(|p| p.agent.len())
 }
 
 /// Which rate a world's table reports.
@@ -237,5 +246,31 @@ impl WorldTable {
             );
         }
         s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_numbers_match_configs_and_their_variants() {
+        let name = |w: &str, a: &str| paper_result(w, a).map(|p| p.paper_name);
+        assert_eq!(name("obstacles_eval", "simple_rainbow"), Some("SimpleRainbow"));
+        assert_eq!(name("obstacles_eval", "simple_rainbow_l"), Some("SimpleRainbowL"));
+        assert_eq!(name("obstacles_eval", "simple_rainbow_reduced"), Some("SimpleRainbow"));
+        assert_eq!(name("obstacles_eval", "simple_rainbow_l_reduced"), Some("SimpleRainbowL"));
+        assert_eq!(name("obstacles_eval", "simple_rainbowish"), None);
+        assert_eq!(name("obstacles_eval", "simple_d3qn"), None); // the paper evaluated Rainbow agents only
+        assert_eq!(name("circuit", "simple_rainbow_l").map(|_| paper_result("circuit", "simple_rainbow_l").unwrap().pct), Some(48.0));
+        assert_eq!(paper_result("navigation_eval", "negative_rainbow").unwrap().avg_steps, 200.0);
+    }
+
+    #[test]
+    fn aggregate_cells() {
+        let a = Aggregate::of(&[40.0, 50.0, 45.0], 2000, 0).unwrap();
+        assert_eq!((a.iqm, a.n), (45.0, 3));
+        assert!(a.cell(2).starts_with("45.00 ["), "{}", a.cell(2));
+        assert_eq!(Aggregate::of(&[70.0], 2000, 0).unwrap().cell(2), "70.00");
     }
 }
