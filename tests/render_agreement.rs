@@ -71,9 +71,15 @@ fn auto_says_which_renderer_it_picked() {
     let r = make_renderer(RendererKind::Auto).unwrap();
     let name = r.name();
     println!("auto picked: {name}");
-    assert!(name == "cpu" || name.starts_with("wgpu ("), "{name}");
-    if std::env::var("NAVRL_REQUIRE_WGPU").as_deref() == Ok("1") {
-        assert!(name.starts_with("wgpu ("), "NAVRL_REQUIRE_WGPU=1 but auto picked {name}");
+    assert!(name.starts_with("cpu (auto: ") || name.starts_with("wgpu ("), "{name}");
+    match navrl::render::WgpuRenderer::new() {
+        // auto prefers the CPU renderer over a software adapter, and says why.
+        Ok(gpu) if gpu.is_software() => assert!(name.contains(&gpu.name()), "{name}"),
+        Ok(gpu) => assert_eq!(name, gpu.name()),
+        Err(_) => {
+            assert!(std::env::var("NAVRL_REQUIRE_WGPU").as_deref() != Ok("1"), "NAVRL_REQUIRE_WGPU=1 but no adapter");
+            assert!(name.contains("no wgpu adapter"), "{name}");
+        }
     }
     assert_eq!(make_renderer(RendererKind::Cpu).unwrap().name(), "cpu");
     assert!("gpu".parse::<RendererKind>().is_err());

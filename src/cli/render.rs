@@ -17,7 +17,7 @@ pub struct RenderArgs {
     /// Index of the start pose the robot stands at (0-based, into the world's `starts`).
     #[arg(long, default_value_t = 0)]
     pub start: usize,
-    /// Renderer: `auto` (wgpu if an adapter exists, else cpu), `wgpu` or `cpu`.
+    /// Renderer: `auto` (wgpu on a hardware GPU, else cpu: faster than a software Vulkan adapter), `wgpu` or `cpu`.
     #[arg(long, default_value = "auto")]
     pub renderer: String,
     /// Image size in pixels, WIDTHxHEIGHT (80x64 standard, 160x128 for the "L" agents).

@@ -97,6 +97,8 @@ pub struct CpuRenderer {
     parallel: bool,
     /// Column-major depth scratch, one `[W, H]` image per view of the largest batch so far.
     scratch: Vec<f32>,
+    /// Why this renderer was chosen, when `auto` chose it over an adapter (shown by `name`).
+    note: Option<String>,
 }
 
 impl CpuRenderer {
@@ -110,11 +112,19 @@ impl CpuRenderer {
     pub fn set_parallel(&mut self, parallel: bool) {
         self.parallel = parallel;
     }
+
+    /// A renderer whose [`DepthRenderer::name`] also says why it was picked.
+    pub fn with_note(note: impl Into<String>) -> Self {
+        CpuRenderer { note: Some(note.into()), ..Self::new() }
+    }
 }
 
 impl DepthRenderer for CpuRenderer {
     fn name(&self) -> String {
-        "cpu".to_string()
+        match &self.note {
+            Some(note) => format!("cpu ({note})"),
+            None => "cpu".to_string(),
+        }
     }
 
     fn set_scene(&mut self, scene: &Scene) -> Result<()> {

@@ -88,15 +88,22 @@ pub trait DepthRenderer: Send {
     fn render(&mut self, camera: &CameraModel, poses: &[Pose2], out: &mut [f32]) -> Result<()>;
 }
 
-/// Creates a renderer. `Auto` tries wgpu and falls back to the CPU renderer
-/// when no adapter exists; [`DepthRenderer::name`] says which was picked.
+/// Creates a renderer. `Auto` takes wgpu on a hardware adapter and the CPU renderer when
+/// there is none or only a software one; [`DepthRenderer::name`] says which was picked and why.
 pub fn make_renderer(kind: RendererKind) -> Result<Box<dyn DepthRenderer>> {
     match kind {
         RendererKind::Cpu => Ok(Box::new(CpuRenderer::new())),
         RendererKind::Wgpu => Ok(Box::new(WgpuRenderer::new()?)),
+        // A software adapter (lavapipe) renders these scenes ~50x slower than
+        // the exact CPU renderer (benches/render.rs), so `auto` takes wgpu only
+        // on a real GPU; `renderer = "wgpu"` still forces it.
         RendererKind::Auto => match WgpuRenderer::new() {
-            Ok(r) => Ok(Box::new(r)),
-            Err(_) => Ok(Box::new(CpuRenderer::new())),
+            Ok(r) if !r.is_software() => Ok(Box::new(r)),
+            Ok(r) => Ok(Box::new(CpuRenderer::with_note(format!(
+                "auto: the only adapter, {}, is a software rasteriser, slower than the CPU renderer",
+                r.name()
+            )))),
+            Err(e) => Ok(Box::new(CpuRenderer::with_note(format!("auto: no wgpu adapter: {e}")))),
         },
     }
 }

@@ -47,6 +47,8 @@ pub struct WgpuRenderer {
     device: wgpu::Device,
     queue: wgpu::Queue,
     name: String,
+    /// The adapter is a software rasteriser (e.g. Mesa's lavapipe), not a GPU.
+    software: bool,
     color_format: wgpu::TextureFormat,
     max_dim: usize,
     scene_pipeline: wgpu::RenderPipeline,
@@ -92,6 +94,11 @@ fn gpu_err(what: &str, e: impl std::fmt::Display) -> Error {
 }
 
 impl WgpuRenderer {
+    /// Whether the adapter is a software rasteriser (a CPU Vulkan driver such as lavapipe).
+    pub fn is_software(&self) -> bool {
+        self.software
+    }
+
     /// Opens the first adapter wgpu finds (honouring `WGPU_BACKEND`,
     /// `WGPU_ADAPTER_NAME` and `WGPU_POWER_PREF`); `Err` when there is none.
     pub fn new() -> Result<Self> {
@@ -100,6 +107,7 @@ impl WgpuRenderer {
             .map_err(|e| gpu_err("no adapter", e))?;
         let info = adapter.get_info();
         let name = format!("wgpu ({}, {:?})", info.name, info.backend);
+        let software = info.device_type == wgpu::DeviceType::Cpu;
         let float_ok = adapter
             .get_texture_format_features(wgpu::TextureFormat::R32Float)
             .allowed_usages
@@ -186,6 +194,7 @@ impl WgpuRenderer {
             device,
             queue,
             name,
+            software,
             color_format,
             max_dim,
             scene_pipeline,
