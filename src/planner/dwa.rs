@@ -284,8 +284,10 @@ fn rollout(grid: &CostGrid, maps: &DwaMaps<'_>, pose: Pose2, v: f32, w: f32, p: 
     let (nx, ny) = (x + p.forward_point_distance * th.cos(), y + p.forward_point_distance * th.sin());
     let nose = grid.cell_of(nx, ny).unwrap_or(end);
     let (end, nose) = (grid.index(end), grid.index(nose));
-    // A nose inside an obstacle has no distance: score it as the end point.
-    let at_nose = |m: &[f32]| if m[nose].is_finite() { m[nose] } else { m[end] };
+    // A nose inside the inflation (or an obstacle) is scored as the end point: the
+    // maps' penalised values there would otherwise swamp every other term.
+    let nose_free = grid.costs()[nose] < INSCRIBED;
+    let at_nose = |m: &[f32]| if nose_free && m[nose].is_finite() { m[nose] } else { m[end] };
     let path = maps.path_dist[end];
     let goal = maps.goal_dist[end];
     let path_nose = if align { at_nose(maps.path_dist) } else { 0.0 };
