@@ -22,15 +22,15 @@ pub struct Laser {
     ranges: Vec<f32>,
 }
 
-/// `a` wrapped into (−π, π].
+/// `a` wrapped into (−π, π], for |a| < 3π (differences of two angles): no fmod.
 fn wrap(a: f32) -> f32 {
-    let mut a = a % TAU;
-    if a <= -PI {
-        a += TAU;
-    } else if a > PI {
-        a -= TAU;
+    if a > PI {
+        a - TAU
+    } else if a <= -PI {
+        a + TAU
+    } else {
+        a
     }
-    a
 }
 
 impl Laser {
@@ -89,13 +89,59 @@ impl Laser {
             } else {
                 (((rel + lo) / step).floor() as i64 - 1, ((rel + hi) / step).ceil() as i64 + 1)
             };
-            for k in k0..=k1 {
-                let k = k.rem_euclid(n) as usize;
-                let b = self.beams[k];
-                let dir = [c * b[0] - s * b[1], s * b[0] + c * b[1]];
-                if let Some(t) = sec.ray(o, dir) {
-                    if t < self.ranges[k] {
-                        self.ranges[k] = t;
+            match *sec {
+                Section::Circle { center, radius } => {
+                    // |o + t·d − c|² = r²: t² + 2bt + q = 0 with b = (o − c)·d, q = |o − c|² − r².
+                    let (ox, oy) = (o[0] - center[0], o[1] - center[1]);
+                    let q = ox * ox + oy * oy - radius * radius;
+                    for k in k0..=k1 {
+                        let k = k.rem_euclid(n) as usize;
+                        let t = if q <= 0.0 {
+                            0.0
+                        } else {
+                            let u = self.beams[k];
+                            let b = ox * (c * u[0] - s * u[1]) + oy * (s * u[0] + c * u[1]);
+                            let disc = b * b - q;
+                            if b >= 0.0 || disc < 0.0 {
+                                continue;
+                            }
+                            q / (-b + disc.sqrt())
+                        };
+                        if t < self.ranges[k] {
+                            self.ranges[k] = t;
+                        }
+                    }
+                }
+                Section::Rect { center, half, cos, sin } => {
+                    // Everything in the rectangle's frame: origin once, beams by one rotation.
+                    let (dx, dy) = (o[0] - center[0], o[1] - center[1]);
+                    let lo_ = [cos * dx + sin * dy, -sin * dx + cos * dy];
+                    // Rotation from the robot frame to the rectangle frame: yaw − rect yaw.
+                    let (rc, rs) = (c * cos + s * sin, s * cos - c * sin);
+                    for k in k0..=k1 {
+                        let k = k.rem_euclid(n) as usize;
+                        let u = self.beams[k];
+                        let d = [rc * u[0] - rs * u[1], rs * u[0] + rc * u[1]];
+                        let mut t_near = f32::NEG_INFINITY;
+                        let mut t_far = f32::INFINITY;
+                        let mut miss = false;
+                        for a in 0..2 {
+                            if d[a].abs() < 1e-12 {
+                                miss |= lo_[a].abs() > half[a];
+                            } else {
+                                let inv = 1.0 / d[a];
+                                let (t0, t1) = ((-half[a] - lo_[a]) * inv, (half[a] - lo_[a]) * inv);
+                                t_near = t_near.max(t0.min(t1));
+                                t_far = t_far.min(t0.max(t1));
+                            }
+                        }
+                        if miss || t_near > t_far || t_far < 0.0 {
+                            continue;
+                        }
+                        let t = t_near.max(0.0);
+                        if t < self.ranges[k] {
+                            self.ranges[k] = t;
+                        }
                     }
                 }
             }

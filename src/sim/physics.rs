@@ -39,6 +39,9 @@ pub struct PhysicsConfig {
     pub substeps: usize,
     /// Rapier solver iterations per physics step.
     pub solver_iterations: usize,
+    /// Run rapier on every control step, even in free space (for measuring
+    /// the fast path; results agree within 1e-4 m, see the tests).
+    pub always_rapier: bool,
 }
 
 impl Default for PhysicsConfig {
@@ -47,7 +50,7 @@ impl Default for PhysicsConfig {
     /// and rapier's TGS-soft solver resolves a single contact in one pass; more
     /// iterations change nothing measurable here but cost time.
     fn default() -> Self {
-        PhysicsConfig { substeps: 10, solver_iterations: 1 }
+        PhysicsConfig { substeps: 10, solver_iterations: 1, always_rapier: false }
     }
 }
 
@@ -64,8 +67,6 @@ pub struct Physics {
     synced: bool,
     /// Footprints of the solids in the robot's height band, for the fast-path test.
     footprints: Vec<Section>,
-    /// Force rapier on every step (for tests and measurements).
-    pub always_rapier: bool,
 }
 
 /// Yaw of a rotation about z, in (−π, π].
@@ -112,7 +113,7 @@ impl Physics {
             .build();
         world.colliders.insert_with_parent(collider, robot, &mut world.bodies);
         let footprints = scene.solids.iter().filter_map(|s| s.footprint(0.0, ROBOT_HEIGHT)).collect();
-        Physics { world, robot, cfg, drive: (0.0, 0.0), pose, synced: true, footprints, always_rapier: false }
+        Physics { world, robot, cfg, drive: (0.0, 0.0), pose, synced: true, footprints }
     }
 
     /// The robot's pose.
@@ -136,7 +137,7 @@ impl Physics {
         // Speed never exceeds max(|current|, |command|) during the period.
         let reach = self.drive.0.abs().max(v.abs()) * CONTROL_PERIOD + FAST_PATH_MARGIN + ROBOT_RADIUS;
         let p = [self.pose.x, self.pose.y];
-        let free = !self.always_rapier && self.footprints.iter().all(|f| f.signed_distance(p) > reach);
+        let free = !self.cfg.always_rapier && self.footprints.iter().all(|f| f.signed_distance(p) > reach);
         if free {
             let (mut x, mut y, mut yaw) = (self.pose.x, self.pose.y, self.pose.yaw);
             for _ in 0..substeps {
@@ -219,8 +220,7 @@ mod tests {
         let scene = empty();
         let start = Pose2 { x: 0.1, y: -0.2, yaw: 2.9 };
         let mut fast = Physics::new(&scene, start, PhysicsConfig::default());
-        let mut slow = Physics::new(&scene, start, PhysicsConfig::default());
-        slow.always_rapier = true;
+        let mut slow = Physics::new(&scene, start, PhysicsConfig { always_rapier: true, ..Default::default() });
         for k in 0..60 {
             let (v, w) = (0.2 + 0.2 * (k % 2) as f32, [0.52, 0.26, 0.0, -0.26, -0.52][k % 5]);
             assert!(!fast.step(v, w));
