@@ -7,7 +7,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::data::Trajectory;
-use super::figure::{de, draw_legend, legend_width, size, text, tick, DrawResult, Figure, GRID};
+use super::figure::{de, draw_legend, legend_width, size, text, tick, DrawResult, Figure, BASELINE, GRID};
 use crate::sim::{Pose2, Scene, Shape, Solid};
 
 /// What a map needs to know about a world.
@@ -105,7 +105,7 @@ impl MapFigure {
             legend.push((format!("{} ({n} episode{})", s.label, if n == 1 { "" } else { "s" }), s.colour, false));
         }
         if self.series.iter().any(|s| s.paths.iter().any(|t| t.collided)) {
-            legend.push(("× = episode ended in a collision".into(), RGBColor(60, 60, 60), false));
+            legend.push(("× = first collision of an episode".into(), RGBColor(60, 60, 60), false));
         }
         legend
     }
@@ -156,12 +156,15 @@ impl Figure for MapFigure {
             draw_world(&mut chart, world)?;
         }
         for s in &self.series {
+            // Translucent so that overlapping paths show density; black (the
+            // baseline) would turn a neutral grey at the same opacity.
+            let alpha = if s.colour == BASELINE { 0.8 } else { 0.55 };
             for t in &s.paths {
                 chart
-                    .draw_series(std::iter::once(PathElement::new(t.points.clone(), s.colour.mix(0.55).stroke_width(2))))
+                    .draw_series(std::iter::once(PathElement::new(t.points.clone(), s.colour.mix(alpha).stroke_width(2))))
                     .map_err(de)?;
-                if let (true, Some(end)) = (t.collided, t.points.last()) {
-                    chart.draw_series(std::iter::once(Cross::new(*end, 5, s.colour.stroke_width(2)))).map_err(de)?;
+                if let Some(hit) = t.first_collision.and_then(|i| t.points.get(i)) {
+                    chart.draw_series(std::iter::once(Cross::new(*hit, 5, s.colour.stroke_width(2)))).map_err(de)?;
                 }
             }
         }
