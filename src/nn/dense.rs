@@ -64,7 +64,8 @@ pub fn dense_forward<T: Real>(
         Some((sw, sb, ein, eout)) => {
             assert!(xe.len() >= batch * inp && t.len() >= batch * out, "dense forward: scratch too short");
             let xp = SharedMut::new(&mut xe[..batch * inp]);
-            par.for_ranges(batch, 1, &|r| {
+            let small = if batch * inp < 1 << 16 { Par::Seq } else { par };
+            small.for_ranges(batch, 1, &|r| {
                 // SAFETY: disjoint sample rows.
                 let rows = unsafe { xp.slice(r.start * inp..r.end * inp) };
                 for (row_e, row) in rows.chunks_exact_mut(inp).zip(x[r.start * inp..r.end * inp].chunks_exact(inp)) {

@@ -292,6 +292,8 @@ pub fn conv_backward<T: Real>(
 /// `out[j] = Σ_i x[i, j]` for a row-major `[rows, n]` matrix, in a fixed order.
 pub fn column_sums<T: Real>(par: Par, x: &[T], n: usize, out: &mut [T]) {
     let rows = x.len() / n;
+    // Below ~64 K values a parallel region costs more than the sums.
+    let par = if x.len() < 1 << 16 { Par::Seq } else { par };
     let o = SharedMut::new(out);
     par.for_ranges(n, 16, &|cols| {
         // SAFETY: disjoint column ranges.
