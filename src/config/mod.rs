@@ -82,6 +82,84 @@ pub fn invalid(path: &Path, text: &str, field: &str, message: impl Into<String>)
     }
 }
 
+pub mod agent;
+pub mod train;
+
+pub use agent::{AgentConfig, AlgoKind, PriorityKind, RawAgentConfig};
+pub use train::{RawTrainConfig, TrainConfig};
+
+/// The `[env]` table as written: the environment's raw config.
+pub type RawEnvConfig = toml::Table;
+
+/// An agent config file as written: `[env]`, `[agent]`, `[train]`.
+#[derive(Debug, Clone, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawConfig {
+    /// Name of the agent (default: the file stem, e.g. `simple_rainbow`).
+    pub name: Option<String>,
+    /// The environment: world, reward, image size, renderer, actions.
+    #[serde(default)]
+    pub env: RawEnvConfig,
+    /// The algorithm and its hyperparameters.
+    pub agent: RawAgentConfig,
+    /// Budget, seed, checkpoints, logging.
+    pub train: RawTrainConfig,
+}
+
+/// A resolved agent config: every value set and validated.
+#[derive(Debug, Clone)]
+pub struct Config {
+    /// Name of the agent (the file stem unless `name` is written), used for run directories.
+    pub name: String,
+    /// The file it was read from.
+    pub path: std::path::PathBuf,
+    /// The environment.
+    pub env: RawEnvConfig,
+    /// The algorithm and its hyperparameters.
+    pub agent: AgentConfig,
+    /// Budget, seed, checkpoints, logging.
+    pub train: TrainConfig,
+}
+
+impl Config {
+    /// Reads and resolves the agent config at `path`.
+    pub fn load(path: &Path) -> Result<Config> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io("reading", path, e))?;
+        Config::parse(path, &text)
+    }
+
+    /// Parses and resolves `text` (from `path`, for messages).
+    pub fn parse(path: &Path, text: &str) -> Result<Config> {
+        let raw: RawConfig = parse_toml(path, text)?;
+        let name = match raw.name {
+            Some(n) if n.trim().is_empty() => return Err(invalid(path, text, "name", "must not be empty")),
+            Some(n) => n,
+            None => path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "agent".into()),
+        };
+        Ok(Config {
+            name,
+            path: path.to_path_buf(),
+            env: raw.env,
+            agent: AgentConfig::resolve(raw.agent, path, text)?,
+            train: TrainConfig::resolve(raw.train, path, text)?,
+        })
+    }
+
+    /// The resolved config as TOML, every default written out; parsing it
+    /// again gives the same config (what a run directory's `config.toml` holds).
+    pub fn to_toml(&self) -> Result<String> {
+        #[derive(serde::Serialize)]
+        struct Out<'a> {
+            name: &'a str,
+            env: &'a RawEnvConfig,
+            agent: &'a AgentConfig,
+            train: &'a TrainConfig,
+        }
+        let out = Out { name: &self.name, env: &self.env, agent: &self.agent, train: &self.train };
+        toml::to_string(&out).map_err(|e| Error::Argument(format!("serialising config {}: {e}", self.path.display())))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,0 +1,226 @@
+//! The `[agent]` table of an agent config: the learning algorithm and its hyperparameters.
+//!
+//! Defaults are the paper's Table (SPEC §6); where the paper is silent the
+//! default is marked "assumed". `n_step` depends on the algorithm (1 for D3QN,
+//! 3 for Rainbow) when it is not written.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::config::invalid;
+use crate::error::Result;
+
+/// Which deep-RL agent to train.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum AlgoKind {
+    /// Double + dueling DQN with prioritized replay and ε-greedy exploration.
+    D3qn,
+    /// Rainbow: D3QN + n-step + C51 + noisy nets.
+    Rainbow,
+}
+
+impl AlgoKind {
+    /// The lower-case name used in files (`"d3qn"`, `"rainbow"`).
+    pub fn name(self) -> &'static str {
+        match self {
+            AlgoKind::D3qn => "d3qn",
+            AlgoKind::Rainbow => "rainbow",
+        }
+    }
+}
+
+/// What Rainbow's replay priorities are computed from.
+///
+/// The learner returns the per-sample cross-entropy CE(m, p) = −Σ m log p; the
+/// KL divergence is CE − H(m), i.e. it does not charge a transition for the
+/// entropy of its own target (RL_TRAPS 3). KL is the default.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PriorityKind {
+    /// KL(m ‖ p) = CE − H(m): zero when the prediction equals the target.
+    Kl,
+    /// The cross-entropy itself (the loss).
+    Ce,
+}
+
+/// The `[agent]` table as written (every key optional except `algo`).
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(missing_docs)]
+pub struct RawAgentConfig {
+    pub algo: Option<AlgoKind>,
+    pub gamma: Option<f64>,
+    pub lr: Option<f64>,
+    pub adam_eps: Option<f64>,
+    pub batch: Option<usize>,
+    pub buffer: Option<usize>,
+    pub hidden: Option<usize>,
+    pub n_step: Option<usize>,
+    pub tau: Option<f64>,
+    pub epsilon_start: Option<f64>,
+    pub epsilon_min: Option<f64>,
+    pub epsilon_decay_fraction: Option<f64>,
+    pub v_min: Option<f64>,
+    pub v_max: Option<f64>,
+    pub atoms: Option<usize>,
+    pub sigma0: Option<f64>,
+    pub priority: Option<PriorityKind>,
+    pub per_alpha: Option<f64>,
+    pub per_beta0: Option<f64>,
+    pub per_eps: Option<f64>,
+    pub learn_every: Option<u64>,
+    pub initial_random_steps: Option<u64>,
+    pub threads: Option<usize>,
+}
+
+/// The resolved `[agent]` table: every field set, validated.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AgentConfig {
+    /// The algorithm. Required.
+    pub algo: AlgoKind,
+    /// Discount factor γ, in (0, 1]. Default 0.99.
+    pub gamma: f32,
+    /// Adam learning rate. Default 0.00025.
+    pub lr: f32,
+    /// Adam ε (assumed 1.5e-4, the Rainbow paper's value). Default 1.5e-4.
+    pub adam_eps: f32,
+    /// Mini-batch size (transitions per learner step). Default 32.
+    pub batch: usize,
+    /// Replay capacity in transitions. Default 100 000.
+    pub buffer: usize,
+    /// Width of the dueling streams' hidden layer. Default 512.
+    pub hidden: usize,
+    /// n of the n-step return, ≥ 1. Default 1 (D3QN) or 3 (Rainbow).
+    pub n_step: usize,
+    /// Soft target-update rate τ in (0, 1], applied after every learner step. Default 0.001.
+    pub tau: f32,
+    /// D3QN: ε at the first step after the random warm-up. Default 1.0.
+    pub epsilon_start: f32,
+    /// D3QN: the floor of ε. Default 0.01.
+    pub epsilon_min: f32,
+    /// D3QN: fraction of the training budget at which ε reaches `epsilon_min`
+    /// (exponential decay in between), in (0, 1]. Default 0.6.
+    pub epsilon_decay_fraction: f32,
+    /// Rainbow: lowest atom of the C51 support (return units). Default −10 (assumed).
+    pub v_min: f32,
+    /// Rainbow: highest atom. Default 10 (assumed).
+    pub v_max: f32,
+    /// Rainbow: number of atoms, ≥ 2. Default 51.
+    pub atoms: usize,
+    /// Rainbow: noisy-layer σ0 (σ initialised to σ0/√fan_in). Default 0.5.
+    pub sigma0: f32,
+    /// Rainbow: what priorities are computed from. Default `kl`.
+    pub priority: PriorityKind,
+    /// PER exponent α in [0, 1]. Default 0.6.
+    pub per_alpha: f32,
+    /// PER importance exponent β at the start, annealed linearly to 1 over the budget. Default 0.4.
+    pub per_beta0: f32,
+    /// Small constant added to every priority so that none is zero. Default 1e-6.
+    pub per_eps: f32,
+    /// Env steps between learner steps (after the warm-up), ≥ 1. Default 4 (assumed).
+    pub learn_every: u64,
+    /// Env steps of uniformly random actions before learning starts. Default 20 000.
+    pub initial_random_steps: u64,
+    /// Threads of the learner's matrix kernels, ≥ 1. Default 2.
+    pub threads: usize,
+}
+
+impl AgentConfig {
+    /// Resolves and validates `raw`, from the file `path` whose text is `text`.
+    pub fn resolve(raw: RawAgentConfig, path: &Path, text: &str) -> Result<AgentConfig> {
+        let bad = |field: &str, msg: String| invalid(path, text, &format!("agent.{field}"), msg);
+        let algo = raw.algo.ok_or_else(|| bad("algo", "missing: `algo = \"d3qn\"` or `\"rainbow\"`".into()))?;
+        let cfg = AgentConfig {
+            algo,
+            gamma: raw.gamma.unwrap_or(0.99) as f32,
+            lr: raw.lr.unwrap_or(0.00025) as f32,
+            adam_eps: raw.adam_eps.unwrap_or(1.5e-4) as f32,
+            batch: raw.batch.unwrap_or(32),
+            buffer: raw.buffer.unwrap_or(100_000),
+            hidden: raw.hidden.unwrap_or(512),
+            n_step: raw.n_step.unwrap_or(match algo {
+                AlgoKind::D3qn => 1,
+                AlgoKind::Rainbow => 3,
+            }),
+            tau: raw.tau.unwrap_or(0.001) as f32,
+            epsilon_start: raw.epsilon_start.unwrap_or(1.0) as f32,
+            epsilon_min: raw.epsilon_min.unwrap_or(0.01) as f32,
+            epsilon_decay_fraction: raw.epsilon_decay_fraction.unwrap_or(0.6) as f32,
+            v_min: raw.v_min.unwrap_or(-10.0) as f32,
+            v_max: raw.v_max.unwrap_or(10.0) as f32,
+            atoms: raw.atoms.unwrap_or(51),
+            sigma0: raw.sigma0.unwrap_or(0.5) as f32,
+            priority: raw.priority.unwrap_or(PriorityKind::Kl),
+            per_alpha: raw.per_alpha.unwrap_or(0.6) as f32,
+            per_beta0: raw.per_beta0.unwrap_or(0.4) as f32,
+            per_eps: raw.per_eps.unwrap_or(1e-6) as f32,
+            learn_every: raw.learn_every.unwrap_or(4),
+            initial_random_steps: raw.initial_random_steps.unwrap_or(20_000),
+            threads: raw.threads.unwrap_or(2),
+        };
+        let unit = |x: f32| x > 0.0 && x <= 1.0;
+        if !unit(cfg.gamma) {
+            return Err(bad("gamma", format!("must lie in (0, 1], got {}", cfg.gamma)));
+        }
+        if !unit(cfg.tau) {
+            return Err(bad("tau", format!("must lie in (0, 1], got {}", cfg.tau)));
+        }
+        if !(cfg.lr > 0.0 && cfg.lr.is_finite()) {
+            return Err(bad("lr", format!("must be positive, got {}", cfg.lr)));
+        }
+        if !(cfg.adam_eps > 0.0 && cfg.adam_eps.is_finite()) {
+            return Err(bad("adam_eps", format!("must be positive, got {}", cfg.adam_eps)));
+        }
+        if cfg.batch == 0 {
+            return Err(bad("batch", "must be at least 1".into()));
+        }
+        if cfg.batch > cfg.buffer {
+            return Err(bad("batch", format!("batch {} exceeds the replay buffer {}", cfg.batch, cfg.buffer)));
+        }
+        if cfg.hidden == 0 {
+            return Err(bad("hidden", "must be at least 1".into()));
+        }
+        if cfg.n_step < 1 {
+            return Err(bad("n_step", "must be at least 1".into()));
+        }
+        if cfg.n_step >= cfg.buffer {
+            return Err(bad("n_step", format!("n {} must be smaller than the buffer {}", cfg.n_step, cfg.buffer)));
+        }
+        if !(0.0..=1.0).contains(&cfg.epsilon_start) || !(0.0..=1.0).contains(&cfg.epsilon_min) {
+            return Err(bad("epsilon_start", "ε values must lie in [0, 1]".into()));
+        }
+        if cfg.epsilon_min > cfg.epsilon_start {
+            return Err(bad("epsilon_min", format!("{} exceeds epsilon_start {}", cfg.epsilon_min, cfg.epsilon_start)));
+        }
+        if !unit(cfg.epsilon_decay_fraction) {
+            return Err(bad("epsilon_decay_fraction", format!("must lie in (0, 1], got {}", cfg.epsilon_decay_fraction)));
+        }
+        if !(cfg.v_min.is_finite() && cfg.v_max.is_finite()) || cfg.v_min >= cfg.v_max {
+            return Err(bad("v_min", format!("V_min {} must be below V_max {}", cfg.v_min, cfg.v_max)));
+        }
+        if cfg.atoms < 2 {
+            return Err(bad("atoms", format!("need at least 2 atoms, got {}", cfg.atoms)));
+        }
+        if !(cfg.sigma0 >= 0.0 && cfg.sigma0.is_finite()) {
+            return Err(bad("sigma0", format!("must be ≥ 0, got {}", cfg.sigma0)));
+        }
+        if !(0.0..=1.0).contains(&cfg.per_alpha) {
+            return Err(bad("per_alpha", format!("must lie in [0, 1], got {}", cfg.per_alpha)));
+        }
+        if !(0.0..=1.0).contains(&cfg.per_beta0) {
+            return Err(bad("per_beta0", format!("must lie in [0, 1], got {}", cfg.per_beta0)));
+        }
+        if !(cfg.per_eps > 0.0 && cfg.per_eps.is_finite()) {
+            return Err(bad("per_eps", format!("must be positive, got {}", cfg.per_eps)));
+        }
+        if cfg.learn_every == 0 {
+            return Err(bad("learn_every", "must be at least 1".into()));
+        }
+        if cfg.threads == 0 {
+            return Err(bad("threads", "must be at least 1".into()));
+        }
+        Ok(cfg)
+    }
+}

@@ -1,0 +1,125 @@
+//! Agent config files: defaults, validation errors naming file, line and field,
+//! the shipped configs, and the resolved copy written into run directories.
+
+use std::path::Path;
+
+use navrl::config::{AlgoKind, Config, PriorityKind};
+
+const BASE: &str = r#"
+[env]
+
+[agent]
+algo = "rainbow"
+
+[train]
+episodes = 10
+"#;
+
+fn parse(text: &str) -> navrl::Result<Config> {
+    Config::parse(Path::new("cfg/x.toml"), text)
+}
+
+/// The message for `text` with `line` (1-based) replaced, and the line it names.
+fn error_with(key_line: &str) -> String {
+    let text = BASE.replace("algo = \"rainbow\"", &format!("algo = \"rainbow\"\n{key_line}"));
+    parse(&text).expect_err(key_line).to_string()
+}
+
+#[test]
+fn defaults_are_the_papers() {
+    let cfg = parse(BASE).unwrap();
+    assert_eq!(cfg.name, "x");
+    let a = &cfg.agent;
+    assert_eq!(a.algo, AlgoKind::Rainbow);
+    assert_eq!((a.gamma, a.lr, a.batch, a.buffer, a.hidden), (0.99, 0.00025, 32, 100_000, 512));
+    assert_eq!((a.n_step, a.tau, a.atoms, a.sigma0), (3, 0.001, 51, 0.5));
+    assert_eq!((a.per_alpha, a.per_beta0, a.learn_every, a.initial_random_steps), (0.6, 0.4, 4, 20_000));
+    assert_eq!((a.v_min, a.v_max), (-10.0, 10.0));
+    assert_eq!(a.priority, PriorityKind::Kl);
+    let d = parse(&BASE.replace("rainbow", "d3qn")).unwrap();
+    assert_eq!(d.agent.n_step, 1, "D3QN defaults to 1-step returns");
+    assert_eq!(d.agent.epsilon_min, 0.01);
+    assert_eq!(cfg.train.seed, 0);
+    assert!(cfg.train.checkpoint_replay);
+}
+
+#[test]
+fn unknown_key_names_file_line_and_key() {
+    let msg = error_with("gamam = 0.9");
+    assert!(msg.starts_with("cfg/x.toml:6:"), "{msg}");
+    assert!(msg.contains("gamam"), "{msg}");
+    let text = BASE.replace("episodes = 10", "episodes = 10\nepsiodes = 3");
+    let msg = parse(&text).unwrap_err().to_string();
+    assert!(msg.starts_with("cfg/x.toml:9:") && msg.contains("epsiodes"), "{msg}");
+    let msg = parse(&format!("{BASE}\n[trian]\n")).unwrap_err().to_string();
+    assert!(msg.contains("trian"), "{msg}");
+}
+
+#[test]
+fn gamma_outside_unit_interval() {
+    for g in ["0.0", "1.5", "-0.1"] {
+        let msg = error_with(&format!("gamma = {g}"));
+        assert!(msg.starts_with("cfg/x.toml:6: field `agent.gamma`"), "{msg}");
+    }
+    assert!(parse(&BASE.replace("algo = \"rainbow\"", "algo = \"rainbow\"\ngamma = 1.0")).is_ok());
+}
+
+#[test]
+fn tau_outside_unit_interval() {
+    for t in ["0.0", "1.01"] {
+        let msg = error_with(&format!("tau = {t}"));
+        assert!(msg.starts_with("cfg/x.toml:6: field `agent.tau`"), "{msg}");
+    }
+}
+
+#[test]
+fn support_must_be_increasing() {
+    let text = BASE.replace("algo = \"rainbow\"", "algo = \"rainbow\"\nv_min = 5.0\nv_max = 5.0");
+    let msg = parse(&text).unwrap_err().to_string();
+    assert!(msg.starts_with("cfg/x.toml:6: field `agent.v_min`"), "{msg}");
+}
+
+#[test]
+fn too_few_atoms() {
+    let msg = error_with("atoms = 1");
+    assert!(msg.starts_with("cfg/x.toml:6: field `agent.atoms`"), "{msg}");
+}
+
+#[test]
+fn n_step_zero() {
+    let msg = error_with("n_step = 0");
+    assert!(msg.starts_with("cfg/x.toml:6: field `agent.n_step`"), "{msg}");
+}
+
+#[test]
+fn batch_larger_than_buffer() {
+    let text = BASE.replace("algo = \"rainbow\"", "algo = \"rainbow\"\nbuffer = 16\nbatch = 32");
+    let msg = parse(&text).unwrap_err().to_string();
+    assert!(msg.starts_with("cfg/x.toml:7: field `agent.batch`"), "{msg}");
+    assert!(msg.contains("32") && msg.contains("16"), "{msg}");
+}
+
+#[test]
+fn wrong_type_and_missing_algo_and_budget() {
+    let msg = error_with("batch = \"big\"");
+    assert!(msg.starts_with("cfg/x.toml:6:"), "{msg}");
+    let msg = parse(&BASE.replace("algo = \"rainbow\"", "")).unwrap_err().to_string();
+    assert!(msg.contains("agent.algo"), "{msg}");
+    let msg = parse(&BASE.replace("algo = \"rainbow\"", "algo = \"dqn\"")).unwrap_err().to_string();
+    assert!(msg.starts_with("cfg/x.toml:5:") && msg.contains("dqn"), "{msg}");
+    let msg = parse(&BASE.replace("episodes = 10", "seed = 3")).unwrap_err().to_string();
+    assert!(msg.contains("train.episodes") && msg.contains("budget"), "{msg}");
+}
+
+#[test]
+fn resolved_copy_parses_back_to_the_same_config() {
+    let text = BASE.replace("algo = \"rainbow\"", "algo = \"rainbow\"\nbuffer = 5000\ntau = 0.01");
+    let cfg = parse(&text).unwrap();
+    let copy = cfg.to_toml().unwrap();
+    assert!(copy.contains("initial_random_steps = 20000"), "every default written out:\n{copy}");
+    let again = Config::parse(Path::new("run/config.toml"), &copy).unwrap();
+    assert_eq!(again.name, "x", "the name survives the copy");
+    assert_eq!(again.agent, cfg.agent);
+    assert_eq!(again.train, cfg.train);
+    assert_eq!(again.env, cfg.env);
+}
