@@ -7,6 +7,8 @@ use navrl::config::{AlgoKind, Config, PriorityKind};
 
 const BASE: &str = r#"
 [env]
+world = "obstacles"
+reward = "simple"
 
 [agent]
 algo = "rainbow"
@@ -46,11 +48,11 @@ fn defaults_are_the_papers() {
 #[test]
 fn unknown_key_names_file_line_and_key() {
     let msg = error_with("gamam = 0.9");
-    assert!(msg.starts_with("cfg/x.toml:6:"), "{msg}");
+    assert!(msg.starts_with("cfg/x.toml:8:"), "{msg}");
     assert!(msg.contains("gamam"), "{msg}");
     let text = BASE.replace("episodes = 10", "episodes = 10\nepsiodes = 3");
     let msg = parse(&text).unwrap_err().to_string();
-    assert!(msg.starts_with("cfg/x.toml:9:") && msg.contains("epsiodes"), "{msg}");
+    assert!(msg.starts_with("cfg/x.toml:11:") && msg.contains("epsiodes"), "{msg}");
     let msg = parse(&format!("{BASE}\n[trian]\n")).unwrap_err().to_string();
     assert!(msg.contains("trian"), "{msg}");
 }
@@ -59,7 +61,7 @@ fn unknown_key_names_file_line_and_key() {
 fn gamma_outside_unit_interval() {
     for g in ["0.0", "1.5", "-0.1"] {
         let msg = error_with(&format!("gamma = {g}"));
-        assert!(msg.starts_with("cfg/x.toml:6: field `agent.gamma`"), "{msg}");
+        assert!(msg.starts_with("cfg/x.toml:8: field `agent.gamma`"), "{msg}");
     }
     assert!(parse(&BASE.replace("algo = \"rainbow\"", "algo = \"rainbow\"\ngamma = 1.0")).is_ok());
 }
@@ -68,7 +70,7 @@ fn gamma_outside_unit_interval() {
 fn tau_outside_unit_interval() {
     for t in ["0.0", "1.01"] {
         let msg = error_with(&format!("tau = {t}"));
-        assert!(msg.starts_with("cfg/x.toml:6: field `agent.tau`"), "{msg}");
+        assert!(msg.starts_with("cfg/x.toml:8: field `agent.tau`"), "{msg}");
     }
 }
 
@@ -76,37 +78,37 @@ fn tau_outside_unit_interval() {
 fn support_must_be_increasing() {
     let text = BASE.replace("algo = \"rainbow\"", "algo = \"rainbow\"\nv_min = 5.0\nv_max = 5.0");
     let msg = parse(&text).unwrap_err().to_string();
-    assert!(msg.starts_with("cfg/x.toml:6: field `agent.v_min`"), "{msg}");
+    assert!(msg.starts_with("cfg/x.toml:8: field `agent.v_min`"), "{msg}");
 }
 
 #[test]
 fn too_few_atoms() {
     let msg = error_with("atoms = 1");
-    assert!(msg.starts_with("cfg/x.toml:6: field `agent.atoms`"), "{msg}");
+    assert!(msg.starts_with("cfg/x.toml:8: field `agent.atoms`"), "{msg}");
 }
 
 #[test]
 fn n_step_zero() {
     let msg = error_with("n_step = 0");
-    assert!(msg.starts_with("cfg/x.toml:6: field `agent.n_step`"), "{msg}");
+    assert!(msg.starts_with("cfg/x.toml:8: field `agent.n_step`"), "{msg}");
 }
 
 #[test]
 fn batch_larger_than_buffer() {
     let text = BASE.replace("algo = \"rainbow\"", "algo = \"rainbow\"\nbuffer = 16\nbatch = 32");
     let msg = parse(&text).unwrap_err().to_string();
-    assert!(msg.starts_with("cfg/x.toml:7: field `agent.batch`"), "{msg}");
+    assert!(msg.starts_with("cfg/x.toml:9: field `agent.batch`"), "{msg}");
     assert!(msg.contains("32") && msg.contains("16"), "{msg}");
 }
 
 #[test]
 fn wrong_type_and_missing_algo_and_budget() {
     let msg = error_with("batch = \"big\"");
-    assert!(msg.starts_with("cfg/x.toml:6:"), "{msg}");
+    assert!(msg.starts_with("cfg/x.toml:8:"), "{msg}");
     let msg = parse(&BASE.replace("algo = \"rainbow\"", "")).unwrap_err().to_string();
     assert!(msg.contains("agent.algo"), "{msg}");
     let msg = parse(&BASE.replace("algo = \"rainbow\"", "algo = \"dqn\"")).unwrap_err().to_string();
-    assert!(msg.starts_with("cfg/x.toml:5:") && msg.contains("dqn"), "{msg}");
+    assert!(msg.starts_with("cfg/x.toml:7:") && msg.contains("dqn"), "{msg}");
     let msg = parse(&BASE.replace("episodes = 10", "seed = 3")).unwrap_err().to_string();
     assert!(msg.contains("train.episodes") && msg.contains("budget"), "{msg}");
 }
@@ -121,5 +123,5 @@ fn resolved_copy_parses_back_to_the_same_config() {
     assert_eq!(again.name, "x", "the name survives the copy");
     assert_eq!(again.agent, cfg.agent);
     assert_eq!(again.train, cfg.train);
-    assert_eq!(again.env, cfg.env);
+    assert_eq!(again.env, cfg.env, "every env default written out and read back");
 }

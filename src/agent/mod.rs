@@ -1,7 +1,380 @@
 //! Agents: D3QN and Rainbow on top of the replay buffer and the learner.
 //!
-//! The RL target math lives here as pure functions ([`projection`]) and the
-//! exploration/importance schedules in [`schedule`].
+//! The RL target math lives here as pure functions ([`projection`], [`d3qn`],
+//! [`rainbow`]) and the exploration/importance schedules in [`schedule`];
+//! [`Agent`] glues them to a [`Learner`] and a [`PrioritizedReplay`]:
+//! acting (random warm-up, ε-greedy or noisy), storing transitions, and a
+//! learner step every `learn_every` env steps.
 
+pub mod d3qn;
 pub mod projection;
+pub mod rainbow;
 pub mod schedule;
+
+use std::path::Path;
+
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64;
+use serde::{Deserialize, Serialize};
+
+use crate::config::{AgentConfig, AlgoKind};
+use crate::error::{Error, Result};
+use crate::nn::{Algo, Learner, LearnerConfig, QNetConfig};
+use crate::replay::{PrioritizedReplay, ReplayConfig, SampledBatch};
+use schedule::{ExponentialEpsilon, LinearBeta};
+
+/// Resolution of the training-progress clock the schedules run on: progress
+/// is a fraction of the budget, counted in millionths.
+pub const PROGRESS_UNITS: u64 = 1_000_000;
+
+/// What the agent sees and does: image size, stack depth, goal features, actions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ObsShape {
+    /// Image width W in pixels.
+    pub width: usize,
+    /// Image height H in pixels.
+    pub height: usize,
+    /// Frames per stacked observation (4).
+    pub stack: usize,
+    /// Goal features after the CNN's flatten (0 or 2).
+    pub goal_features: usize,
+    /// Number of discrete actions.
+    pub actions: usize,
+}
+
+impl ObsShape {
+    /// Values in one stacked observation `[stack, H, W]`.
+    pub fn obs_len(&self) -> usize {
+        self.stack * self.height * self.width
+    }
+}
+
+/// Everything of an agent that is not the network or the buffer: counters,
+/// schedules and RNG streams, serialised whole into checkpoints (RL_TRAPS 22).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AgentState {
+    /// Env steps observed so far.
+    pub env_steps: u64,
+    /// Learner steps done so far.
+    pub learner_steps: u64,
+    /// Fraction of the training budget done, in millionths (set by the loop).
+    pub progress: u64,
+    /// D3QN's ε over `progress`.
+    pub epsilon: ExponentialEpsilon,
+    /// PER β over `progress`.
+    pub beta: LinearBeta,
+    /// Stream of the random warm-up and ε-greedy draws.
+    pub act_rng: Pcg64,
+    /// Stream of the replay's stratified sampling.
+    pub sample_rng: Pcg64,
+}
+
+/// A D3QN or Rainbow agent: learner, replay buffer, schedules.
+pub struct Agent {
+    cfg: AgentConfig,
+    shape: ObsShape,
+    learner: Learner,
+    replay: PrioritizedReplay,
+    state: AgentState,
+    batch: SampledBatch,
+    targets: Vec<f32>,
+    priorities: Vec<f32>,
+    /// The C51 support z_i (a copy, so it can be read while the learner is borrowed).
+    support: Vec<f32>,
+}
+
+impl std::fmt::Debug for Agent {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Agent").field("algo", &self.cfg.algo).field("shape", &self.shape).field("state", &self.state).finish()
+    }
+}
+
+/// The network shape for an agent config and observation shape.
+pub fn qnet_config(cfg: &AgentConfig, shape: &ObsShape) -> QNetConfig {
+    QNetConfig {
+        algo: match cfg.algo {
+            AlgoKind::D3qn => Algo::D3qn,
+            AlgoKind::Rainbow => Algo::Rainbow,
+        },
+        in_channels: shape.stack,
+        height: shape.height,
+        width: shape.width,
+        goal_features: shape.goal_features,
+        actions: shape.actions,
+        hidden: cfg.hidden,
+        atoms: cfg.atoms,
+        v_min: cfg.v_min,
+        v_max: cfg.v_max,
+        sigma0: cfg.sigma0,
+    }
+}
+
+/// A learner for `cfg` (no replay buffer): what evaluation loads a checkpoint into.
+pub fn make_learner(cfg: &AgentConfig, shape: &ObsShape, seed: u64) -> Result<Learner> {
+    let lc = LearnerConfig { lr: cfg.lr, adam_eps: cfg.adam_eps, tau: cfg.tau, batch: cfg.batch, threads: cfg.threads, seed };
+    Learner::new(qnet_config(cfg, shape), lc)
+}
+
+/// Greedy actions for `n` stacked observations with the mean weights only
+/// (no noise: RL_TRAPS 20), written to `out [n]`.
+pub fn greedy_actions(learner: &mut Learner, obs: &[f32], goals: &[f32], n: usize, out: &mut [usize]) {
+    let q = learner.q_values(obs, goals, n, false);
+    let a = q.len() / n.max(1);
+    for (i, o) in out.iter_mut().enumerate().take(n) {
+        *o = d3qn::greedy(&q[i * a..(i + 1) * a]);
+    }
+}
+
+/// Sub-seed `index` of stream `stream` of the run seed `seed` (SplitMix64 mixing),
+/// so that every random stream of a run is independent and reproducible.
+pub fn derive_seed(seed: u64, stream: u64, index: u64) -> u64 {
+    let mut z = seed ^ stream.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ index.wrapping_mul(0xD1B5_4A32_D192_ED03);
+    for _ in 0..2 {
+        z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+    }
+    z
+}
+
+/// Stream tags for [`derive_seed`].
+pub mod streams {
+    /// Network initialisation and noise.
+    pub const LEARNER: u64 = 1;
+    /// Random warm-up and ε-greedy.
+    pub const ACT: u64 = 2;
+    /// Replay sampling.
+    pub const SAMPLE: u64 = 3;
+    /// Training env resets (index = episode).
+    pub const TRAIN_ENV: u64 = 4;
+    /// Evaluation env resets (index = episode); never used by training.
+    pub const EVAL_ENV: u64 = 5;
+}
+
+impl Agent {
+    /// A fresh agent for observations of `shape`, with all streams derived from `seed`.
+    pub fn new(cfg: &AgentConfig, shape: ObsShape, seed: u64) -> Result<Agent> {
+        let learner = make_learner(cfg, &shape, derive_seed(seed, streams::LEARNER, 0))?;
+        if learner.net().cfg.actions != shape.actions {
+            return Err(Error::Argument("agent: learner action count mismatch".into()));
+        }
+        let rc = ReplayConfig {
+            capacity: cfg.buffer,
+            lanes: 1,
+            frame_height: shape.height,
+            frame_width: shape.width,
+            stack: shape.stack,
+            goal_features: shape.goal_features,
+            n_step: cfg.n_step,
+            gamma: cfg.gamma as f64,
+            alpha: cfg.per_alpha as f64,
+            eps: cfg.per_eps as f64,
+        };
+        let replay = PrioritizedReplay::new(rc)?;
+        let epsilon = ExponentialEpsilon::reaching_min_at(
+            cfg.epsilon_start as f64,
+            (cfg.epsilon_min as f64).max(1e-9),
+            PROGRESS_UNITS,
+            cfg.epsilon_decay_fraction as f64,
+        )?;
+        let state = AgentState {
+            env_steps: 0,
+            learner_steps: 0,
+            progress: 0,
+            epsilon,
+            beta: LinearBeta::new(cfg.per_beta0 as f64, 1.0, PROGRESS_UNITS)?,
+            act_rng: Pcg64::seed_from_u64(derive_seed(seed, streams::ACT, 0)),
+            sample_rng: Pcg64::seed_from_u64(derive_seed(seed, streams::SAMPLE, 0)),
+        };
+        let atoms = if cfg.algo == AlgoKind::Rainbow { cfg.atoms } else { 1 };
+        Ok(Agent {
+            cfg: cfg.clone(),
+            shape,
+            replay,
+            state,
+            batch: SampledBatch::default(),
+            targets: vec![0.0; cfg.batch * atoms],
+            priorities: vec![0.0; cfg.batch],
+            support: learner.support().to_vec(),
+            learner,
+        })
+    }
+
+    /// The config the agent was built from.
+    pub fn config(&self) -> &AgentConfig {
+        &self.cfg
+    }
+
+    /// Counters, schedules and RNG streams.
+    pub fn state(&self) -> &AgentState {
+        &self.state
+    }
+
+    /// The learner (weights, target, Adam).
+    pub fn learner(&self) -> &Learner {
+        &self.learner
+    }
+
+    /// The learner, mutably (greedy evaluation at the end of training).
+    pub fn learner_mut(&mut self) -> &mut Learner {
+        &mut self.learner
+    }
+
+    /// The replay buffer.
+    pub fn replay(&self) -> &PrioritizedReplay {
+        &self.replay
+    }
+
+    /// Sets how far through the budget training is (a fraction in [0, 1]);
+    /// ε and β follow it.
+    pub fn set_progress(&mut self, fraction: f64) {
+        self.state.progress = (fraction.clamp(0.0, 1.0) * PROGRESS_UNITS as f64).round() as u64;
+    }
+
+    /// Whether the random warm-up is still running.
+    pub fn warming_up(&self) -> bool {
+        self.state.env_steps < self.cfg.initial_random_steps
+    }
+
+    /// Current ε (D3QN; 1 during warm-up) or mean |σ| of the noisy layers (Rainbow).
+    pub fn exploration(&self) -> f32 {
+        match self.cfg.algo {
+            AlgoKind::D3qn if self.warming_up() => 1.0,
+            AlgoKind::D3qn => self.state.epsilon.value(self.state.progress) as f32,
+            AlgoKind::Rainbow => self.learner.noise_sigma_mean(),
+        }
+    }
+
+    /// The training action for the stacked observation `obs [stack, H, W]` and
+    /// goal features `goal`: uniform during the warm-up, then ε-greedy (D3QN)
+    /// or greedy under the current noise sample (Rainbow).
+    pub fn act(&mut self, obs: &[f32], goal: &[f32]) -> usize {
+        let a = self.shape.actions;
+        if self.warming_up() {
+            return self.state.act_rng.random_range(0..a);
+        }
+        let noisy = match self.cfg.algo {
+            AlgoKind::D3qn => {
+                let eps = self.state.epsilon.value(self.state.progress);
+                if let Some(r) = d3qn::explore(eps, a, &mut self.state.act_rng) {
+                    return r;
+                }
+                false
+            }
+            AlgoKind::Rainbow => true,
+        };
+        d3qn::greedy(self.learner.q_values(obs, goal, 1, noisy))
+    }
+
+    /// Begins an episode with its first frame `[H, W]` and goal features.
+    pub fn start_episode(&mut self, frame: &[f32], goal: &[f32]) -> Result<()> {
+        self.replay.start_episode(0, frame, goal)
+    }
+
+    /// Records one env step (the action taken, its reward, the new newest frame
+    /// and goal, the end flags) and, when one is due, runs a learner step.
+    /// Returns that step's mean per-sample loss, or `None` when no learning happened.
+    #[allow(clippy::too_many_arguments)]
+    pub fn observe(
+        &mut self,
+        action: usize,
+        reward: f32,
+        next_frame: &[f32],
+        next_goal: &[f32],
+        terminated: bool,
+        truncated: bool,
+    ) -> Result<Option<f32>> {
+        self.replay.push_step(0, action, reward, next_frame, next_goal, terminated, truncated)?;
+        self.state.env_steps += 1;
+        let due = self.state.env_steps > self.cfg.initial_random_steps
+            && self.state.env_steps % self.cfg.learn_every == 0
+            && self.replay.len() >= self.cfg.batch;
+        if due {
+            self.learn().map(Some)
+        } else {
+            Ok(None)
+        }
+    }
+
+    /// One learner step: sample, bootstrap, targets, train, priorities.
+    fn learn(&mut self) -> Result<f32> {
+        let b = self.cfg.batch;
+        if self.cfg.algo == AlgoKind::Rainbow {
+            // Fresh online noise for this learning step (and the acting until the next one).
+            self.learner.reset_noise();
+        }
+        let beta = self.state.beta.value(self.state.progress);
+        self.replay.sample(b, beta, &mut self.state.sample_rng, &mut self.batch)?;
+        let s = &self.batch;
+        let boot = self.learner.bootstrap(&s.next_obs, &s.next_goals, b);
+        match self.cfg.algo {
+            AlgoKind::D3qn => d3qn::td_targets(&s.returns, &s.discounts, boot, &mut self.targets),
+            AlgoKind::Rainbow => rainbow::categorical_targets(&self.support, boot, &s.returns, &s.discounts, &mut self.targets),
+        }
+        let step = self.state.learner_steps + 1;
+        let losses = self.learner.train(&s.obs, &s.goals, &s.actions, &self.targets, &s.weights)?;
+        let mean = losses.iter().map(|&l| l as f64).sum::<f64>() / b as f64;
+        if !mean.is_finite() {
+            return Err(Error::NonFinite { what: format!("loss at learner step {step}") });
+        }
+        match self.cfg.algo {
+            AlgoKind::D3qn => {
+                for (p, &l) in self.priorities.iter_mut().zip(losses) {
+                    *p = d3qn::td_error_from_huber(l);
+                }
+            }
+            AlgoKind::Rainbow => rainbow::priorities(self.cfg.priority, losses, &self.targets, self.cfg.atoms, &mut self.priorities),
+        }
+        self.replay.update_priorities(&s.indices, &s.generations, &self.priorities)?;
+        self.state.learner_steps = step;
+        Ok(mean as f32)
+    }
+
+    /// Checks that every online and target weight is finite.
+    pub fn check_weights(&self) -> Result<()> {
+        let bad = |w: &[f32]| w.iter().position(|v| !v.is_finite());
+        if let Some(i) = bad(self.learner.online_params()) {
+            return Err(Error::NonFinite { what: format!("online weight {i} after learner step {}", self.state.learner_steps) });
+        }
+        if let Some(i) = bad(self.learner.target_params()) {
+            return Err(Error::NonFinite { what: format!("target weight {i} after learner step {}", self.state.learner_steps) });
+        }
+        Ok(())
+    }
+
+    /// Writes the agent into directory `dir`: `learner/` (weights, target, Adam,
+    /// noise RNG), `agent_state.json` (counters, schedules, RNGs) and, when
+    /// `with_replay`, `replay.bin` (frames, priorities, sum tree).
+    pub fn save(&self, dir: &Path, with_replay: bool) -> Result<()> {
+        std::fs::create_dir_all(dir).map_err(|e| Error::io("creating directory", dir, e))?;
+        self.learner.save(&dir.join("learner"))?;
+        let json = serde_json::to_vec_pretty(&self.state).map_err(|e| Error::Argument(format!("serialising agent state: {e}")))?;
+        crate::fsutil::atomic_write(&dir.join("agent_state.json"), &json)?;
+        if with_replay {
+            self.replay.save(&dir.join("replay.bin"))?;
+        }
+        Ok(())
+    }
+
+    /// Restores what [`Agent::save`] wrote into this agent (built from the same
+    /// config). Without `replay.bin` the buffer starts empty (not bit-exact).
+    pub fn load(&mut self, dir: &Path) -> Result<()> {
+        self.learner.load(&dir.join("learner"))?;
+        let path = dir.join("agent_state.json");
+        let bytes = std::fs::read(&path).map_err(|e| Error::io("reading", &path, e))?;
+        self.state = serde_json::from_slice(&bytes).map_err(|e| Error::Checkpoint { path: path.clone(), message: e.to_string() })?;
+        let rpath = dir.join("replay.bin");
+        if rpath.exists() {
+            let replay = PrioritizedReplay::load(&rpath)?;
+            if replay.config() != self.replay.config() {
+                return Err(Error::Checkpoint {
+                    path: rpath,
+                    message: format!("replay config {:?} differs from the agent's {:?}", replay.config(), self.replay.config()),
+                });
+            }
+            self.replay = replay;
+        }
+        Ok(())
+    }
+}

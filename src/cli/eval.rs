@@ -1,12 +1,96 @@
 //! `navrl eval`.
 
-use clap::Args;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use clap::{Args, ValueEnum};
+
+use crate::eval::{self, EvalOptions, DEFAULT_EVAL_SEED};
+
+/// Which policy drives the robot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum PolicyArg {
+    /// The trained agent, greedy (mean weights, no noise).
+    Agent,
+    /// The classical baseline: A* on the known map, QP smoothing, DWA.
+    Baseline,
+}
 
 /// Arguments of `navrl eval`.
 #[derive(Debug, Args)]
-pub struct EvalArgs {}
+pub struct EvalArgs {
+    /// Run directory or checkpoint directory (default: the newest run under --runs).
+    #[arg(long, value_name = "RUN_OR_DIR")]
+    pub checkpoint: Option<PathBuf>,
+    /// World to evaluate on: a name in worlds/ (obstacles_eval, circuit, navigation_eval) or a file.
+    #[arg(long, value_name = "NAME_OR_FILE")]
+    pub world: String,
+    /// Episodes (default: the world's eval_episodes).
+    #[arg(long, value_name = "N")]
+    pub episodes: Option<usize>,
+    /// Seed of the episode list (evaluation seeds never overlap training seeds).
+    #[arg(long, value_name = "S", default_value_t = DEFAULT_EVAL_SEED)]
+    pub seed: u64,
+    /// The policy to evaluate.
+    #[arg(long, value_enum, default_value_t = PolicyArg::Agent)]
+    pub policy: PolicyArg,
+    /// Agent config whose [env] the baseline uses (default: configs/simple_rainbow.toml if present).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Parallel envs (each plays a fixed share of the episode list).
+    #[arg(long, value_name = "N")]
+    pub envs: Option<usize>,
+    /// Output directory (default: <run>/eval-<world>/, or runs/baseline/eval-<world>/).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Where runs are looked for.
+    #[arg(long, value_name = "DIR", default_value = "runs")]
+    pub runs: PathBuf,
+    /// Print the report as one JSON object on the last line of stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn world_stem(world: &str) -> String {
+    let stem = Path::new(world).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| world.into());
+    stem.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' || c == '-' { c } else { '_' }).collect()
+}
 
 /// Runs `navrl eval`.
-pub fn run(_args: EvalArgs) -> anyhow::Result<()> {
-    anyhow::bail!("`navrl eval` is not implemented yet")
+pub fn run(args: EvalArgs) -> anyhow::Result<()> {
+    let envs = args.envs.unwrap_or_else(eval::default_envs).max(1);
+    let report = match args.policy {
+        PolicyArg::Agent => {
+            let target = match &args.checkpoint {
+                Some(p) => p.clone(),
+                None => {
+                    let run = crate::train::newest_run(&args.runs)
+                        .with_context(|| format!("no --checkpoint given and no run with a checkpoint under {}", args.runs.display()))?;
+                    eprintln!("evaluating the newest run: {}", run.display());
+                    run
+                }
+            };
+            let loaded = eval::load_checkpoint(&target, &args.world)?;
+            let out = args.out.clone().unwrap_or_else(|| loaded.run_dir.join(format!("eval-{}", world_stem(&args.world))));
+            let opts = EvalOptions { world: args.world.clone(), episodes: args.episodes, seed: args.seed, envs, out_dir: out.clone() };
+            let mut learner = loaded.learner;
+            let report = eval::evaluate_agent(&loaded.config, &mut learner, &loaded.checkpoint, &opts)?;
+            eprintln!("wrote {}", out.join("eval.json").display());
+            report
+        }
+        PolicyArg::Baseline => {
+            let cfg_path = args.config.clone().unwrap_or_else(|| PathBuf::from("configs/simple_rainbow.toml"));
+            let env_cfg = eval::baseline_env_config(&cfg_path)?;
+            let out = args.out.clone().unwrap_or_else(|| args.runs.join("baseline").join(format!("eval-{}", world_stem(&args.world))));
+            let opts = EvalOptions { world: args.world.clone(), episodes: args.episodes, seed: args.seed, envs, out_dir: out.clone() };
+            let report = eval::evaluate_baseline(&env_cfg, &opts)?;
+            eprintln!("wrote {}", out.join("eval.json").display());
+            report
+        }
+    };
+    println!("{}", report.table());
+    if args.json {
+        println!("{}", serde_json::to_string(&report)?);
+    }
+    Ok(())
 }

@@ -1,12 +1,93 @@
 //! `navrl train`.
 
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use anyhow::Context;
 use clap::Args;
+
+use crate::config::Config;
+use crate::train::{self, TrainOptions};
 
 /// Arguments of `navrl train`.
 #[derive(Debug, Args)]
-pub struct TrainArgs {}
+pub struct TrainArgs {
+    /// Agent config (TOML), e.g. configs/quick.toml. Not needed with --resume.
+    #[arg(long, value_name = "FILE", required_unless_present = "resume")]
+    pub config: Option<PathBuf>,
+    /// Run directory (default: runs/<config>-<UTC timestamp>/).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Seed of every random stream (overrides train.seed).
+    #[arg(long, value_name = "N")]
+    pub seed: Option<u64>,
+    /// Continue the run in DIR (a run directory or one of its checkpoints), bit-exactly.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["config", "out"])]
+    pub resume: Option<PathBuf>,
+    /// Stop with a checkpoint after N episodes of this session (resume later).
+    #[arg(long, value_name = "N")]
+    pub session_episodes: Option<u64>,
+    /// No progress bar or log lines.
+    #[arg(long)]
+    pub quiet: bool,
+}
 
 /// Runs `navrl train`.
-pub fn run(_args: TrainArgs) -> anyhow::Result<()> {
-    anyhow::bail!("`navrl train` is not implemented yet")
+pub fn run(args: TrainArgs) -> anyhow::Result<()> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    // First Ctrl-C: checkpoint and exit cleanly; a second one exits at once.
+    let _ = ctrlc::set_handler(move || {
+        if flag.swap(true, Ordering::SeqCst) {
+            eprintln!("second interrupt: exiting without a checkpoint");
+            std::process::exit(130);
+        }
+        eprintln!("interrupt: writing a checkpoint and stopping (Ctrl-C again to abort)");
+    });
+    let opts = TrainOptions {
+        out: args.out,
+        runs_root: PathBuf::from("runs"),
+        seed: args.seed,
+        quiet: args.quiet,
+        session_episodes: args.session_episodes,
+        stop: Some(stop),
+        skip_extras: false,
+    };
+    let outcome = match (&args.resume, &args.config) {
+        (Some(dir), _) => train::resume(dir, &opts).with_context(|| format!("resuming {}", dir.display()))?,
+        (None, Some(path)) => {
+            let config = Config::load(path)?;
+            train::train(&config, &opts)?
+        }
+        (None, None) => anyhow::bail!("give --config FILE or --resume DIR"),
+    };
+    let s = &outcome.summary;
+    println!(
+        "{} {}: {} episodes, {} env steps, {} learner steps in {:.1} s ({:.1} env steps/s, {:.2} learner steps/s)",
+        if outcome.interrupted { "stopped" } else { "finished" },
+        s.config,
+        s.episodes,
+        s.env_steps,
+        s.learner_steps,
+        s.wall_time_s,
+        s.env_steps_per_s,
+        s.learner_steps_per_s
+    );
+    println!(
+        "last {} episodes: collision {:.1}%, goal {:.1}%, mean return {:.2}",
+        s.rolling_window.min(s.episodes as usize),
+        s.final_collision_pct,
+        s.final_goal_pct,
+        s.final_mean_return
+    );
+    println!("run directory: {}", outcome.run_dir.display());
+    println!("checkpoint:    {}", outcome.checkpoint.display());
+    for note in &outcome.notes {
+        println!("{note}");
+    }
+    if outcome.interrupted {
+        println!("resume with: navrl train --resume {}", outcome.run_dir.display());
+    }
+    Ok(())
 }

@@ -88,8 +88,7 @@ pub mod train;
 pub use agent::{AgentConfig, AlgoKind, PriorityKind, RawAgentConfig};
 pub use train::{RawTrainConfig, TrainConfig};
 
-/// The `[env]` table as written: the environment's raw config.
-pub type RawEnvConfig = toml::Table;
+pub use crate::env::{EnvConfig, RawEnvConfig};
 
 /// An agent config file as written: `[env]`, `[agent]`, `[train]`.
 #[derive(Debug, Clone, serde::Deserialize)]
@@ -98,7 +97,6 @@ pub struct RawConfig {
     /// Name of the agent (default: the file stem, e.g. `simple_rainbow`).
     pub name: Option<String>,
     /// The environment: world, reward, image size, renderer, actions.
-    #[serde(default)]
     pub env: RawEnvConfig,
     /// The algorithm and its hyperparameters.
     pub agent: RawAgentConfig,
@@ -114,7 +112,7 @@ pub struct Config {
     /// The file it was read from.
     pub path: std::path::PathBuf,
     /// The environment.
-    pub env: RawEnvConfig,
+    pub env: EnvConfig,
     /// The algorithm and its hyperparameters.
     pub agent: AgentConfig,
     /// Budget, seed, checkpoints, logging.
@@ -139,7 +137,7 @@ impl Config {
         Ok(Config {
             name,
             path: path.to_path_buf(),
-            env: raw.env,
+            env: EnvConfig::resolve(raw.env, path, text, "env")?,
             agent: AgentConfig::resolve(raw.agent, path, text)?,
             train: TrainConfig::resolve(raw.train, path, text)?,
         })
@@ -151,13 +149,34 @@ impl Config {
         #[derive(serde::Serialize)]
         struct Out<'a> {
             name: &'a str,
-            env: &'a RawEnvConfig,
+            env: toml::Table,
             agent: &'a AgentConfig,
             train: &'a TrainConfig,
         }
-        let out = Out { name: &self.name, env: &self.env, agent: &self.agent, train: &self.train };
+        let out = Out { name: &self.name, env: env_table(&self.env), agent: &self.agent, train: &self.train };
         toml::to_string(&out).map_err(|e| Error::Argument(format!("serialising config {}: {e}", self.path.display())))
     }
+}
+
+/// The resolved `[env]` table, every key written (the env config is not serde-serialisable).
+fn env_table(e: &EnvConfig) -> toml::Table {
+    use toml::Value;
+    let lower = |d: String| Value::String(d.to_lowercase());
+    let mut t = toml::Table::new();
+    t.insert("world".into(), Value::String(e.world.clone()));
+    t.insert("reward".into(), Value::String(e.reward.name().into()));
+    t.insert("width".into(), Value::Integer(e.width as i64));
+    t.insert("height".into(), Value::Integer(e.height as i64));
+    t.insert("renderer".into(), lower(format!("{:?}", e.renderer)));
+    t.insert("depth_profile".into(), lower(format!("{:?}", e.depth_profile)));
+    t.insert("depth_noise".into(), Value::Boolean(e.depth_noise));
+    t.insert("frame_stack".into(), Value::Integer(e.frame_stack as i64));
+    let actions = e.actions.iter().map(|&(v, w)| Value::Array(vec![Value::Float(v as f64), Value::Float(w as f64)])).collect();
+    t.insert("actions".into(), Value::Array(actions));
+    t.insert("turn_penalty".into(), Value::Float(e.turn_penalty as f64));
+    t.insert("substeps".into(), Value::Integer(e.physics.substeps as i64));
+    t.insert("solver_iterations".into(), Value::Integer(e.physics.solver_iterations as i64));
+    t
 }
 
 #[cfg(test)]

@@ -1,1 +1,320 @@
-//! eval (to be written).
+//! Evaluation: a world's protocol (SPEC §5/§8) played by the greedy agent or
+//! the classical baseline on a fixed episode list.
+//!
+//! The agent plays `envs` environments in lock-step: each step, one batched
+//! greedy forward pass (mean weights only, no noise) for every env still
+//! running, then the envs step in parallel. Env `j` plays a fixed share of the
+//! list ([`episodes::share`]), and outcomes are stored by episode index, so
+//! the result is the same for any number of envs.
+
+pub mod episodes;
+pub mod output;
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use crate::agent::greedy_actions;
+use crate::config::Config;
+use crate::env::{Env, EnvConfig};
+use crate::error::{Error, Result};
+use crate::nn::Learner;
+use crate::sim::World;
+use episodes::{episode_list, share, EpisodeSpec};
+pub use output::{EpisodeOutcome, EvalReport, TrajPoint};
+
+/// Default eval seed (disjoint from training: evaluation resets draw from
+/// their own seed stream, see [`crate::agent::streams`]).
+pub const DEFAULT_EVAL_SEED: u64 = 1_000_000;
+
+/// Parallel envs used by default: one per core, at most 4.
+pub fn default_envs() -> usize {
+    std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1).clamp(1, 4)
+}
+
+/// What to evaluate on, and where to write.
+#[derive(Debug, Clone)]
+pub struct EvalOptions {
+    /// World name (`obstacles_eval`) or path.
+    pub world: String,
+    /// Episodes (default: the world's `eval_episodes`).
+    pub episodes: Option<usize>,
+    /// Seed of the episode list.
+    pub seed: u64,
+    /// Parallel envs, ≥ 1.
+    pub envs: usize,
+    /// Directory for `eval.json` and `trajectories.csv`.
+    pub out_dir: PathBuf,
+}
+
+/// The agent's env config with the evaluation world swapped in.
+fn eval_env_config(config: &Config, world: &str) -> EnvConfig {
+    let mut env = config.env.clone();
+    env.world = world.to_string();
+    env
+}
+
+/// Per-env episode state.
+struct Slot {
+    env: Env,
+    queue: std::vec::IntoIter<EpisodeSpec>,
+    current: Option<(EpisodeSpec, EpisodeOutcome)>,
+    obs: Vec<f32>,
+    goal: Vec<f32>,
+}
+
+impl Slot {
+    /// Starts the next episode of this env's share; false when none is left.
+    fn begin(&mut self, world: &World) -> Result<bool> {
+        let Some(spec) = self.queue.next() else {
+            self.current = None;
+            return Ok(false);
+        };
+        let o = self.env.reset_to(spec.start, spec.goal, spec.seed)?;
+        self.obs.clear();
+        self.obs.extend_from_slice(&o.frames);
+        set_goal(&mut self.goal, o.goal);
+        let start = self.env.pose();
+        let goal = spec.goal.map(|g| world.goals[g]);
+        let shortest = goal.map(|g| ((g[0] - start.x).hypot(g[1] - start.y)) as f64);
+        let first = TrajPoint { pose: start, action: None, collided: false, goal_reached: false };
+        let outcome = EpisodeOutcome {
+            index: spec.index,
+            collided: false,
+            goal_reached: false,
+            steps: 0,
+            path_length: 0.0,
+            shortest,
+            goal,
+            trajectory: vec![first],
+        };
+        self.current = Some((spec, outcome));
+        Ok(true)
+    }
+
+    /// Applies one step's result; returns true when the episode ended.
+    fn step(&mut self, action: Option<usize>, command: (f32, f32)) -> Result<bool> {
+        let step = match action {
+            Some(a) => self.env.step(a)?,
+            None => self.env.step_velocity(command.0, command.1)?,
+        };
+        let (_, out) = self.current.as_mut().expect("step on a running episode");
+        let prev = out.trajectory.last().map(|p| p.pose).unwrap_or(step.info.pose);
+        out.path_length += ((step.info.pose.x - prev.x).hypot(step.info.pose.y - prev.y)) as f64;
+        out.steps += 1;
+        out.collided |= step.info.collided;
+        out.goal_reached |= step.info.goal_reached;
+        out.trajectory.push(TrajPoint {
+            pose: step.info.pose,
+            action,
+            collided: step.info.collided,
+            goal_reached: step.info.goal_reached,
+        });
+        self.obs.copy_from_slice(step.obs.frames);
+        set_goal(&mut self.goal, step.obs.goal);
+        Ok(step.terminated || step.truncated)
+    }
+}
+
+/// Copies goal features into `out` (the network's length: 0 or 2).
+fn set_goal(out: &mut [f32], goal: Option<[f32; 2]>) {
+    if let (Some(g), 2) = (goal, out.len()) {
+        out.copy_from_slice(&g);
+    }
+}
+
+fn make_slots(env_cfg: &EnvConfig, list: &[EpisodeSpec], envs: usize, goal_features: usize) -> Result<Vec<Slot>> {
+    let envs = envs.clamp(1, list.len().max(1));
+    (0..envs)
+        .map(|j| {
+            Ok(Slot {
+                env: Env::new(env_cfg)?,
+                queue: share(list, j, envs).into_iter(),
+                current: None,
+                obs: Vec::new(),
+                goal: vec![0.0; goal_features],
+            })
+        })
+        .collect()
+}
+
+fn episode_count(world: &World, opts: &EvalOptions) -> Result<usize> {
+    let n = opts.episodes.unwrap_or(world.rules.eval_episodes);
+    if n == 0 {
+        return Err(Error::Argument(format!("evaluation of {}: 0 episodes", world.name)));
+    }
+    if world.starts.is_empty() {
+        return Err(Error::Argument(format!("world {} has no start poses", world.name)));
+    }
+    Ok(n)
+}
+
+/// A trained agent loaded for evaluation.
+#[derive(Debug)]
+pub struct LoadedAgent {
+    /// The run's resolved config.
+    pub config: Config,
+    /// The learner with the checkpoint's weights.
+    pub learner: Learner,
+    /// The checkpoint directory used.
+    pub checkpoint: PathBuf,
+    /// The run directory it belongs to.
+    pub run_dir: PathBuf,
+}
+
+/// Loads the checkpoint at `target` (a run directory or a checkpoint
+/// directory) with its run's config, for evaluation on `world`.
+pub fn load_checkpoint(target: &Path, world: &str) -> Result<LoadedAgent> {
+    let checkpoint = crate::train::checkpoint::find_checkpoint(target)?;
+    let run_dir = crate::train::checkpoint::run_of_checkpoint(&checkpoint).unwrap_or_else(|| target.to_path_buf());
+    let config = Config::load(&run_dir.join("config.toml"))?;
+    let env_cfg = eval_env_config(&config, world);
+    let shape = crate::agent::ObsShape {
+        width: env_cfg.width,
+        height: env_cfg.height,
+        stack: env_cfg.frame_stack,
+        goal_features: crate::train::goal_features(&env_cfg),
+        actions: env_cfg.actions.len(),
+    };
+    let mut learner = crate::agent::make_learner(&config.agent, &shape, 0)?;
+    learner.load(&checkpoint.join("agent").join("learner"))?;
+    Ok(LoadedAgent { config, learner, checkpoint, run_dir })
+}
+
+/// The `[env]` of the agent config at `path` (what the baseline drives in).
+pub fn baseline_env_config(path: &Path) -> Result<EnvConfig> {
+    Ok(Config::load(path)?.env)
+}
+
+/// Evaluates `learner` (greedy, μ only) for the agent `config` on `opts.world`,
+/// writes `eval.json` + `trajectories.csv` into `opts.out_dir`, and returns the report.
+pub fn evaluate_agent(config: &Config, learner: &mut Learner, checkpoint: &Path, opts: &EvalOptions) -> Result<EvalReport> {
+    let clock = Instant::now();
+    let env_cfg = eval_env_config(config, &opts.world);
+    let world = World::load(&opts.world)?;
+    let n = episode_count(&world, opts)?;
+    // Goals only for agents that see them (an obstacle agent on a world with goals drives without one).
+    let gf = crate::train::goal_features(&env_cfg);
+    let goals = if gf > 0 { world.goals.len() } else { 0 };
+    if gf > 0 && goals == 0 {
+        return Err(Error::Argument(format!("agent {} needs goals; world {} has none", config.name, world.name)));
+    }
+    let list = episode_list(world.starts.len(), goals, n, opts.seed);
+    let mut slots = make_slots(&env_cfg, &list, opts.envs, gf)?;
+    let renderer = slots[0].env.renderer_name();
+    let mut done: Vec<Option<EpisodeOutcome>> = vec![None; n];
+    for s in &mut slots {
+        s.begin(&world)?;
+    }
+    let (mut obs, mut goals, mut actions, mut live) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    loop {
+        live.clear();
+        obs.clear();
+        goals.clear();
+        for (j, s) in slots.iter().enumerate() {
+            if s.current.is_some() {
+                live.push(j);
+                obs.extend_from_slice(&s.obs);
+                goals.extend_from_slice(&s.goal);
+            }
+        }
+        if live.is_empty() {
+            break;
+        }
+        actions.resize(live.len(), 0);
+        greedy_actions(learner, &obs, &goals, live.len(), &mut actions);
+        let mut chosen = vec![None; slots.len()];
+        for (k, &j) in live.iter().enumerate() {
+            chosen[j] = Some(actions[k]);
+        }
+        let ended: Vec<Result<Option<EpisodeOutcome>>> = slots
+            .par_iter_mut()
+            .zip(chosen.par_iter())
+            .map(|(s, a)| {
+                let Some(a) = *a else { return Ok(None) };
+                if s.step(Some(a), (0.0, 0.0))? {
+                    let out = s.current.take().map(|c| c.1);
+                    s.begin(&world)?;
+                    Ok(out)
+                } else {
+                    Ok(None)
+                }
+            })
+            .collect();
+        for out in ended.into_iter().collect::<Result<Vec<_>>>()?.into_iter().flatten() {
+            let i = out.index;
+            done[i] = Some(out);
+        }
+    }
+    let outcomes: Vec<EpisodeOutcome> = done.into_iter().map(|o| o.expect("every episode played")).collect();
+    let policy = config.agent.algo.name();
+    let mut report = output::aggregate(
+        &config.name,
+        policy,
+        &checkpoint.display().to_string(),
+        &world.name,
+        opts.seed,
+        &outcomes,
+        &config.env.actions,
+        true,
+    );
+    report.envs = slots.len();
+    report.wall_time_s = clock.elapsed().as_secs_f64();
+    report.renderer = renderer;
+    output::write(&opts.out_dir, &report, &outcomes)?;
+    Ok(report)
+}
+
+/// Evaluates the classical baseline (A* on the known map, QP smoothing, DWA
+/// in the agents' velocity envelope) on the same episode list as the agents,
+/// in the env `env_cfg` (its world replaced by `opts.world`). Needs a world with goals.
+pub fn evaluate_baseline(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<EvalReport> {
+    use crate::planner::baseline::{Baseline, BaselineConfig, Envelope};
+    let clock = Instant::now();
+    let world = World::load(&opts.world)?;
+    if world.goals.is_empty() {
+        return Err(Error::Argument(format!("the baseline plans to a goal; world {} has none", world.name)));
+    }
+    let n = episode_count(&world, opts)?;
+    let list = episode_list(world.starts.len(), world.goals.len(), n, opts.seed);
+    let mut env_cfg = env_cfg.clone();
+    env_cfg.world = opts.world.clone();
+    let slots = make_slots(&env_cfg, &list, opts.envs, 0)?;
+    let envs = slots.len();
+    let renderer = slots[0].env.renderer_name();
+    let bcfg = BaselineConfig::for_collision_distance(Envelope::Agent, world.rules.collision_distance, 0.05);
+    let results: Vec<Result<Vec<EpisodeOutcome>>> = slots
+        .into_par_iter()
+        .map(|mut s| {
+            let mut baseline = Baseline::new(&world.scene, bcfg)?;
+            let mut outs = Vec::new();
+            while s.begin(&world)? {
+                let goal = s.env.goal().ok_or_else(|| Error::Argument("baseline episode without a goal".into()))?;
+                baseline.plan(s.env.pose(), goal)?;
+                loop {
+                    let cmd = baseline.act(s.env.pose());
+                    if s.step(None, (cmd.v, cmd.omega))? {
+                        break;
+                    }
+                }
+                outs.push(s.current.take().expect("running").1);
+            }
+            Ok(outs)
+        })
+        .collect();
+    let mut done: Vec<Option<EpisodeOutcome>> = vec![None; n];
+    for r in results {
+        for o in r? {
+            let i = o.index;
+            done[i] = Some(o);
+        }
+    }
+    let outcomes: Vec<EpisodeOutcome> = done.into_iter().map(|o| o.expect("every episode played")).collect();
+    let mut report = output::aggregate("baseline", "baseline", "", &world.name, opts.seed, &outcomes, &env_cfg.actions, false);
+    report.envs = envs;
+    report.wall_time_s = clock.elapsed().as_secs_f64();
+    report.renderer = renderer;
+    output::write(&opts.out_dir, &report, &outcomes)?;
+    Ok(report)
+}

@@ -1,1 +1,365 @@
-//! train (to be written).
+//! The training loop: env ↔ agent, per-episode records, checkpoints, resume.
+//!
+//! One environment, one agent, episodes until the budget (episodes and/or env
+//! steps) is spent. Every random stream derives from the run seed
+//! ([`crate::agent::derive_seed`]): episode `e` resets the env with sub-seed
+//! `e` of the training stream, so a run resumed from an episode-boundary
+//! checkpoint continues bit-exactly (weights, replay, RNGs and CSV rows equal
+//! to a run that never stopped; `tests/train_resume.rs`).
+
+pub mod checkpoint;
+pub mod progress;
+pub mod record;
+mod run_dir;
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+use crate::agent::{derive_seed, streams, Agent, ObsShape};
+use crate::config::Config;
+use crate::env::Env;
+use crate::error::{Error, Result};
+use checkpoint::{find_checkpoint, read_loop_state, run_of_checkpoint, write_checkpoint, LoopState};
+use progress::{Progress, Rolling};
+use record::{EpisodeLog, EpisodeRow, Summary};
+pub use run_dir::{default_run_dir, newest_run, utc_timestamp};
+
+/// How to run a training session (what the CLI resolves its flags into).
+#[derive(Debug, Clone, Default)]
+pub struct TrainOptions {
+    /// Run directory; default `<runs_root>/<config>-<UTC timestamp>/`.
+    pub out: Option<PathBuf>,
+    /// Where default run directories go (`runs`).
+    pub runs_root: PathBuf,
+    /// Overrides `train.seed`.
+    pub seed: Option<u64>,
+    /// No progress bar or log lines.
+    pub quiet: bool,
+    /// Stop (with a checkpoint, as if interrupted at an episode boundary)
+    /// after this many episodes of this session. Used by tests and for
+    /// splitting long runs; the budget and schedules are unaffected.
+    pub session_episodes: Option<u64>,
+    /// Set (e.g. by a Ctrl-C handler) to stop with a checkpoint and a clean exit.
+    pub stop: Option<Arc<AtomicBool>>,
+    /// Skip the end-of-training evaluation and figures (tests).
+    pub skip_extras: bool,
+}
+
+/// What a finished (or stopped) session produced.
+#[derive(Debug, Clone)]
+pub struct TrainOutcome {
+    /// The run directory.
+    pub run_dir: PathBuf,
+    /// The summary written to `summary.json`.
+    pub summary: Summary,
+    /// The session stopped before the budget (Ctrl-C or `session_episodes`).
+    pub interrupted: bool,
+    /// The latest checkpoint.
+    pub checkpoint: PathBuf,
+    /// Extra output the user should know about (evaluation, figures).
+    pub notes: Vec<String>,
+}
+
+/// Trains a fresh agent for `config`.
+pub fn train(config: &Config, opts: &TrainOptions) -> Result<TrainOutcome> {
+    let mut config = config.clone();
+    if let Some(seed) = opts.seed {
+        config.train.seed = seed;
+    }
+    let run = match &opts.out {
+        Some(dir) => dir.clone(),
+        None => default_run_dir(&opts.runs_root, &config.name),
+    };
+    if run.join("episodes.csv").exists() {
+        return Err(Error::Argument(format!(
+            "{} already holds a run (episodes.csv); use --resume {0} to continue it, or another --out",
+            run.display()
+        )));
+    }
+    std::fs::create_dir_all(&run).map_err(|e| Error::io("creating directory", &run, e))?;
+    crate::fsutil::atomic_write(&run.join("config.toml"), config.to_toml()?.as_bytes())?;
+    Session::start(config, run, None)?.run(opts)
+}
+
+/// Continues the run at `path` (a run directory or one of its checkpoints),
+/// with the config copy in the run directory.
+pub fn resume(path: &Path, opts: &TrainOptions) -> Result<TrainOutcome> {
+    let ckpt = find_checkpoint(path)?;
+    let run = run_of_checkpoint(&ckpt).unwrap_or_else(|| path.to_path_buf());
+    let config = Config::load(&run.join("config.toml"))?;
+    if opts.seed.is_some_and(|s| s != config.train.seed) {
+        return Err(Error::Argument(format!("--seed differs from the resumed run's seed {}", config.train.seed)));
+    }
+    Session::start(config, run, Some(ckpt))?.run(opts)
+}
+
+/// A training session's state.
+struct Session {
+    config: Config,
+    run: PathBuf,
+    env: Env,
+    agent: Agent,
+    log: EpisodeLog,
+    rolling: Rolling,
+    episodes: u64,
+    wall_before: f64,
+    last_checkpoint: Option<PathBuf>,
+}
+
+impl Session {
+    fn start(config: Config, run: PathBuf, resume_from: Option<PathBuf>) -> Result<Session> {
+        let env = Env::new(&config.env)?;
+        let shape = ObsShape {
+            width: config.env.width,
+            height: config.env.height,
+            stack: config.env.frame_stack,
+            goal_features: goal_features(&config.env),
+            actions: config.env.actions.len(),
+        };
+        let mut agent = Agent::new(&config.agent, shape, config.train.seed)?;
+        let window = config.train.rolling_window;
+        let csv = run.join("episodes.csv");
+        let (log, rolling, episodes, wall_before) = match &resume_from {
+            None => (EpisodeLog::create(&csv)?, Rolling::new(window), 0, 0.0),
+            Some(ckpt) => {
+                let state = read_loop_state(ckpt)?;
+                agent.load(&ckpt.join("agent"))?;
+                let rolling = Rolling::from_parts(window, &state.recent, &state.recent_returns);
+                (EpisodeLog::resume(&csv, state.episodes)?, rolling, state.episodes, state.wall_time_s)
+            }
+        };
+        Ok(Session { config, run, env, agent, log, rolling, episodes, wall_before, last_checkpoint: resume_from })
+    }
+
+    /// Fraction of the budget done after `episodes` episodes and `steps` env steps.
+    fn progress(&self, episodes: u64, steps: u64) -> f64 {
+        let t = &self.config.train;
+        let e = t.episodes.map_or(0.0, |n| episodes as f64 / n as f64);
+        let s = t.env_steps.map_or(0.0, |n| steps as f64 / n as f64);
+        e.max(s)
+    }
+
+    fn budget_spent(&self) -> bool {
+        let t = &self.config.train;
+        t.episodes.is_some_and(|n| self.episodes >= n) || t.env_steps.is_some_and(|n| self.agent.state().env_steps >= n)
+    }
+
+    fn checkpoint(&mut self, wall: f64, mid_episode: bool) -> Result<PathBuf> {
+        self.log.sync()?;
+        let (recent, recent_returns) = self.rolling.parts();
+        let state = LoopState {
+            config: self.config.name.clone(),
+            episodes: self.episodes,
+            wall_time_s: wall,
+            recent,
+            recent_returns,
+            mid_episode,
+        };
+        let path = write_checkpoint(&self.run, &self.agent, &state, self.config.train.checkpoint_replay)?;
+        self.last_checkpoint = Some(path.clone());
+        Ok(path)
+    }
+
+    fn run(mut self, opts: &TrainOptions) -> Result<TrainOutcome> {
+        let t = self.config.train.clone();
+        let by_steps = t.episodes.is_none();
+        let total = t.episodes.or(t.env_steps).unwrap_or(0);
+        let start_steps = self.agent.state().env_steps;
+        let position = |s: &Session| if by_steps { s.agent.state().env_steps } else { s.episodes };
+        let mut progress = Progress::new(total, position(&self), by_steps, t.log_every_s, opts.quiet, start_steps);
+        progress.println(&format!(
+            "training {} ({}, {} reward) on {} -> {}  [renderer: {}]",
+            self.config.name,
+            self.config.agent.algo.name(),
+            self.config.env.reward.name(),
+            self.config.env.world,
+            self.run.display(),
+            self.env.renderer_name()
+        ));
+        let clock = Instant::now();
+        let wall = |s: &Session| s.wall_before + clock.elapsed().as_secs_f64();
+        let stopped = |o: &TrainOptions| o.stop.as_ref().is_some_and(|f| f.load(Ordering::SeqCst));
+        let mut session_eps = 0u64;
+        let mut interrupted = false;
+        let mut mid_episode_checkpoint = false;
+        let mut failure: Option<Error> = None;
+        let gf = goal_features(&self.config.env);
+        let (mut obs, mut goal) = (Vec::<f32>::new(), vec![0.0f32; gf]);
+
+        'episodes: while !self.budget_spent() {
+            if stopped(opts) || opts.session_episodes.is_some_and(|n| session_eps >= n) {
+                interrupted = true;
+                break;
+            }
+            let ep = self.episodes;
+            let ep_clock = Instant::now();
+            let first = self.env.reset(derive_seed(t.seed, streams::TRAIN_ENV, ep))?;
+            obs.clear();
+            obs.extend_from_slice(&first.frames);
+            set_goal(&mut goal, first.goal);
+            self.agent.start_episode(self.env.newest_frame(), &goal)?;
+            let (mut ret, mut len, mut loss_sum, mut loss_n, mut hit) = (0.0f64, 0u64, 0.0f64, 0u64, false);
+            let (collided, reached) = loop {
+                let p = self.progress(self.episodes, self.agent.state().env_steps);
+                self.agent.set_progress(p);
+                let action = self.agent.act(&obs, &goal);
+                let step = self.env.step(action)?;
+                let (reward, terminated, truncated, info) = (step.reward, step.terminated, step.truncated, step.info);
+                obs.copy_from_slice(step.obs.frames);
+                set_goal(&mut goal, step.obs.goal);
+                ret += reward as f64;
+                len += 1;
+                hit |= info.collided;
+                let learned = self.agent.observe(action, reward, self.env.newest_frame(), &goal, terminated, truncated);
+                match learned {
+                    Ok(Some(l)) => {
+                        loss_sum += l as f64;
+                        loss_n += 1;
+                    }
+                    Ok(None) => {}
+                    Err(e @ Error::NonFinite { .. }) => {
+                        failure = Some(e);
+                        break 'episodes;
+                    }
+                    Err(e) => return Err(e),
+                }
+                if terminated || truncated {
+                    break (hit, info.goal_reached);
+                }
+                if stopped(opts) {
+                    // Ctrl-C mid-episode: checkpoint now; the episode is dropped from the CSV.
+                    interrupted = true;
+                    mid_episode_checkpoint = true;
+                    let w = wall(&self);
+                    let path = self.checkpoint(w, true)?;
+                    progress.println(&format!("interrupted mid-episode: checkpoint {}", path.display()));
+                    break 'episodes;
+                }
+            };
+            self.episodes += 1;
+            session_eps += 1;
+            self.rolling.push(collided, reached, ret);
+            let secs = ep_clock.elapsed().as_secs_f64().max(1e-9);
+            let row = EpisodeRow {
+                episode: ep,
+                env_steps: self.agent.state().env_steps,
+                ret,
+                length: len,
+                collided,
+                goal_reached: reached,
+                mean_loss: (loss_n > 0).then(|| loss_sum / loss_n as f64),
+                exploration: self.agent.exploration(),
+                wall_time_s: wall(&self),
+                steps_per_s: len as f64 / secs,
+            };
+            self.log.write(&row)?;
+            progress.update(position(&self), ep, row.env_steps, &self.rolling, row.exploration);
+            if t.checkpoint_every > 0 && self.episodes % t.checkpoint_every == 0 && !self.budget_spent() {
+                if let Err(e) = self.checkpoint(wall(&self), false) {
+                    match e {
+                        Error::NonFinite { .. } => {
+                            failure = Some(e);
+                            break;
+                        }
+                        e => return Err(e),
+                    }
+                }
+            }
+        }
+        progress.finish();
+
+        let stop_reason = match &failure {
+            Some(e) => format!("non-finite: {e}"),
+            None if interrupted => "interrupted".to_string(),
+            None => "budget".to_string(),
+        };
+        let w = wall(&self);
+        let ckpt = if failure.is_some() || mid_episode_checkpoint {
+            self.last_checkpoint.clone()
+        } else {
+            Some(self.checkpoint(w, false)?)
+        };
+        let summary = self.summary(w, stop_reason);
+        summary.write(&self.run.join("summary.json"))?;
+        if let Some(e) = failure {
+            let keep = ckpt.map(|p| format!("the last good checkpoint is {}", p.display())).unwrap_or_else(|| "no checkpoint was written".into());
+            return Err(Error::NonFinite { what: format!("{e}; training stopped, {keep}") });
+        }
+        let mut notes = Vec::new();
+        if !interrupted && !opts.skip_extras {
+            notes.extend(self.extras()?);
+        }
+        Ok(TrainOutcome { run_dir: self.run.clone(), summary, interrupted, checkpoint: ckpt.unwrap_or_default(), notes })
+    }
+
+    fn summary(&self, wall: f64, stopped: String) -> Summary {
+        let s = self.agent.state();
+        Summary {
+            config: self.config.name.clone(),
+            algo: self.config.agent.algo.name().into(),
+            reward: self.config.env.reward.name().into(),
+            world: self.config.env.world.clone(),
+            seed: self.config.train.seed,
+            episodes: self.episodes,
+            env_steps: s.env_steps,
+            learner_steps: s.learner_steps,
+            wall_time_s: wall,
+            env_steps_per_s: s.env_steps as f64 / wall.max(1e-9),
+            learner_steps_per_s: s.learner_steps as f64 / wall.max(1e-9),
+            final_collision_pct: self.rolling.collision_pct(),
+            final_goal_pct: self.rolling.goal_pct(),
+            final_mean_return: self.rolling.mean_return(),
+            rolling_window: self.config.train.rolling_window,
+            stopped,
+            renderer: self.env.renderer_name(),
+        }
+    }
+
+    /// End-of-training evaluation and figures, as the config asks.
+    fn extras(&mut self) -> Result<Vec<String>> {
+        let mut notes = Vec::new();
+        if let Some(world) = self.config.train.eval_world.clone() {
+            let opts = crate::eval::EvalOptions {
+                world: world.clone(),
+                episodes: self.config.train.eval_episodes,
+                seed: crate::eval::DEFAULT_EVAL_SEED,
+                envs: crate::eval::default_envs(),
+                out_dir: self.run.join(format!("eval-{}", sanitize(&world))),
+            };
+            let checkpoint = self.last_checkpoint.clone().unwrap_or_default();
+            let result = crate::eval::evaluate_agent(&self.config, self.agent.learner_mut(), &checkpoint, &opts)?;
+            notes.push(format!("evaluation on {world}: {}", result.one_line()));
+            notes.push(format!("evaluation written to {}", opts.out_dir.join("eval.json").display()));
+        }
+        if self.config.train.report {
+            let out = crate::report::default_out_dir(std::slice::from_ref(&self.run));
+            let summary = crate::report::write_report(std::slice::from_ref(&self.run), &[], &out)?;
+            notes.push(format!("figures written to {} ({} figures, see {})", out.display(), summary.figures.len(), summary.report_md.display()));
+        }
+        Ok(notes)
+    }
+}
+
+/// Goal features the agent's network takes: 2 (d, θ) for the goal-seeking rewards, else 0.
+pub fn goal_features(env: &crate::env::EnvConfig) -> usize {
+    if env.reward.needs_goal() {
+        2
+    } else {
+        0
+    }
+}
+
+/// Copies the env's goal features into `out` (which has the network's length).
+fn set_goal(out: &mut [f32], goal: Option<[f32; 2]>) {
+    if let (Some(g), 2) = (goal, out.len()) {
+        out.copy_from_slice(&g);
+    }
+}
+
+/// A world name or path turned into a directory-name part.
+fn sanitize(world: &str) -> String {
+    let stem = Path::new(world).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| world.to_string());
+    stem.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' || c == '-' { c } else { '_' }).collect()
+}

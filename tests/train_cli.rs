@@ -1,0 +1,88 @@
+//! `navrl train` and `navrl eval` end to end in a temporary directory, with tiny budgets.
+
+use std::path::Path;
+use std::process::Command;
+
+const TINY: &str = r#"
+[env]
+world = "obstacles"
+reward = "simple"
+width = 36
+height = 36
+renderer = "cpu"
+
+[agent]
+algo = "rainbow"
+hidden = 16
+atoms = 11
+batch = 8
+buffer = 500
+initial_random_steps = 30
+threads = 1
+
+[train]
+env_steps = 120
+checkpoint_every = 1
+"#;
+
+fn navrl(dir: &Path, args: &[&str]) -> std::process::Output {
+    let out = Command::new(env!("CARGO_BIN_EXE_navrl")).args(args).current_dir(dir).output().unwrap();
+    assert!(
+        out.status.success(),
+        "navrl {args:?} failed:\nstdout: {}\nstderr: {}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+#[test]
+fn train_then_eval_newest_run() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("tiny.toml"), TINY).unwrap();
+    let out = navrl(dir.path(), &["train", "--config", "tiny.toml", "--seed", "3"]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("run directory: runs/tiny-"), "{stdout}");
+    let run = std::fs::read_dir(dir.path().join("runs")).unwrap().next().unwrap().unwrap().path();
+    for f in ["config.toml", "episodes.csv", "summary.json", "checkpoints/latest/loop.json"] {
+        assert!(run.join(f).exists(), "{f} missing in {}", run.display());
+    }
+    let csv = std::fs::read_to_string(run.join("episodes.csv")).unwrap();
+    assert!(csv.starts_with("episode,env_steps,return,length,collided,goal_reached,mean_loss,exploration,wall_time_s,steps_per_s\n"));
+    let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    assert!(config.contains("seed = 3"), "the --seed is recorded:\n{config}");
+    let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(run.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["algo"], "rainbow");
+    assert!(summary["env_steps"].as_u64().unwrap() >= 120);
+
+    let out = navrl(dir.path(), &["eval", "--world", "obstacles_eval", "--episodes", "3", "--envs", "2", "--json"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("evaluating the newest run"), "{stderr}");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let report: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+    assert_eq!(report["episodes"], 3);
+    assert_eq!(report["world"], "obstacles_eval");
+    let pct = report["collision_pct"].as_f64().unwrap() + report["goal_pct"].as_f64().unwrap() + report["timeout_pct"].as_f64().unwrap();
+    assert!((pct - 100.0).abs() < 1e-9 || report["goal_pct"].as_f64().unwrap() > 0.0, "{report}");
+    let traj = std::fs::read_to_string(run.join("eval-obstacles_eval/trajectories.csv")).unwrap();
+    assert!(traj.starts_with("episode,step,x,y,yaw,action,collided,goal_reached,goal_x,goal_y\n"));
+    assert!(run.join("eval-obstacles_eval/eval.json").is_file());
+}
+
+#[test]
+fn bad_config_names_file_line_and_field() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("bad.toml"), TINY.replace("hidden = 16", "hidden = 16\ntau = 2.0")).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_navrl")).args(["train", "--config", "bad.toml"]).current_dir(dir.path()).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("bad.toml:12: field `agent.tau`"), "{stderr}");
+}
+
+#[test]
+fn eval_without_runs_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_navrl")).args(["eval", "--world", "obstacles_eval"]).current_dir(dir.path()).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no run with a checkpoint"));
+}

@@ -1,0 +1,130 @@
+//! `--resume` continues bit-exactly: N episodes straight equal N/2, checkpoint,
+//! load, N/2 (RL_TRAPS 22) — weights, target, Adam, replay, counters, RNGs and
+//! the CSV rows. A tiny network and image keep it to seconds.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use navrl::config::Config;
+use navrl::train::{self, TrainOptions};
+
+/// A tiny Rainbow on the obstacle world: 36x36 images, 16 hidden units, learning from step 40.
+pub const TINY: &str = r#"
+[env]
+world = "obstacles"
+reward = "simple"
+width = 36
+height = 36
+renderer = "cpu"
+
+[agent]
+algo = "ALGO"
+hidden = 16
+atoms = 11
+batch = 8
+buffer = 600
+initial_random_steps = 40
+learn_every = 2
+threads = 1
+
+[train]
+env_steps = 240
+seed = 7
+checkpoint_every = 0
+"#;
+
+fn tiny(dir: &Path, algo: &str) -> Config {
+    let path = dir.join(format!("tiny_{algo}.toml"));
+    let text = TINY.replace("ALGO", algo);
+    std::fs::write(&path, &text).unwrap();
+    Config::load(&path).unwrap()
+}
+
+fn opts(out: PathBuf, session: Option<u64>) -> TrainOptions {
+    TrainOptions { out: Some(out), quiet: true, session_episodes: session, skip_extras: true, ..Default::default() }
+}
+
+/// Every file of a checkpoint except the loop state (which holds wall time), by relative path.
+fn checkpoint_files(run: &Path) -> BTreeMap<String, Vec<u8>> {
+    fn walk(base: &Path, dir: &Path, out: &mut BTreeMap<String, Vec<u8>>) {
+        for e in std::fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                walk(base, &p, out);
+            } else if p.file_name().unwrap() != "loop.json" {
+                out.insert(p.strip_prefix(base).unwrap().display().to_string(), std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    let base = run.join("checkpoints/latest");
+    let mut out = BTreeMap::new();
+    walk(&base, &base, &mut out);
+    out
+}
+
+/// CSV rows without the wall-clock columns.
+fn rows(run: &Path) -> Vec<String> {
+    std::fs::read_to_string(run.join("episodes.csv"))
+        .unwrap()
+        .lines()
+        .map(|l| l.split(',').take(8).collect::<Vec<_>>().join(","))
+        .collect()
+}
+
+fn straight_equals_split(algo: &str) {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = tiny(dir.path(), algo);
+    let a = dir.path().join("straight");
+    let b = dir.path().join("split");
+    let full = train::train(&cfg, &opts(a.clone(), None)).unwrap();
+    assert!(!full.interrupted);
+    assert!(full.summary.learner_steps > 20, "the test must cover learning: {:?}", full.summary);
+    assert!(full.summary.episodes >= 3, "need several episodes to split: {:?}", full.summary);
+    let half = full.summary.episodes / 2;
+    let first = train::train(&cfg, &opts(b.clone(), Some(half))).unwrap();
+    assert!(first.interrupted);
+    assert_eq!(first.summary.episodes, half);
+    let second = train::resume(&b, &opts(b.clone(), None)).unwrap();
+    assert!(!second.interrupted);
+    assert_eq!(second.summary.env_steps, full.summary.env_steps);
+    assert_eq!(second.summary.learner_steps, full.summary.learner_steps);
+    assert_eq!(rows(&a), rows(&b), "CSV rows differ");
+    let (fa, fb) = (checkpoint_files(&a), checkpoint_files(&b));
+    assert_eq!(fa.keys().collect::<Vec<_>>(), fb.keys().collect::<Vec<_>>());
+    assert!(fa.keys().any(|k| k.contains("replay")), "replay saved: {:?}", fa.keys());
+    for (k, v) in &fa {
+        assert!(v == &fb[k], "checkpoint file {k} differs between straight and resumed runs");
+    }
+}
+
+#[test]
+fn rainbow_resume_is_bit_exact() {
+    straight_equals_split("rainbow");
+}
+
+#[test]
+fn d3qn_resume_is_bit_exact() {
+    straight_equals_split("d3qn");
+}
+
+#[test]
+fn checkpoint_keeps_previous_and_resume_refuses_a_used_out_dir() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = tiny(dir.path(), "d3qn");
+    let run = dir.path().join("run");
+    train::train(&cfg, &opts(run.clone(), Some(1))).unwrap();
+    train::resume(&run, &opts(run.clone(), Some(1))).unwrap();
+    assert!(run.join("checkpoints/latest/loop.json").is_file());
+    assert!(run.join("checkpoints/previous/loop.json").is_file());
+    let leftovers: Vec<_> = std::fs::read_dir(run.join("checkpoints"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with("tmp-"))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+    let err = train::train(&cfg, &opts(run.clone(), None)).unwrap_err().to_string();
+    assert!(err.contains("--resume"), "{err}");
+    let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(run.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["episodes"], 2);
+    assert_eq!(summary["config"], "tiny_d3qn");
+}
