@@ -285,7 +285,11 @@ impl Session {
         summary.write(&self.run.join("summary.json"))?;
         if let Some(e) = failure {
             let keep = ckpt.map(|p| format!("the last good checkpoint is {}", p.display())).unwrap_or_else(|| "no checkpoint was written".into());
-            return Err(Error::NonFinite { what: format!("{e}; training stopped, {keep}") });
+            let what = match e {
+                Error::NonFinite { what } => what,
+                other => other.to_string(),
+            };
+            return Err(Error::NonFinite { what: format!("{what}; training stopped, {keep}") });
         }
         let mut notes = Vec::new();
         if !interrupted && !opts.skip_extras {
