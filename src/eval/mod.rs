@@ -196,11 +196,11 @@ pub fn evaluate_agent(config: &Config, learner: &mut Learner, checkpoint: &Path,
     let n = episode_count(&world, opts)?;
     // Goals only for agents that see them (an obstacle agent on a world with goals drives without one).
     let gf = crate::train::goal_features(&env_cfg);
-    let goals = if gf > 0 { world.goals.len() } else { 0 };
-    if gf > 0 && goals == 0 {
+    let goal_count = if gf > 0 { world.goals.len() } else { 0 };
+    if gf > 0 && goal_count == 0 {
         return Err(Error::Argument(format!("agent {} needs goals; world {} has none", config.name, world.name)));
     }
-    let list = episode_list(world.starts.len(), goals, n, opts.seed);
+    let list = episode_list(world.starts.len(), goal_count, n, opts.seed);
     let mut slots = make_slots(&env_cfg, &list, opts.envs, gf)?;
     let renderer = slots[0].env.renderer_name();
     let mut done: Vec<Option<EpisodeOutcome>> = vec![None; n];
@@ -247,7 +247,14 @@ pub fn evaluate_agent(config: &Config, learner: &mut Learner, checkpoint: &Path,
             done[i] = Some(out);
         }
     }
-    let outcomes: Vec<EpisodeOutcome> = done.into_iter().map(|o| o.expect("every episode played")).collect();
+    let mut outcomes: Vec<EpisodeOutcome> = done.into_iter().map(|o| o.expect("every episode played")).collect();
+    if goal_count > 0 {
+        // SPL's ℓ: the shortest collision-free path on the baseline's grid (as for the baseline).
+        let lengths = shortest_lengths(&world, &list)?;
+        for (o, l) in outcomes.iter_mut().zip(lengths) {
+            o.shortest = Some(l);
+        }
+    }
     let policy = config.agent.algo.name();
     let mut report = output::aggregate(
         &config.name,
@@ -267,10 +274,13 @@ pub fn evaluate_agent(config: &Config, learner: &mut Learner, checkpoint: &Path,
 }
 
 /// Evaluates the classical baseline (A* on the known map, QP smoothing, DWA
-/// in the agents' velocity envelope) on the same episode list as the agents,
-/// in the env `env_cfg` (its world replaced by `opts.world`). Needs a world with goals.
+/// in the agents' velocity envelope; [`crate::planner::evaluate::evaluate_baseline`],
+/// driving the rapier robot without rendering) on the same episode list as the
+/// agents. Needs a world with goals. `env_cfg` gives the action list the
+/// continuous commands are binned to (nearest action within 0.1 m/s and π/24 rad/s).
 pub fn evaluate_baseline(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<EvalReport> {
-    use crate::planner::baseline::{Baseline, BaselineConfig, Envelope};
+    use crate::planner::baseline::Envelope;
+    use crate::planner::evaluate as pe;
     let clock = Instant::now();
     let world = World::load(&opts.world)?;
     if world.goals.is_empty() {
@@ -278,43 +288,69 @@ pub fn evaluate_baseline(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<Eval
     }
     let n = episode_count(&world, opts)?;
     let list = episode_list(world.starts.len(), world.goals.len(), n, opts.seed);
-    let mut env_cfg = env_cfg.clone();
-    env_cfg.world = opts.world.clone();
-    let slots = make_slots(&env_cfg, &list, opts.envs, 0)?;
-    let envs = slots.len();
-    let renderer = slots[0].env.renderer_name();
-    let bcfg = BaselineConfig::for_collision_distance(Envelope::Agent, world.rules.collision_distance, 0.05);
-    let results: Vec<Result<Vec<EpisodeOutcome>>> = slots
+    let envs = opts.envs.clamp(1, n);
+    let popts = pe::EvalOptions::new(Envelope::Agent, opts.seed);
+    let shares: Vec<Vec<EpisodeSpec>> = (0..envs).map(|j| share(&list, j, envs)).collect();
+    let results: Vec<Result<(Vec<EpisodeSpec>, pe::BaselineEval)>> = shares
         .into_par_iter()
-        .map(|mut s| {
-            let mut baseline = Baseline::new(&world.scene, bcfg)?;
-            let mut outs = Vec::new();
-            while s.begin(&world)? {
-                let goal = s.env.goal().ok_or_else(|| Error::Argument("baseline episode without a goal".into()))?;
-                baseline.plan(s.env.pose(), goal)?;
-                loop {
-                    let cmd = baseline.act(s.env.pose());
-                    if s.step(None, (cmd.v, cmd.omega))? {
-                        break;
-                    }
-                }
-                outs.push(s.current.take().expect("running").1);
-            }
-            Ok(outs)
+        .map(|mine| {
+            let specs: Vec<pe::EpisodeSpec> = mine.iter().map(|e| pe::EpisodeSpec { start: e.start, goal: e.goal, seed: e.seed }).collect();
+            Ok((mine, pe::evaluate_baseline(&world, &specs, &popts)?))
         })
         .collect();
     let mut done: Vec<Option<EpisodeOutcome>> = vec![None; n];
     for r in results {
-        for o in r? {
-            let i = o.index;
-            done[i] = Some(o);
+        let (mine, eval) = r?;
+        for (spec, rec) in mine.iter().zip(&eval.records) {
+            let mut trajectory = Vec::with_capacity(rec.poses.len());
+            for (k, &pose) in rec.poses.iter().enumerate() {
+                let action = k.checked_sub(1).and_then(|i| rec.commands.get(i)).and_then(|&(v, w)| pe::bin_command(&env_cfg.actions, v, w));
+                let collided = k > 0 && rec.collided.get(k - 1).copied().unwrap_or(false);
+                let last = k + 1 == rec.poses.len();
+                trajectory.push(TrajPoint { pose, action, collided, goal_reached: last && rec.goal_reached });
+            }
+            done[spec.index] = Some(EpisodeOutcome {
+                index: spec.index,
+                collided: rec.collided.iter().any(|&c| c),
+                goal_reached: rec.goal_reached,
+                steps: rec.commands.len(),
+                path_length: rec.path_length() as f64,
+                shortest: Some(rec.shortest.map_or_else(|| straight_line(&world, spec), |l| l as f64)),
+                goal: spec.goal.map(|g| world.goals[g]),
+                trajectory,
+            });
         }
     }
     let outcomes: Vec<EpisodeOutcome> = done.into_iter().map(|o| o.expect("every episode played")).collect();
-    let mut report = output::aggregate("baseline", "baseline", "", &world.name, opts.seed, &outcomes, &env_cfg.actions, false);
+    let mut report = output::aggregate("baseline", "baseline", "", &world.name, opts.seed, &outcomes, &env_cfg.actions, true);
     report.envs = envs;
     report.wall_time_s = clock.elapsed().as_secs_f64();
-    report.renderer = renderer;
+    report.renderer = "none (the baseline is given the map)".into();
     output::write(&opts.out_dir, &report, &outcomes)?;
     Ok(report)
+}
+
+/// SPL's ℓ per episode: the planner's grid shortest path from start to within the
+/// goal radius, or the straight line when the grid has none.
+fn shortest_lengths(world: &World, list: &[EpisodeSpec]) -> Result<Vec<f64>> {
+    use crate::planner::grid::{CostGrid, GridConfig};
+    let grid = CostGrid::from_scene(&world.scene, GridConfig::default())?;
+    let mut cache = std::collections::HashMap::new();
+    Ok(list
+        .iter()
+        .map(|e| {
+            *cache.entry((e.start, e.goal)).or_insert_with(|| {
+                let s = world.starts[e.start];
+                let g = e.goal.map(|g| world.goals[g]).unwrap_or([s.x, s.y]);
+                crate::planner::evaluate::shortest_path_length(&grid, [s.x, s.y], g, world.rules.goal_radius)
+                    .map_or_else(|| straight_line(world, e), |l| l as f64)
+            })
+        })
+        .collect())
+}
+
+/// Straight-line start→goal distance (SPL's ℓ when the grid has no path).
+fn straight_line(world: &World, spec: &EpisodeSpec) -> f64 {
+    let s = world.starts[spec.start];
+    spec.goal.map_or(0.0, |g| ((world.goals[g][0] - s.x).hypot(world.goals[g][1] - s.y)) as f64)
 }
