@@ -82,6 +82,103 @@ pub fn invalid(path: &Path, text: &str, field: &str, message: impl Into<String>)
     }
 }
 
+pub mod agent;
+pub mod train;
+
+pub use agent::{AgentConfig, AlgoKind, PriorityKind, RawAgentConfig};
+pub use train::{RawTrainConfig, TrainConfig};
+
+pub use crate::env::{EnvConfig, RawEnvConfig};
+
+/// An agent config file as written: `[env]`, `[agent]`, `[train]`.
+#[derive(Debug, Clone, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawConfig {
+    /// Name of the agent (default: the file stem, e.g. `simple_rainbow`).
+    pub name: Option<String>,
+    /// The environment: world, reward, image size, renderer, actions.
+    pub env: RawEnvConfig,
+    /// The algorithm and its hyperparameters.
+    pub agent: RawAgentConfig,
+    /// Budget, seed, checkpoints, logging.
+    pub train: RawTrainConfig,
+}
+
+/// A resolved agent config: every value set and validated.
+#[derive(Debug, Clone)]
+pub struct Config {
+    /// Name of the agent (the file stem unless `name` is written), used for run directories.
+    pub name: String,
+    /// The file it was read from.
+    pub path: std::path::PathBuf,
+    /// The environment.
+    pub env: EnvConfig,
+    /// The algorithm and its hyperparameters.
+    pub agent: AgentConfig,
+    /// Budget, seed, checkpoints, logging.
+    pub train: TrainConfig,
+}
+
+impl Config {
+    /// Reads and resolves the agent config at `path`.
+    pub fn load(path: &Path) -> Result<Config> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io("reading", path, e))?;
+        Config::parse(path, &text)
+    }
+
+    /// Parses and resolves `text` (from `path`, for messages).
+    pub fn parse(path: &Path, text: &str) -> Result<Config> {
+        let raw: RawConfig = parse_toml(path, text)?;
+        let name = match raw.name {
+            Some(n) if n.trim().is_empty() => return Err(invalid(path, text, "name", "must not be empty")),
+            Some(n) => n,
+            None => path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "agent".into()),
+        };
+        Ok(Config {
+            name,
+            path: path.to_path_buf(),
+            env: EnvConfig::resolve(raw.env, path, text, "env")?,
+            agent: AgentConfig::resolve(raw.agent, path, text)?,
+            train: TrainConfig::resolve(raw.train, path, text)?,
+        })
+    }
+
+    /// The resolved config as TOML, every default written out; parsing it
+    /// again gives the same config (what a run directory's `config.toml` holds).
+    pub fn to_toml(&self) -> Result<String> {
+        #[derive(serde::Serialize)]
+        struct Out<'a> {
+            name: &'a str,
+            env: toml::Table,
+            agent: &'a AgentConfig,
+            train: &'a TrainConfig,
+        }
+        let out = Out { name: &self.name, env: env_table(&self.env), agent: &self.agent, train: &self.train };
+        toml::to_string(&out).map_err(|e| Error::Argument(format!("serialising config {}: {e}", self.path.display())))
+    }
+}
+
+/// The resolved `[env]` table, every key written (the env config is not serde-serialisable).
+fn env_table(e: &EnvConfig) -> toml::Table {
+    use toml::Value;
+    let lower = |d: String| Value::String(d.to_lowercase());
+    let mut t = toml::Table::new();
+    t.insert("world".into(), Value::String(e.world.clone()));
+    t.insert("reward".into(), Value::String(e.reward.name().into()));
+    t.insert("width".into(), Value::Integer(e.width as i64));
+    t.insert("height".into(), Value::Integer(e.height as i64));
+    t.insert("renderer".into(), lower(format!("{:?}", e.renderer)));
+    t.insert("depth_profile".into(), lower(format!("{:?}", e.depth_profile)));
+    t.insert("depth_noise".into(), Value::Boolean(e.depth_noise));
+    t.insert("frame_stack".into(), Value::Integer(e.frame_stack as i64));
+    let actions = e.actions.iter().map(|&(v, w)| Value::Array(vec![Value::Float(v as f64), Value::Float(w as f64)])).collect();
+    t.insert("actions".into(), Value::Array(actions));
+    t.insert("turn_penalty".into(), Value::Float(e.turn_penalty as f64));
+    t.insert("substeps".into(), Value::Integer(e.physics.substeps as i64));
+    t.insert("solver_iterations".into(), Value::Integer(e.physics.solver_iterations as i64));
+    t
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
