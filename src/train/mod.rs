@@ -341,6 +341,8 @@ impl Session {
             let out = crate::report::default_out_dir(std::slice::from_ref(&self.run));
             let summary = crate::report::write_report(std::slice::from_ref(&self.run), &[], &out)?;
             notes.push(format!("figures written to {} ({} figures, see {})", out.display(), summary.figures.len(), summary.report_md.display()));
+        } else {
+            notes.push(format!("draw the figures with: navrl report {}", self.run.display()));
         }
         Ok(notes)
     }
