@@ -3,6 +3,8 @@
 use clap::Parser;
 
 fn main() {
+    // Before any thread exists: the Vulkan loader prints errors on headless machines otherwise.
+    navrl::render::wgpu::ensure_xdg_runtime_dir();
     let cli = navrl::cli::Cli::parse();
     if let Err(err) = navrl::cli::run(cli) {
         eprintln!("error: {err:#}");
