@@ -83,6 +83,17 @@ impl PartialOrd for Node {
 
 const NEIGHBOURS: [(i32, i32); 8] = [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)];
 
+/// The in-grid 8-neighbours of cell `i` of a `w`×`h` grid, shared by the path
+/// search and the distance field: (index into [`NEIGHBOURS`], column, row, cell).
+/// Indices below 4 are the straight moves.
+fn neighbours(i: usize, w: usize, h: usize) -> impl Iterator<Item = (usize, i32, i32, usize)> {
+    let (c, r) = ((i % w) as i32, (i / w) as i32);
+    NEIGHBOURS.iter().enumerate().filter_map(move |(k, &(dc, dr))| {
+        let (nc, nr) = (c + dc, r + dr);
+        (nc >= 0 && nr >= 0 && nc < w as i32 && nr < h as i32).then(|| (k, nc, nr, nr as usize * w + nc as usize))
+    })
+}
+
 /// Reusable search buffers: after the first search on a grid size, planning allocates
 /// only the returned path.
 #[derive(Debug, Default)]
@@ -161,12 +172,7 @@ impl Search {
                 return Some(self.trace(w, i, expanded));
             }
             let (c, r) = ((i % w) as i32, (i / w) as i32);
-            for (k, &(dc, dr)) in NEIGHBOURS.iter().enumerate() {
-                let (nc, nr) = (c + dc, r + dr);
-                if nc < 0 || nr < 0 || nc >= w as i32 || nr >= h as i32 {
-                    continue;
-                }
-                let j = nr as usize * w + nc as usize;
+            for (k, nc, nr, j) in neighbours(i, w, h) {
                 let Some(enter) = traversal_cost(view.costs[j]) else { continue };
                 let step = if k < 4 {
                     1.0
@@ -248,13 +254,7 @@ pub fn distance_field(
         if d_m > out[i] {
             continue;
         }
-        let (c, r) = ((i % w) as i32, (i / w) as i32);
-        for (k, &(dc, dr)) in NEIGHBOURS.iter().enumerate() {
-            let (nc, nr) = (c + dc, r + dr);
-            if nc < 0 || nr < 0 || nc >= w as i32 || nr >= h as i32 {
-                continue;
-            }
-            let j = nr as usize * w + nc as usize;
+        for (k, _, _, j) in neighbours(i, w, h) {
             let cost = view.costs[j];
             if cost == LETHAL {
                 continue;
