@@ -27,6 +27,8 @@ const NC: usize = 8 * NR;
 
 /// A tile kernel: `acc[MR×NR] = Σ_p a_i[p·csa] · b[p·NR + j]` for `p < kc`.
 pub type TileKernel<T> = unsafe fn(kc: usize, a: &[*const T; MR], csa: isize, b: *const T, acc: *mut T);
+/// A tile kernel on a packed A panel: `acc[MR×NR] = Σ_p a[p·MR + i] · b[p·NR + j]` for `p < kc`.
+pub type PackedKernel<T> = unsafe fn(kc: usize, a: *const T, b: *const T, acc: *mut T);
 
 /// A strided read-only matrix view: element `(i, j)` is `data[i*rs + j*cs]`.
 #[derive(Clone, Copy, Debug)]
@@ -185,6 +187,8 @@ fn finish<T: Real>(mut v: T, i: usize, j: usize, ep: &Epilogue<T>) -> T {
 thread_local! {
     /// Packed panels of B; `f64` storage so that both scalar types fit with their alignment.
     static PACK: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
+    /// Packed panels of a transposed A (`[panel][kk][MR]`).
+    static PACK_A: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -210,13 +214,24 @@ unsafe fn gemm_seq<T: Real>(
         }
         return;
     }
-    PACK.with(|cell| {
+    // A transposed A (column stride ≠ 1, e.g. the im2row matrix in a weight gradient) would be
+    // read by the kernel one strided cache line per k step, which defeats the prefetcher and
+    // halves the throughput: such blocks are packed first, one contiguous copy per k.
+    let pack_a_block = a.cs != 1 && a.rs == 1;
+    let packed_kernel = T::fast_packed_kernel().unwrap_or(generic_packed_kernel::<T>);
+    PACK.with(|cell| PACK_A.with(|cell_a| {
         let mut buf = cell.borrow_mut();
         let need = (KC * NC * std::mem::size_of::<T>()).div_ceil(8);
         if buf.len() < need {
             buf.resize(need, 0.0);
         }
+        let mut buf_a = cell_a.borrow_mut();
+        let need_a = if pack_a_block { (KC * MC * std::mem::size_of::<T>()).div_ceil(8) } else { 0 };
+        if buf_a.len() < need_a {
+            buf_a.resize(need_a, 0.0);
+        }
         let packed = buf.as_mut_ptr() as *mut T;
+        let packed_a = buf_a.as_mut_ptr() as *mut T;
         let mut tile = [T::ZERO; MR * NR];
         let mut jc = cols.start;
         while jc < cols.end {
@@ -231,19 +246,26 @@ unsafe fn gemm_seq<T: Real>(
                 let mut ic = rows.start;
                 while ic < rows.end {
                     let mc = MC.min(rows.end - ic);
+                    if pack_a_block {
+                        pack_a_trans(a, ic, mc, pc, kc, packed_a);
+                    }
                     for p in 0..panels {
                         let nr = NR.min(nc - p * NR);
                         let bp = packed.add(p * kc * NR);
                         let mut ir = ic;
                         while ir < ic + mc {
                             let mr = MR.min(ic + mc - ir);
-                            let mut ptrs = [std::ptr::null::<T>(); MR];
-                            for (i, p) in ptrs.iter_mut().enumerate() {
-                                // Rows past the end repeat the last valid row; their results are dropped.
-                                let row = ir + i.min(mr - 1);
-                                *p = a.data.as_ptr().add(row * a.rs + pc * a.cs);
+                            if pack_a_block {
+                                packed_kernel(kc, packed_a.add((ir - ic) * kc), bp, tile.as_mut_ptr());
+                            } else {
+                                let mut ptrs = [std::ptr::null::<T>(); MR];
+                                for (i, p) in ptrs.iter_mut().enumerate() {
+                                    // Rows past the end repeat the last valid row; their results are dropped.
+                                    let row = ir + i.min(mr - 1);
+                                    *p = a.data.as_ptr().add(row * a.rs + pc * a.cs);
+                                }
+                                kernel(kc, &ptrs, a.cs as isize, bp, tile.as_mut_ptr());
                             }
-                            kernel(kc, &ptrs, a.cs as isize, bp, tile.as_mut_ptr());
                             let c0 = c.0.add(ir * crs + (jc + p * NR) * ccs);
                             if last && !ep.is_none() {
                                 store_tile_ep(&tile, mr, nr, c0, crs, ccs, acc, ir, jc + p * NR, &ep);
@@ -259,7 +281,29 @@ unsafe fn gemm_seq<T: Real>(
             }
             jc += nc;
         }
-    });
+    }));
+}
+
+/// Packs `A[ic..ic+mc, pc..pc+kc]` of a transposed A (`rs = 1`) into `MR`-row panels
+/// `[panel][kk][MR]`; rows past `mc` repeat the last row (their results are dropped).
+unsafe fn pack_a_trans<T: Real>(a: MatRef<T>, ic: usize, mc: usize, pc: usize, kc: usize, out: *mut T) {
+    let src = a.data.as_ptr();
+    for panel in 0..mc.div_ceil(MR) {
+        let i0 = ic + panel * MR;
+        let mr = MR.min(ic + mc - i0);
+        let dst = out.add(panel * kc * MR);
+        for kk in 0..kc {
+            let s = src.add((pc + kk) * a.cs + i0);
+            let d = dst.add(kk * MR);
+            if mr == MR {
+                *(d as *mut [T; MR]) = *(s as *const [T; MR]);
+            } else {
+                for i in 0..MR {
+                    *d.add(i) = *s.add(i.min(mr - 1));
+                }
+            }
+        }
+    }
 }
 
 /// Packs `B[pc..pc+kc, jc..jc+nc]` into panels `[panel][kk][NR]`, zero-padding past `nc`.
@@ -284,6 +328,20 @@ unsafe fn pack_b<T: Real>(b: MatRef<T>, pc: usize, kc: usize, jc: usize, nc: usi
                     *d.add(j) = if j < w { *s.add(j) } else { T::ZERO };
                 }
             }
+        } else if b.rs == 1 {
+            // Transposed B (e.g. Wᵀ of a convolution): read each source row contiguously.
+            for j in 0..NR {
+                if j < w {
+                    let s = src.add((j0 + j) * b.cs + pc);
+                    for kk in 0..kc {
+                        *dst.add(kk * NR + j) = *s.add(kk);
+                    }
+                } else {
+                    for kk in 0..kc {
+                        *dst.add(kk * NR + j) = T::ZERO;
+                    }
+                }
+            }
         } else {
             for kk in 0..kc {
                 let d = dst.add(kk * NR);
@@ -297,6 +355,18 @@ unsafe fn pack_b<T: Real>(b: MatRef<T>, pc: usize, kc: usize, jc: usize, nc: usi
 
 #[inline(always)]
 unsafe fn store_tile<T: Real>(tile: &[T; MR * NR], mr: usize, nr: usize, c: *mut T, crs: usize, ccs: usize, acc: bool) {
+    if crs == 1 && ccs != 1 {
+        // Transposed C (e.g. a weight gradient stored as dWᵀ): contiguous runs down each column.
+        for j in 0..nr {
+            let cj = c.add(j * ccs);
+            for i in 0..mr {
+                let o = cj.add(i);
+                let t = tile[i * NR + j];
+                *o = if acc { *o + t } else { t };
+            }
+        }
+        return;
+    }
     for i in 0..mr {
         let row = &tile[i * NR..i * NR + nr];
         let ci = c.add(i * crs);
@@ -368,6 +438,12 @@ unsafe fn generic_kernel<T: Real>(kc: usize, a: &[*const T; MR], csa: isize, b: 
             *acc.add(i * NR + j) = c[i][j];
         }
     }
+}
+
+/// The portable kernel on a packed A panel.
+unsafe fn generic_packed_kernel<T: Real>(kc: usize, a: *const T, b: *const T, acc: *mut T) {
+    let ptrs: [*const T; MR] = std::array::from_fn(|i| a.add(i));
+    generic_kernel(kc, &ptrs, MR as isize, b, acc)
 }
 
 /// `C[rows, cols]` for at most two columns, as dot products of contiguous rows of A with columns of B.
@@ -472,6 +548,17 @@ pub fn f32_fast_kernel() -> Option<TileKernel<f32>> {
     None
 }
 
+/// The AVX-512 `f32` kernel on packed A panels when the CPU has it.
+pub fn f32_fast_packed_kernel() -> Option<PackedKernel<f32>> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if has_avx512() {
+            return Some(avx512::kernel_packed);
+        }
+    }
+    None
+}
+
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
     use super::{MR, NR};
@@ -490,6 +577,26 @@ mod avx512 {
                 c[2 * i] = _mm512_fmadd_ps(ai, b0, c[2 * i]);
                 c[2 * i + 1] = _mm512_fmadd_ps(ai, b1, c[2 * i + 1]);
                 pa[i] = pa[i].offset(csa);
+            }
+        }
+        for (i, v) in c.iter().enumerate() {
+            _mm512_storeu_ps(acc.add(i * 16), *v);
+        }
+    }
+
+    /// 12×32 tile on a packed A panel: one pointer, broadcasts at fixed offsets (folded into
+    /// the FMAs as memory operands).
+    #[target_feature(enable = "avx512f")]
+    pub unsafe fn kernel_packed(kc: usize, a: *const f32, b: *const f32, acc: *mut f32) {
+        let mut c = [_mm512_setzero_ps(); 2 * MR];
+        for p in 0..kc {
+            let b0 = _mm512_loadu_ps(b.add(p * NR));
+            let b1 = _mm512_loadu_ps(b.add(p * NR + 16));
+            let pa = a.add(p * MR);
+            for i in 0..MR {
+                let ai = _mm512_set1_ps(*pa.add(i));
+                c[2 * i] = _mm512_fmadd_ps(ai, b0, c[2 * i]);
+                c[2 * i + 1] = _mm512_fmadd_ps(ai, b1, c[2 * i + 1]);
             }
         }
         for (i, v) in c.iter().enumerate() {

@@ -14,9 +14,29 @@ use std::thread::JoinHandle;
 
 type Job = dyn Fn(usize) + Sync;
 
-/// Spin iterations before a thread blocks: a learner step runs tens of parallel regions a few
-/// hundred microseconds apart, and a futex wake-up per region would cost more than the work.
-const SPIN: u32 = 1 << 11;
+/// How long a thread spins before it blocks. A learner step runs tens of parallel regions a few
+/// hundred microseconds apart, and waking a blocked thread costs tens of microseconds (an
+/// inter-processor interrupt, a VM exit on a virtual machine), so a worker that blocked between
+/// regions made two threads barely faster than one. Spinning this long keeps it awake across a
+/// whole learner step and gives the core back soon after (e.g. while the env steps).
+const SPIN: std::time::Duration = std::time::Duration::from_micros(1000);
+
+/// Spins (checking the clock every 64 iterations) until `ready()` or `SPIN` has passed.
+#[inline]
+fn spin_until(ready: impl Fn() -> bool) -> bool {
+    let start = std::time::Instant::now();
+    loop {
+        for _ in 0..64 {
+            if ready() {
+                return true;
+            }
+            std::hint::spin_loop();
+        }
+        if start.elapsed() > SPIN {
+            return ready();
+        }
+    }
+}
 
 struct Shared {
     /// Incremented (under `lock`) for each job, so a worker runs each job exactly once.
@@ -102,16 +122,10 @@ impl ThreadPool {
             sh.work.notify_all();
         }
         let mine = catch_unwind(AssertUnwindSafe(|| f(0)));
-        let mut spins = 0;
-        while sh.pending.load(Ordering::Acquire) != 0 {
-            if spins < SPIN {
-                spins += 1;
-                std::hint::spin_loop();
-            } else {
-                let mut g = sh.lock.lock().unwrap_or_else(|e| e.into_inner());
-                while sh.pending.load(Ordering::Acquire) != 0 {
-                    g = sh.done.wait(g).unwrap_or_else(|e| e.into_inner());
-                }
+        if !spin_until(|| sh.pending.load(Ordering::Acquire) == 0) {
+            let mut g = sh.lock.lock().unwrap_or_else(|e| e.into_inner());
+            while sh.pending.load(Ordering::Acquire) != 0 {
+                g = sh.done.wait(g).unwrap_or_else(|e| e.into_inner());
             }
         }
         let panicked = sh.panicked.swap(false, Ordering::AcqRel);
@@ -125,23 +139,15 @@ impl ThreadPool {
 fn worker(tid: usize, sh: &Shared) {
     let mut seen = 0u64;
     loop {
-        let mut spins = 0;
-        loop {
-            if sh.shutdown.load(Ordering::Acquire) {
-                return;
-            }
-            if sh.epoch.load(Ordering::Acquire) != seen {
-                break;
-            }
-            if spins < SPIN {
-                spins += 1;
-                std::hint::spin_loop();
-                continue;
-            }
+        let woke = || sh.epoch.load(Ordering::Acquire) != seen || sh.shutdown.load(Ordering::Acquire);
+        if !spin_until(woke) {
             let mut g = sh.lock.lock().unwrap_or_else(|e| e.into_inner());
-            while sh.epoch.load(Ordering::Acquire) == seen && !sh.shutdown.load(Ordering::Acquire) {
+            while !woke() {
                 g = sh.work.wait(g).unwrap_or_else(|e| e.into_inner());
             }
+        }
+        if sh.shutdown.load(Ordering::Acquire) {
+            return;
         }
         seen = sh.epoch.load(Ordering::Acquire);
         // SAFETY: published before the epoch we observed; `run` keeps it alive until pending is 0.
