@@ -62,26 +62,69 @@ pub fn adam_step<T: Real>(par: Par, cfg: &AdamConfig, step: u64, tau: f64, s: Ad
         SharedMut::new(t)
     });
     let grads = s.grads;
+    let k = AdamConsts { step_size, bc2_sqrt, b2, ob1, ob2, eps, tau: tau_t, one_m_tau };
+    let wide = crate::tensor::gemm::has_avx512();
     par.for_ranges(n, 4096, &|r| {
-        // SAFETY: disjoint ranges per thread.
-        let (p, m, v) = unsafe { (p.slice(r.clone()), m.slice(r.clone()), v.slice(r.clone())) };
-        let g = &grads[r.clone()];
-        for i in 0..p.len() {
-            let gi = g[i];
-            // PyTorch: exp_avg.lerp_(grad, 1 − β1); exp_avg_sq.mul_(β2).addcmul_(grad, grad, 1 − β2)
-            let mi = m[i] + ob1 * (gi - m[i]);
-            let vi = b2 * v[i] + ob2 * gi * gi;
-            m[i] = mi;
-            v[i] = vi;
-            let denom = vi.sqrt() / bc2_sqrt + eps;
-            p[i] -= step_size * mi / denom;
-        }
-        if let Some(t) = t {
-            // SAFETY: as above.
-            let t = unsafe { t.slice(r.clone()) };
-            soft_update_slice(p, t, tau_t, one_m_tau);
+        // Chunks small enough that θ is still in L1 when the soft update re-reads it.
+        let mut c0 = r.start;
+        while c0 < r.end {
+            let c = c0..(c0 + ADAM_CHUNK).min(r.end);
+            // SAFETY: disjoint ranges per thread.
+            let (p, m, v) = unsafe { (p.slice(c.clone()), m.slice(c.clone()), v.slice(c.clone())) };
+            let t = t.as_ref().map(|t| unsafe { t.slice(c.clone()) });
+            let g = &grads[c.clone()];
+            #[cfg(target_arch = "x86_64")]
+            if wide {
+                // SAFETY: the CPU has AVX-512F (checked once); same operations, same bits.
+                unsafe { adam_chunk_avx512(&k, g, p, m, v, t) };
+                c0 = c.end;
+                continue;
+            }
+            let _ = wide;
+            adam_chunk(&k, g, p, m, v, t);
+            c0 = c.end;
         }
     });
+}
+
+/// Elements per fused Adam + soft-update chunk.
+const ADAM_CHUNK: usize = 2048;
+
+struct AdamConsts<T> {
+    step_size: T,
+    bc2_sqrt: T,
+    b2: T,
+    ob1: T,
+    ob2: T,
+    eps: T,
+    tau: T,
+    one_m_tau: T,
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn adam_chunk_avx512<T: Real>(k: &AdamConsts<T>, g: &[T], p: &mut [T], m: &mut [T], v: &mut [T], t: Option<&mut [T]>) {
+    adam_chunk(k, g, p, m, v, t)
+}
+
+/// Adam on one chunk, then the soft update of the same chunk.
+#[inline(always)]
+fn adam_chunk<T: Real>(k: &AdamConsts<T>, g: &[T], p: &mut [T], m: &mut [T], v: &mut [T], t: Option<&mut [T]>) {
+    let n = p.len();
+    let (g, m, v) = (&g[..n], &mut m[..n], &mut v[..n]);
+    for i in 0..n {
+        let gi = g[i];
+        // PyTorch: exp_avg.lerp_(grad, 1 − β1); exp_avg_sq.mul_(β2).addcmul_(grad, grad, 1 − β2)
+        let mi = m[i] + k.ob1 * (gi - m[i]);
+        let vi = k.b2 * v[i] + k.ob2 * gi * gi;
+        m[i] = mi;
+        v[i] = vi;
+        let denom = vi.sqrt() / k.bc2_sqrt + k.eps;
+        p[i] -= k.step_size * mi / denom;
+    }
+    if let Some(t) = t {
+        soft_update_slice(p, t, k.tau, k.one_m_tau);
+    }
 }
 
 /// `θ' ← τθ + (1−τ)θ'` over whole buffers (τ = 1 copies; τ = 0 leaves θ' unchanged).
@@ -95,7 +138,7 @@ pub fn soft_update<T: Real>(par: Par, tau: f64, online: &[T], target: &mut [T]) 
     });
 }
 
-#[inline]
+#[inline(always)]
 fn soft_update_slice<T: Real>(p: &[T], t: &mut [T], tau: T, one_m_tau: T) {
     if tau == T::ONE {
         t.copy_from_slice(p);

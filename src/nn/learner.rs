@@ -7,6 +7,8 @@
 //! per-sample losses for the priorities. Every buffer is allocated in `new` or on the first
 //! call with a larger batch; after that a step allocates nothing (`tests/nn_alloc.rs`).
 
+use std::time::Instant;
+
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 use rand_pcg::Pcg64;
@@ -65,6 +67,18 @@ pub struct Learner {
     greedy: Vec<usize>,
     losses: Vec<f32>,
     dout: Vec<f32>,
+    train_phases: TrainPhases,
+}
+
+/// Wall time of the phases of the last [`Learner::train`], in milliseconds (for benchmarks).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TrainPhases {
+    /// Online forward on `s` and the loss.
+    pub forward_ms: f64,
+    /// Backward pass.
+    pub backward_ms: f64,
+    /// Adam fused with the soft update.
+    pub adam_ms: f64,
 }
 
 impl std::fmt::Debug for Learner {
@@ -117,6 +131,7 @@ impl Learner {
             greedy: Vec::new(),
             losses: Vec::new(),
             dout: Vec::new(),
+            train_phases: TrainPhases::default(),
             net,
             cfg,
         };
@@ -304,6 +319,7 @@ impl Learner {
             return Err(Error::Argument(format!("learner train: action {a} of sample {i} is out of range (0..{na})")));
         }
         self.reserve(batch);
+        let t0 = Instant::now();
         let par = Par::Pool(&self.pool);
         let rainbow = self.net.cfg.algo == Algo::Rainbow;
         let noise = rainbow.then_some(&self.noise_online[..]);
@@ -317,7 +333,9 @@ impl Learner {
         if !loss.is_finite() {
             return Err(Error::NonFinite { what: format!("loss at learner step {}", self.step + 1) });
         }
+        let t1 = Instant::now();
         self.net.backward(par, &self.online, noise, &self.acts_train, &self.dout, &mut self.grads, &mut self.back);
+        let t2 = Instant::now();
         self.step += 1;
         let adam = AdamConfig::new(self.cfg.lr as f64, self.cfg.adam_eps as f64);
         let state = AdamState {
@@ -328,7 +346,14 @@ impl Learner {
             target: Some(&mut self.target),
         };
         adam_step(par, &adam, self.step, self.cfg.tau as f64, state);
+        let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
+        self.train_phases = TrainPhases { forward_ms: ms(t0, t1), backward_ms: ms(t1, t2), adam_ms: ms(t2, Instant::now()) };
         Ok(&self.losses[..batch])
+    }
+
+    /// Phase timings of the last [`Learner::train`].
+    pub fn train_phases(&self) -> TrainPhases {
+        self.train_phases
     }
 
     /// The gradients of the last [`Learner::train`] (layout order; tests and goldens).

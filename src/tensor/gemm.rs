@@ -460,6 +460,27 @@ unsafe fn gemv_rows<T: Real>(
     accumulate: bool,
     ep: Epilogue<T>,
 ) {
+    #[cfg(target_arch = "x86_64")]
+    if b.rs == 1 && std::any::TypeId::of::<T>() == std::any::TypeId::of::<f32>() && has_avx512() {
+        // Four rows per pass: acting at batch 1 is a read of the linear weights, and four
+        // streams in flight draw about twice the memory bandwidth of one. Same bits as `dot`.
+        for j in cols {
+            let bcol = std::slice::from_raw_parts(b.data.as_ptr().add(j * b.cs) as *const f32, k);
+            let mut i = rows.start;
+            while i < rows.end {
+                let n = (rows.end - i).min(4);
+                let row = |r: usize| std::slice::from_raw_parts(a.data.as_ptr().add((i + r.min(n - 1)) * a.rs) as *const f32, k);
+                let s4 = avx512::dot4([row(0), row(1), row(2), row(3)], bcol);
+                for (r, &s) in s4.iter().enumerate().take(n) {
+                    let s = T::from_f32(s);
+                    let o = c.add((i + r) * crs + j * ccs);
+                    *o = finish(if accumulate { *o + s } else { s }, i + r, j, &ep);
+                }
+                i += n;
+            }
+        }
+        return;
+    }
     for j in cols {
         for i in rows.clone() {
             let ar = std::slice::from_raw_parts(a.data.as_ptr().add(i * a.rs), k);
@@ -604,6 +625,34 @@ mod avx512 {
         }
     }
 
+    /// [`dot`] of four rows with one vector, each with exactly `dot`'s operation order.
+    #[target_feature(enable = "avx512f")]
+    pub unsafe fn dot4(a: [&[f32]; 4], b: &[f32]) -> [f32; 4] {
+        let n = b.len();
+        let pb = b.as_ptr();
+        let pa = a.map(|r| r.as_ptr());
+        let mut s0 = [_mm512_setzero_ps(); 4];
+        let mut s1 = [_mm512_setzero_ps(); 4];
+        let mut i = 0;
+        while i + 32 <= n {
+            let (b0, b1) = (_mm512_loadu_ps(pb.add(i)), _mm512_loadu_ps(pb.add(i + 16)));
+            for r in 0..4 {
+                s0[r] = _mm512_fmadd_ps(_mm512_loadu_ps(pa[r].add(i)), b0, s0[r]);
+                s1[r] = _mm512_fmadd_ps(_mm512_loadu_ps(pa[r].add(i + 16)), b1, s1[r]);
+            }
+            i += 32;
+        }
+        let mut out = [0f32; 4];
+        for r in 0..4 {
+            let mut s = _mm512_reduce_add_ps(_mm512_add_ps(s0[r], s1[r]));
+            for t in i..n {
+                s += a[r][t] * b[t];
+            }
+            out[r] = s;
+        }
+        out
+    }
+
     #[target_feature(enable = "avx512f")]
     pub unsafe fn dot(a: &[f32], b: &[f32]) -> f32 {
         let n = a.len().min(b.len());
@@ -680,6 +729,19 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    #[test]
+    fn gemv_path_gives_dot_bits_for_every_row() {
+        // The batch-1 path groups rows by four; each row must still equal `dot` bit for bit.
+        let (m, k) = (7, 1037);
+        let af: Vec<f32> = fill(m * k, 5).iter().map(|&x| x as f32).collect();
+        let xf: Vec<f32> = fill(k, 6).iter().map(|&x| x as f32).collect();
+        let mut y = vec![0f32; m];
+        gemm(Par::Seq, m, 1, k, MatRef::rows(&af, k), MatRef::rows(&xf, 1), MatMut::rows(&mut y, 1), false);
+        for i in 0..m {
+            assert_eq!(y[i].to_bits(), dot(&af[i * k..(i + 1) * k], &xf).to_bits(), "row {i}");
         }
     }
 

@@ -88,8 +88,8 @@ pub fn run(args: BenchLearnerArgs) -> anyhow::Result<()> {
     let n = l.net().cfg.atoms_out();
     let mut targets = vec![0f32; b * n];
     let support = l.support().to_vec();
-    let mut phase = [Vec::new(), Vec::new()];
-    let mut step = |l: &mut Learner, phase: &mut [Vec<f64>; 2]| -> anyhow::Result<()> {
+    let mut phase = [Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new()];
+    let mut step = |l: &mut Learner, phase: &mut [Vec<f64>; 5]| -> anyhow::Result<()> {
         let t0 = Instant::now();
         l.reset_noise();
         let boot = l.bootstrap(&next_obs, &goals, b);
@@ -104,12 +104,16 @@ pub fn run(args: BenchLearnerArgs) -> anyhow::Result<()> {
         l.train(&obs, &goals, &actions, &targets, &weights)?;
         phase[0].push((t1 - t0).as_secs_f64() * 1e3);
         phase[1].push(t1.elapsed().as_secs_f64() * 1e3);
+        let p = l.train_phases();
+        phase[2].push(p.forward_ms);
+        phase[3].push(p.backward_ms);
+        phase[4].push(p.adam_ms);
         Ok(())
     };
     for _ in 0..2 {
         step(&mut l, &mut phase)?;
     }
-    phase = [Vec::new(), Vec::new()];
+    phase = Default::default();
     let mut totals = Vec::new();
     for _ in 0..args.steps {
         let t = Instant::now();
@@ -117,8 +121,9 @@ pub fn run(args: BenchLearnerArgs) -> anyhow::Result<()> {
         totals.push(t.elapsed().as_secs_f64() * 1e3);
     }
     let step_ms = median(totals);
-    let [boot_v, train_v] = phase;
+    let [boot_v, train_v, fwd_v, bwd_v, adam_v] = phase;
     let (boot_ms, train_ms) = (median(boot_v), median(train_v));
+    let (train_fwd_ms, train_bwd_ms, adam_ms) = (median(fwd_v), median(bwd_v), median(adam_v));
     let noisy = args.algo == Algo::Rainbow;
     let o1 = obs[..ol].to_vec();
     let g1 = goals[..g].to_vec();
@@ -141,6 +146,7 @@ pub fn run(args: BenchLearnerArgs) -> anyhow::Result<()> {
         flops / 1e6
     );
     println!("  learner step  {step_ms:8.2} ms  (bootstrap+targets {boot_ms:.2} ms, train {train_ms:.2} ms)  ~{step_gflops:.1} GFLOP/s");
+    println!("    train = forward+loss {train_fwd_ms:.2} ms, backward {train_bwd_ms:.2} ms, Adam+soft update {adam_ms:.2} ms");
     println!("  forward b={b:<3} {fwd_ms:8.2} ms  {fwd_gflops:.1} GFLOP/s");
     println!("  act     b=1   {act_ms:8.3} ms  {act_gflops:.1} GFLOP/s");
     if args.json {
@@ -148,6 +154,7 @@ pub fn run(args: BenchLearnerArgs) -> anyhow::Result<()> {
             "bench": "learner", "algo": args.algo, "width": w, "height": h, "batch": b, "threads": args.threads,
             "params": l.net().num_params(), "mflop_per_sample": flops / 1e6,
             "step_ms": step_ms, "bootstrap_ms": boot_ms, "train_ms": train_ms,
+            "train_forward_ms": train_fwd_ms, "backward_ms": train_bwd_ms, "adam_ms": adam_ms,
             "forward_batch_ms": fwd_ms, "act_ms": act_ms,
             "step_gflops": step_gflops, "forward_gflops": fwd_gflops,
         });
