@@ -14,6 +14,8 @@ use rand_distr::{Distribution, StandardNormal};
 use rand_pcg::Pcg64;
 use serde::{Deserialize, Serialize};
 
+use crate::tensor::alloc;
+
 use super::adam::{adam_step, AdamConfig, AdamState};
 use super::dense::scale_noise;
 use super::head::{cross_entropy_loss, huber_loss};
@@ -99,9 +101,9 @@ impl Learner {
         }
         let net = QNet::new(&net)?;
         let mut rng = Pcg64::seed_from_u64(cfg.seed);
-        let mut online = vec![0f32; net.num_params()];
+        let mut online = alloc::zeroed(net.num_params());
         net.layout.init(&mut rng, &mut online);
-        let target = online.clone();
+        let target = alloc::copied(&online);
         let n = net.num_params();
         let atoms = net.cfg.atoms_out();
         let support = match net.cfg.algo {
@@ -115,9 +117,9 @@ impl Learner {
             pool: ThreadPool::new(cfg.threads),
             online,
             target,
-            grads: vec![0.0; n],
-            adam_m: vec![0.0; n],
-            adam_v: vec![0.0; n],
+            grads: alloc::zeroed(n),
+            adam_m: alloc::zeroed(n),
+            adam_v: alloc::zeroed(n),
             noise_online: vec![0.0; net.noise_len],
             noise_target: vec![0.0; net.noise_len],
             rng,

@@ -16,7 +16,7 @@ use super::head::{dueling_backward, dueling_forward, log_softmax, log_softmax_ba
 use super::params::{ParamKind, ParamLayout};
 use crate::error::{Error, Result};
 use crate::tensor::conv::{
-    conv_backward, conv_relu_forward, row2im, space_to_depth, weight_from_ohwi, weight_from_s2d, weight_to_ohwi, weight_to_s2d, ConvShape,
+    conv_backward, conv_relu_forward, row2im_relu, space_to_depth, weight_from_ohwi, weight_from_s2d, weight_to_ohwi, weight_to_s2d, ConvShape,
     Layout,
 };
 use crate::tensor::{Par, Real, SharedMut};
@@ -365,16 +365,23 @@ impl QNet {
         // unflatten into conv3's NHWC gradient.
         let [c1, _, c3] = &self.convs;
         let (p3, fin) = (c3.positions(), self.fc_in);
-        for b in 0..batch {
-            let src = &ws.dflat[b * fin..b * fin + self.features];
-            let dst = &mut ws.dy[2][b * p3 * 64..(b + 1) * p3 * 64];
-            for p in 0..p3 {
-                for c in 0..64 {
-                    dst[p * 64 + c] = src[c * p3 + p];
+        // (and conv3's ReLU backward), one parallel loop over samples.
+        let (dflat, y3) = (&ws.dflat, &a.y[2]);
+        let dy3 = SharedMut::new(&mut ws.dy[2][..batch * p3 * 64]);
+        par.for_ranges(batch, 1, &|bs| {
+            for b in bs {
+                let src = &dflat[b * fin..b * fin + self.features];
+                // SAFETY: each sample's rows are written by one thread only.
+                let dst = unsafe { dy3.slice(b * p3 * 64..(b + 1) * p3 * 64) };
+                let y = &y3[b * p3 * 64..(b + 1) * p3 * 64];
+                for p in 0..p3 {
+                    for c in 0..64 {
+                        let i = p * 64 + c;
+                        dst[i] = if y[i] <= T::ZERO { T::ZERO } else { src[c * p3 + p] };
+                    }
                 }
             }
-        }
-        relu_backward(&a.y[2][..batch * c3.out_len()], &mut ws.dy[2][..batch * c3.out_len()]);
+        });
         // conv3, conv2: OHWI weight gradient, permuted back to OIHW; input gradient via row2im.
         for i in [2usize, 1] {
             let s = &self.convs[i];
@@ -385,8 +392,7 @@ impl QNet {
             conv_backward(par, s, &a.rows[i], &a.wperm[i - 1], &hi[0], batch, &mut ws.dwperm, db, Some(&mut ws.drows));
             weight_from_ohwi(s, &ws.dwperm, unsafe { g.slice(w..w + s.cout * s.window()) });
             let prev = &self.convs[i - 1];
-            row2im(par, s, &ws.drows, batch, &mut lo[i - 1]);
-            relu_backward(&a.y[i - 1][..batch * prev.out_len()], &mut lo[i - 1][..batch * prev.out_len()]);
+            row2im_relu(par, s, &ws.drows, batch, Some(&a.y[i - 1][..batch * prev.out_len()]), &mut lo[i - 1]);
         }
         // conv1: no input gradient.
         let (w, b) = self.conv_p[0];
@@ -428,9 +434,7 @@ pub struct Acts<T> {
 }
 
 fn grow<T: Real>(v: &mut Vec<T>, n: usize) {
-    if v.len() < n {
-        v.resize(n, T::ZERO);
-    }
+    crate::tensor::alloc::grow_scratch(v, n);
 }
 
 impl<T: Real> Acts<T> {

@@ -191,6 +191,15 @@ pub fn conv_relu_forward<T: Real>(
 
 /// The adjoint of [`im2row`] for NHWC input: `dx = Σ` of window gradients (overwrites `dx`).
 pub fn row2im<T: Real>(par: Par, s: &ConvShape, drows: &[T], batch: usize, dx: &mut [T]) {
+    row2im_relu(par, s, drows, batch, None, dx)
+}
+
+/// [`row2im`], then (if `relu_out` is given) the backward of the ReLU that produced the
+/// layer's input: `dx = 0` where `relu_out ≤ 0`, applied to each sample while it is in cache.
+pub fn row2im_relu<T: Real>(par: Par, s: &ConvShape, drows: &[T], batch: usize, relu_out: Option<&[T]>, dx: &mut [T]) {
+    if let Some(y) = relu_out {
+        assert!(y.len() >= batch * s.in_len(), "row2im: ReLU output too short");
+    }
     let (p, kdim) = (s.positions(), s.window());
     assert!(dx.len() >= batch * s.in_len() && drows.len() >= batch * p * kdim, "row2im: buffers too short");
     let out = SharedMut::new(dx);
@@ -210,6 +219,13 @@ pub fn row2im<T: Real>(par: Par, s: &ConvShape, drows: &[T], batch: usize, dx: &
                         for (d, &g) in x[to..to + n].iter_mut().zip(&row[ky * n..(ky + 1) * n]) {
                             *d += g;
                         }
+                    }
+                }
+            }
+            if let Some(y) = relu_out {
+                for (d, &v) in x.iter_mut().zip(&y[b * s.in_len()..(b + 1) * s.in_len()]) {
+                    if v <= T::ZERO {
+                        *d = T::ZERO;
                     }
                 }
             }

@@ -6,6 +6,7 @@
 //! activations between convolutions are channels-last internally (see [`conv`]).
 //! This module imports nothing else of navrl.
 
+pub mod alloc;
 pub mod conv;
 pub mod gemm;
 pub mod gradcheck;
