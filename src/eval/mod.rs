@@ -83,6 +83,7 @@ impl Slot {
             index: spec.index,
             collided: false,
             goal_reached: false,
+            truncated: false,
             steps: 0,
             path_length: 0.0,
             shortest,
@@ -105,6 +106,7 @@ impl Slot {
         out.steps += 1;
         out.collided |= step.info.collided;
         out.goal_reached |= step.info.goal_reached;
+        out.truncated = step.truncated && !step.terminated;
         out.trajectory.push(TrajPoint {
             pose: step.info.pose,
             action,
@@ -313,6 +315,7 @@ pub fn evaluate_baseline(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<Eval
                 index: spec.index,
                 collided: rec.collided.iter().any(|&c| c),
                 goal_reached: rec.goal_reached,
+                truncated: !rec.goal_reached && !(world.rules.collision_ends_episode && rec.collided.iter().any(|&c| c)),
                 steps: rec.commands.len(),
                 path_length: rec.path_length() as f64,
                 shortest: Some(rec.shortest.map_or_else(|| straight_line(&world, spec), |l| l as f64)),

@@ -34,6 +34,9 @@ pub struct EpisodeOutcome {
     pub collided: bool,
     /// The goal was reached.
     pub goal_reached: bool,
+    /// The step limit ended the episode (no goal, no terminating collision). With
+    /// non-terminating collisions an episode can count as a collision and a timeout.
+    pub truncated: bool,
     /// Control steps taken.
     pub steps: usize,
     /// Distance driven, metres.
@@ -47,9 +50,9 @@ pub struct EpisodeOutcome {
 }
 
 impl EpisodeOutcome {
-    /// Neither collided nor reached the goal: the step limit ended it.
+    /// The step limit ended it (the same definition as the baseline's `timeout_pct`).
     pub fn timed_out(&self) -> bool {
-        !self.collided && !self.goal_reached
+        self.truncated
     }
 }
 
@@ -236,6 +239,8 @@ mod tests {
             index,
             collided,
             goal_reached: goal,
+            // A world whose collisions end the episode: the step limit ends the rest.
+            truncated: !collided && !goal,
             steps: 2,
             path_length: path,
             shortest: Some(2.0),
@@ -249,6 +254,12 @@ mod tests {
         let outs = [outcome(0, false, true, 4.0), outcome(1, true, false, 1.0), outcome(2, false, false, 2.0), outcome(3, false, true, 2.0)];
         let r = aggregate("a", "rainbow", "", "w", 1, &outs, &[(0.2, 0.5), (0.4, 0.0)], true);
         assert_eq!((r.collision_pct, r.goal_pct, r.timeout_pct), (25.0, 50.0, 25.0));
+        // Non-terminating collisions (navigation_eval): a collided episode that ran out of
+        // steps is a collision and a timeout, as in the baseline's JSON.
+        let mut bumped = outs.clone();
+        bumped[1].truncated = true;
+        let rb = aggregate("a", "rainbow", "", "w", 1, &bumped, &[(0.2, 0.5), (0.4, 0.0)], true);
+        assert_eq!((rb.collision_pct, rb.goal_pct, rb.timeout_pct), (25.0, 50.0, 50.0));
         assert_eq!(r.avg_steps, 2.0);
         // SPL = (2/4 + 0 + 0 + 2/2) / 4
         assert!((r.spl.unwrap() - 0.375).abs() < 1e-12);

@@ -14,8 +14,6 @@
 //! Continuous commands are binned to the agents' discrete actions (nearest
 //! action within 0.1 m/s and π/24 rad/s, else "other").
 
-use rand::{Rng, SeedableRng};
-use rand_pcg::Pcg64;
 
 use super::baseline::{Baseline, BaselineConfig, Envelope, EpisodePlan};
 use super::grid::{CostGrid, GridConfig, LETHAL};
@@ -34,16 +32,13 @@ pub struct EpisodeSpec {
     pub seed: u64,
 }
 
-/// `episodes` episodes with start and goal drawn uniformly from the world's lists
-/// by a PCG-64 seeded with `seed`; episode k gets seed `seed + k`.
+/// The `episodes` episodes `navrl eval` plays on this world with this seed (the same
+/// (start, goal) pairs and reset seeds, `crate::eval::episodes`), so the baseline's and the
+/// agents' figures come from the same episodes.
 pub fn episode_list(world: &World, episodes: usize, seed: u64) -> Vec<EpisodeSpec> {
-    let mut rng = Pcg64::seed_from_u64(seed);
-    (0..episodes)
-        .map(|k| EpisodeSpec {
-            start: rng.random_range(0..world.starts.len().max(1)),
-            goal: (!world.goals.is_empty()).then(|| rng.random_range(0..world.goals.len())),
-            seed: seed.wrapping_add(k as u64),
-        })
+    crate::eval::episodes::episode_list(world.starts.len(), world.goals.len(), episodes, seed)
+        .into_iter()
+        .map(|e| EpisodeSpec { start: e.start, goal: e.goal, seed: e.seed })
         .collect()
 }
 
