@@ -16,7 +16,7 @@ use super::head::{dueling_backward, dueling_forward, log_softmax, log_softmax_ba
 use super::params::{ParamKind, ParamLayout};
 use crate::error::{Error, Result};
 use crate::tensor::conv::{
-    conv_backward, conv_relu_forward, row2im_relu, space_to_depth, weight_from_ohwi, weight_from_s2d, weight_to_ohwi, weight_to_s2d, ConvShape,
+    conv_backward, conv_backward_nhwc, conv_relu_forward, row2im_relu, space_to_depth, weight_from_ohwi, weight_from_s2d, weight_to_ohwi, weight_to_s2d, ConvShape,
     Layout,
 };
 use crate::tensor::{Par, Real, SharedMut};
@@ -277,7 +277,8 @@ impl QNet {
             Some(t) => {
                 space_to_depth(par, c1.cin, c1.h, c1.w, c1.stride, obs, batch, &mut a.s2d);
                 weight_to_s2d(c1, w1, &mut a.w1s);
-                conv_relu_forward(par, t, Layout::Nhwc, &a.s2d, &a.w1s, b1, batch, keep.then_some(&mut a.rows[0][..]), &mut a.y[0]);
+                // NHWC layers keep no im2row matrix: their backward reads the input itself.
+                conv_relu_forward(par, t, Layout::Nhwc, &a.s2d, &a.w1s, b1, batch, None, &mut a.y[0]);
             }
             None => conv_relu_forward(par, c1, Layout::Nchw, obs, w1, b1, batch, keep.then_some(&mut a.rows[0][..]), &mut a.y[0]),
         }
@@ -286,7 +287,7 @@ impl QNet {
             let (w, b) = cw(i);
             weight_to_ohwi(s, w, &mut a.wperm[i - 1]);
             let (prev, rest) = a.y.split_at_mut(i);
-            conv_relu_forward(par, s, Layout::Nhwc, &prev[i - 1], &a.wperm[i - 1], b, batch, keep.then_some(&mut a.rows[i][..]), &mut rest[0]);
+            conv_relu_forward(par, s, Layout::Nhwc, &prev[i - 1], &a.wperm[i - 1], b, batch, None, &mut rest[0]);
         }
         // flatten to PyTorch's (c, h, w) order, then the goal features: flat [B, F + G]
         let (p3, fin, g) = (c3.positions(), self.fc_in, self.cfg.goal_features);
@@ -389,7 +390,7 @@ impl QNet {
             let (lo, hi) = ws.dy.split_at_mut(i);
             // SAFETY: disjoint tensors of the layout.
             let db = unsafe { g.slice(b..b + s.cout) };
-            conv_backward(par, s, &a.rows[i], &a.wperm[i - 1], &hi[0], batch, &mut ws.dwperm, db, Some(&mut ws.drows));
+            conv_backward_nhwc(par, s, &a.y[i - 1], &a.wperm[i - 1], &hi[0], batch, &mut ws.dwperm, db, Some(&mut ws.drows));
             weight_from_ohwi(s, &ws.dwperm, unsafe { g.slice(w..w + s.cout * s.window()) });
             let prev = &self.convs[i - 1];
             row2im_relu(par, s, &ws.drows, batch, Some(&a.y[i - 1][..batch * prev.out_len()]), &mut lo[i - 1]);
@@ -400,7 +401,7 @@ impl QNet {
         let (dw, db) = unsafe { (g.slice(w..w + c1.cout * c1.window()), g.slice(b..b + c1.cout)) };
         match &self.conv1_s2d {
             Some(t) => {
-                conv_backward(par, t, &a.rows[0], &a.w1s, &ws.dy[0], batch, &mut ws.dwperm, db, None);
+                conv_backward_nhwc(par, t, &a.s2d, &a.w1s, &ws.dy[0], batch, &mut ws.dwperm, db, None);
                 weight_from_s2d(c1, &ws.dwperm, dw);
             }
             None => conv_backward(par, c1, &a.rows[0], &params[w..w + c1.cout * c1.window()], &ws.dy[0], batch, dw, db, None),
@@ -454,7 +455,8 @@ impl<T: Real> Acts<T> {
             return;
         }
         for (i, s) in net.convs.iter().enumerate() {
-            if self.keep_rows {
+            // Only conv1 on the NCHW input (no space-to-depth form) keeps its im2row matrix.
+            if self.keep_rows && i == 0 && net.conv1_s2d.is_none() {
                 grow(&mut self.rows[i], batch * s.positions() * s.window());
             }
             grow(&mut self.y[i], batch * s.out_len());

@@ -9,7 +9,7 @@
 
 use std::cell::RefCell;
 
-use super::gemm::{gemm, gemm_ex, gemm_raw, Epilogue, MatMut, MatRef, MR};
+use super::gemm::{gemm, gemm_ex, gemm_implicit_a, gemm_raw, Epilogue, MatMut, MatRef, MR};
 use super::pool::{Par, SharedMut};
 use super::real::Real;
 
@@ -305,6 +305,75 @@ pub fn conv_backward<T: Real>(
     }
 }
 
+/// [`conv_backward`] for an NHWC input, without the im2row matrix: the weight gradient's
+/// GEMM packs its rows straight from `input [B, H, W, C]` (each window is `k` runs of `k·C`
+/// contiguous values), so the forward need not keep a matrix `k²/stride²` times the input's size.
+#[allow(clippy::too_many_arguments)]
+pub fn conv_backward_nhwc<T: Real>(
+    par: Par,
+    s: &ConvShape,
+    input: &[T],
+    w: &[T],
+    dy: &[T],
+    batch: usize,
+    dw: &mut [T],
+    db: &mut [T],
+    drows: Option<&mut [T]>,
+) {
+    let (m, kdim, co) = (batch * s.positions(), s.window(), s.cout);
+    assert!(input.len() >= batch * s.in_len() && dy.len() >= m * co, "conv backward: buffers too short");
+    let (p, ow, st, seg, row) = (s.positions(), s.ow(), s.stride, s.k * s.cin, s.w * s.cin);
+    let src = input.as_ptr() as usize;
+    // A = rowsᵀ [K, B·P]: A(i, q) = input[base(q) + offset(i)], offset(i) = ky·W·C + (i mod k·C).
+    let pack = move |ic: usize, mc: usize, pc: usize, kc: usize, out: *mut T| {
+        let src = src as *const T;
+        let mut bases = [0usize; 512];
+        let mut q0 = pc;
+        let mut kk0 = 0;
+        // Bases of positions pc..pc+kc, in pieces of at most 512.
+        while kk0 < kc {
+            let len = (kc - kk0).min(bases.len());
+            for (j, base) in bases[..len].iter_mut().enumerate() {
+                let q = q0 + j;
+                let (b, pos) = (q / p, q % p);
+                let (oy, ox) = (pos / ow, pos % ow);
+                *base = b * s.in_len() + (oy * st * s.w + ox * st) * s.cin;
+            }
+            for panel in 0..mc.div_ceil(MR) {
+                let i0 = ic + panel * MR;
+                let mr = MR.min(ic + mc - i0);
+                let offs: [usize; MR] = std::array::from_fn(|r| {
+                    let i = i0 + r.min(mr - 1);
+                    (i / seg) * row + i % seg
+                });
+                let contiguous = offs[MR - 1] == offs[0] + MR - 1;
+                // SAFETY: `out` holds the [panel][kk][MR] block; every offset lies in `input`.
+                unsafe {
+                    let dst = out.add(panel * kc * MR + kk0 * MR);
+                    for (j, &base) in bases[..len].iter().enumerate() {
+                        let d = dst.add(j * MR);
+                        if contiguous {
+                            *(d as *mut [T; MR]) = *(src.add(base + offs[0]) as *const [T; MR]);
+                        } else {
+                            for r in 0..MR {
+                                *d.add(r) = *src.add(base + offs[r]);
+                            }
+                        }
+                    }
+                }
+            }
+            kk0 += len;
+            q0 += len;
+        }
+    };
+    // dWᵀ[K, cout] = rowsᵀ[K, B·P] · dy[B·P, cout]; stored as dw[cout, K].
+    gemm_implicit_a(par, kdim, co, m, &pack, MatRef::rows(dy, co), MatMut::trans(dw, kdim), false);
+    column_sums(par, &dy[..m * co], co, db);
+    if let Some(dr) = drows {
+        gemm(par, m, kdim, co, MatRef::rows(dy, co), MatRef::rows(w, kdim), MatMut::rows(dr, kdim), false);
+    }
+}
+
 /// `out[j] = Σ_i x[i, j]` for a row-major `[rows, n]` matrix, in a fixed order.
 pub fn column_sums<T: Real>(par: Par, x: &[T], n: usize, out: &mut [T]) {
     let rows = x.len() / n;
@@ -534,5 +603,32 @@ mod grad_tests {
         row2im(Par::Seq, &s, &dr, batch, &mut dx);
         let analytic: Vec<f64> = [&dx[..], &dw, &db].concat();
         check("conv2d", &mut theta, &analytic, |th| fwd(th).1.iter().zip(&up).map(|(a, b)| a * b).sum());
+        // Without the im2row matrix: the same bits (windows of 9 values straddle the 12-row panels).
+        let (mut dw2, mut db2, mut dr2) = (vec![0.0; nw], vec![0.0; s.cout], vec![0.0; rows.len()]);
+        conv_backward_nhwc(Par::Seq, &s, &theta[..nx], &theta[nx..nx + nw], &up, batch, &mut dw2, &mut db2, Some(&mut dr2));
+        assert_eq!((dw2, db2, dr2), (dw, db, dr));
+    }
+
+    #[test]
+    fn implicit_weight_gradient_gives_the_im2row_bits_on_network_shapes() {
+        let pool = crate::tensor::ThreadPool::new(2);
+        for s in [
+            ConvShape { cin: 32, cout: 64, k: 4, stride: 2, h: 15, w: 19 },
+            ConvShape { cin: 64, cout: 64, k: 3, stride: 1, h: 6, w: 8 },
+            ConvShape { cin: 64, cout: 32, k: 2, stride: 1, h: 16, w: 20 },
+        ] {
+            let batch = 5;
+            let x: Vec<f32> = lcg_vec(batch * s.in_len(), 7, 1.0).iter().map(|&v| v as f32).collect();
+            let w: Vec<f32> = lcg_vec(s.cout * s.window(), 8, 0.5).iter().map(|&v| v as f32).collect();
+            let dy: Vec<f32> = lcg_vec(batch * s.positions() * s.cout, 9, 1.0).iter().map(|&v| v as f32).collect();
+            let mut rows = vec![0f32; batch * s.positions() * s.window()];
+            im2row(Par::Seq, &s, Layout::Nhwc, &x, batch, &mut rows);
+            let (mut dw, mut db) = (vec![0f32; w.len()], vec![0f32; s.cout]);
+            conv_backward(Par::Pool(&pool), &s, &rows, &w, &dy, batch, &mut dw, &mut db, None);
+            let (mut dw2, mut db2) = (vec![0f32; w.len()], vec![0f32; s.cout]);
+            conv_backward_nhwc(Par::Pool(&pool), &s, &x, &w, &dy, batch, &mut dw2, &mut db2, None);
+            assert!(dw.iter().zip(&dw2).all(|(a, b)| a.to_bits() == b.to_bits()), "{s:?}");
+            assert_eq!(db, db2);
+        }
     }
 }

@@ -30,6 +30,28 @@ pub type TileKernel<T> = unsafe fn(kc: usize, a: &[*const T; MR], csa: isize, b:
 /// A tile kernel on a packed A panel: `acc[MR×NR] = Σ_p a[p·MR + i] · b[p·NR + j]` for `p < kc`.
 pub type PackedKernel<T> = unsafe fn(kc: usize, a: *const T, b: *const T, acc: *mut T);
 
+/// Packs rows `ic..ic+mc`, columns `pc..pc+kc` of an implicit A into `MR`-row panels
+/// `[panel][kk][MR]` at `out` (rows past `mc` in the last panel may hold anything finite).
+pub type APacker<'a, T> = &'a (dyn Fn(usize, usize, usize, usize, *mut T) + Sync);
+
+/// `C[m,n] = A·B` (or `+=`) where A exists only through `pack_a` (e.g. the im2row matrix of a
+/// convolution, read straight from the input). Rows of C are split across threads.
+pub fn gemm_implicit_a<T: Real>(par: Par, m: usize, n: usize, k: usize, pack_a: APacker<T>, b: MatRef<T>, c: MatMut<T>, accumulate: bool) {
+    check_bounds("B", b.data.len(), k, n, b.rs, b.cs);
+    check_bounds("C", c.data.len(), m, n, c.rs, c.cs);
+    if m == 0 || n == 0 {
+        return;
+    }
+    let (crs, ccs) = (c.rs, c.cs);
+    let cp = SharedMut(c.data.as_mut_ptr());
+    let none = MatRef { data: &[], rs: 1, cs: 1 };
+    let kernel = T::fast_kernel().unwrap_or(generic_kernel::<T>);
+    // SAFETY: bounds checked above; threads get disjoint row ranges.
+    par.for_ranges(m, MR, &|rows| unsafe {
+        gemm_seq(kernel, rows, 0..n, k, none, Some(pack_a), b, cp, crs, ccs, accumulate, Epilogue::none())
+    });
+}
+
 /// A strided read-only matrix view: element `(i, j)` is `data[i*rs + j*cs]`.
 #[derive(Clone, Copy, Debug)]
 pub struct MatRef<'a, T> {
@@ -166,7 +188,7 @@ pub unsafe fn gemm_raw<T: Real>(
         gemv_rows(rows, cols, k, a, b, c, crs, ccs, accumulate, ep);
     } else {
         let kernel = T::fast_kernel().unwrap_or(generic_kernel::<T>);
-        gemm_seq(kernel, rows, cols, k, a, b, SharedMut(c), crs, ccs, accumulate, ep);
+        gemm_seq(kernel, rows, cols, k, a, None, b, SharedMut(c), crs, ccs, accumulate, ep);
     }
 }
 
@@ -198,6 +220,7 @@ unsafe fn gemm_seq<T: Real>(
     cols: std::ops::Range<usize>,
     k: usize,
     a: MatRef<T>,
+    pack_a: Option<APacker<T>>,
     b: MatRef<T>,
     c: SharedMut<T>,
     crs: usize,
@@ -217,7 +240,7 @@ unsafe fn gemm_seq<T: Real>(
     // A transposed A (column stride ≠ 1, e.g. the im2row matrix in a weight gradient) would be
     // read by the kernel one strided cache line per k step, which defeats the prefetcher and
     // halves the throughput: such blocks are packed first, one contiguous copy per k.
-    let pack_a_block = a.cs != 1 && a.rs == 1;
+    let pack_a_block = pack_a.is_some() || (a.cs != 1 && a.rs == 1);
     let packed_kernel = T::fast_packed_kernel().unwrap_or(generic_packed_kernel::<T>);
     PACK.with(|cell| PACK_A.with(|cell_a| {
         let mut buf = cell.borrow_mut();
@@ -246,8 +269,10 @@ unsafe fn gemm_seq<T: Real>(
                 let mut ic = rows.start;
                 while ic < rows.end {
                     let mc = MC.min(rows.end - ic);
-                    if pack_a_block {
-                        pack_a_trans(a, ic, mc, pc, kc, packed_a);
+                    match pack_a {
+                        Some(f) => f(ic, mc, pc, kc, packed_a),
+                        None if pack_a_block => pack_a_trans(a, ic, mc, pc, kc, packed_a),
+                        None => {}
                     }
                     for p in 0..panels {
                         let nr = NR.min(nc - p * NR);
