@@ -86,3 +86,28 @@ fn eval_without_runs_says_so() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("no run with a checkpoint"));
 }
+
+#[test]
+fn random_policy_is_seeded_and_independent_of_the_env_count() {
+    let dir = tempfile::tempdir().unwrap();
+    // A goal reward, so that reaching the goal ends the episode.
+    let nav = TINY.replace("world = \"obstacles\"", "world = \"navigation\"").replace("reward = \"simple\"", "reward = \"negative\"");
+    std::fs::write(dir.path().join("tiny.toml"), nav).unwrap();
+    let eval = |envs: &str, seed: &str, out: &str| {
+        let args = ["eval", "--policy", "random", "--config", "tiny.toml", "--world", "navigation_eval", "--episodes", "12"];
+        let out = navrl(dir.path(), &[&args[..], &["--envs", envs, "--seed", seed, "--out", out, "--json"]].concat());
+        let v: serde_json::Value = serde_json::from_str(String::from_utf8_lossy(&out.stdout).lines().last().unwrap()).unwrap();
+        v
+    };
+    let (a, b, c) = (eval("1", "7", "a"), eval("3", "7", "b"), eval("1", "8", "c"));
+    assert_eq!(a["policy"], "random");
+    for k in ["collision_pct", "goal_pct", "timeout_pct", "avg_steps", "actions"] {
+        assert_eq!(a[k], b[k], "{k} depends on --envs");
+    }
+    assert_ne!((&a["avg_steps"], &a["actions"]), (&c["avg_steps"], &c["actions"]), "the seed changes the episodes");
+    // navigation_eval: collisions do not end episodes, so each ends at the goal or the step limit.
+    let (goal, timeout) = (a["goal_pct"].as_f64().unwrap(), a["timeout_pct"].as_f64().unwrap());
+    assert!((goal + timeout - 100.0).abs() < 1e-9, "{a}");
+    let steps: u64 = a["actions"].as_array().unwrap().iter().map(|x| x["count"].as_u64().unwrap()).sum();
+    assert_eq!(steps as f64, a["avg_steps"].as_f64().unwrap() * 12.0);
+}

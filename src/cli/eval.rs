@@ -14,6 +14,8 @@ pub enum PolicyArg {
     Agent,
     /// The classical baseline: A* on the known map, QP smoothing, DWA.
     Baseline,
+    /// Uniformly random discrete actions (seeded per episode): the floor to beat.
+    Random,
 }
 
 /// Arguments of `navrl eval`.
@@ -34,13 +36,15 @@ pub struct EvalArgs {
     /// The policy to evaluate.
     #[arg(long, value_enum, default_value_t = PolicyArg::Agent)]
     pub policy: PolicyArg,
-    /// Agent config whose [env] the baseline uses (default: configs/simple_rainbow.toml if present).
+    /// Agent config whose [env] the baseline or the random policy uses (default:
+    /// configs/simple_rainbow.toml; for the random policy on a world with goals,
+    /// configs/negative_rainbow.toml).
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// Parallel envs (each plays a fixed share of the episode list).
     #[arg(long, value_name = "N")]
     pub envs: Option<usize>,
-    /// Output directory (default: <run>/eval-<world>/, or runs/baseline/eval-<world>/).
+    /// Output directory (default: <run>/eval-<world>/, or runs/{baseline,random}/eval-<world>/).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Where runs are looked for.
@@ -78,12 +82,20 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             eprintln!("wrote {}", out.join("eval.json").display());
             report
         }
-        PolicyArg::Baseline => {
-            let cfg_path = args.config.clone().unwrap_or_else(|| PathBuf::from("configs/simple_rainbow.toml"));
+        PolicyArg::Baseline | PolicyArg::Random => {
+            // The random policy's default config has a goal reward on goal worlds, so that
+            // reaching the goal ends its episodes as it does for the navigation agents.
+            let goal_world = args.policy == PolicyArg::Random && !crate::sim::World::load(&args.world)?.goals.is_empty();
+            let default_cfg = if goal_world { "configs/negative_rainbow.toml" } else { "configs/simple_rainbow.toml" };
+            let cfg_path = args.config.clone().unwrap_or_else(|| PathBuf::from(default_cfg));
             let env_cfg = eval::baseline_env_config(&cfg_path)?;
-            let out = args.out.clone().unwrap_or_else(|| args.runs.join("baseline").join(format!("eval-{}", world_stem(&args.world))));
+            let name = if args.policy == PolicyArg::Baseline { "baseline" } else { "random" };
+            let out = args.out.clone().unwrap_or_else(|| args.runs.join(name).join(format!("eval-{}", world_stem(&args.world))));
             let opts = EvalOptions { world: args.world.clone(), episodes: args.episodes, seed: args.seed, envs, out_dir: out.clone() };
-            let report = eval::evaluate_baseline(&env_cfg, &opts)?;
+            let report = match args.policy {
+                PolicyArg::Baseline => eval::evaluate_baseline(&env_cfg, &opts)?,
+                _ => eval::evaluate_random(&env_cfg, &opts)?,
+            };
             eprintln!("wrote {}", out.join("eval.json").display());
             report
         }

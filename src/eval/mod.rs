@@ -13,6 +13,8 @@ pub mod output;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64;
 use rayon::prelude::*;
 
 use crate::agent::greedy_actions;
@@ -27,6 +29,9 @@ pub use output::{EpisodeOutcome, EvalReport, TrajPoint};
 /// Default eval seed (disjoint from training: evaluation resets draw from
 /// their own seed stream, see [`crate::agent::streams`]).
 pub const DEFAULT_EVAL_SEED: u64 = 1_000_000;
+
+/// Sub-stream of an episode's seed that the random policy draws its actions from.
+const RANDOM_POLICY_SUBSTREAM: u64 = u64::MAX - 1;
 
 /// Parallel envs used by default: one per core, at most 4.
 pub fn default_envs() -> usize {
@@ -62,6 +67,8 @@ struct Slot {
     current: Option<(EpisodeSpec, EpisodeOutcome)>,
     obs: Vec<f32>,
     goal: Vec<f32>,
+    /// The random policy's actions, reseeded from each episode's seed.
+    rng: Pcg64,
 }
 
 impl Slot {
@@ -72,6 +79,7 @@ impl Slot {
             return Ok(false);
         };
         let o = self.env.reset_to(spec.start, spec.goal, spec.seed)?;
+        self.rng = Pcg64::seed_from_u64(crate::agent::derive_seed(spec.seed, crate::agent::streams::EVAL_ENV, RANDOM_POLICY_SUBSTREAM));
         self.obs.clear();
         self.obs.extend_from_slice(&o.frames);
         set_goal(&mut self.goal, o.goal);
@@ -136,6 +144,7 @@ fn make_slots(env_cfg: &EnvConfig, list: &[EpisodeSpec], envs: usize, goal_featu
                 current: None,
                 obs: Vec::new(),
                 goal: vec![0.0; goal_features],
+                rng: Pcg64::seed_from_u64(0),
             })
         })
         .collect()
@@ -192,16 +201,41 @@ pub fn baseline_env_config(path: &Path) -> Result<EnvConfig> {
 /// Evaluates `learner` (greedy, μ only) for the agent `config` on `opts.world`,
 /// writes `eval.json` + `trajectories.csv` into `opts.out_dir`, and returns the report.
 pub fn evaluate_agent(config: &Config, learner: &mut Learner, checkpoint: &Path, opts: &EvalOptions) -> Result<EvalReport> {
-    let clock = Instant::now();
     let env_cfg = eval_env_config(config, &opts.world);
+    let policy = config.agent.algo.name();
+    evaluate_discrete(&env_cfg, &config.name, policy, &checkpoint.display().to_string(), Some(learner), opts)
+}
+
+/// Evaluates a uniformly random choice among the discrete actions of `env_cfg` (each episode
+/// draws from its own sub-seed, so the result does not depend on `opts.envs`): the floor any
+/// learned policy has to beat, on the same episode list as the agents.
+pub fn evaluate_random(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<EvalReport> {
+    let mut env_cfg = env_cfg.clone();
+    env_cfg.world = opts.world.clone();
+    evaluate_discrete(&env_cfg, "random", "random", "", None, opts)
+}
+
+/// The agent (`learner`, greedy) or, without one, the random policy on `opts.world`.
+fn evaluate_discrete(
+    env_cfg: &EnvConfig,
+    agent: &str,
+    policy: &str,
+    checkpoint: &str,
+    mut learner: Option<&mut Learner>,
+    opts: &EvalOptions,
+) -> Result<EvalReport> {
+    let clock = Instant::now();
     let world = World::load(&opts.world)?;
     let n = episode_count(&world, opts)?;
-    // Goals only for agents that see them (an obstacle agent on a world with goals drives without one).
-    let gf = crate::train::goal_features(&env_cfg);
-    let goal_count = if gf > 0 { world.goals.len() } else { 0 };
+    // Goals only for agents that see them (an obstacle agent on a world with goals drives
+    // without one); the random policy plays the world's goals, as the baseline does.
+    let gf = crate::train::goal_features(env_cfg);
+    let goal_count = if gf > 0 || learner.is_none() { world.goals.len() } else { 0 };
     if gf > 0 && goal_count == 0 {
-        return Err(Error::Argument(format!("agent {} needs goals; world {} has none", config.name, world.name)));
+        return Err(Error::Argument(format!("agent {agent} needs goals; world {} has none", world.name)));
     }
+    let env_cfg = &env_cfg.clone();
+    let na = env_cfg.actions.len();
     let list = episode_list(world.starts.len(), goal_count, n, opts.seed);
     let mut slots = make_slots(&env_cfg, &list, opts.envs, gf)?;
     let renderer = slots[0].env.renderer_name();
@@ -225,7 +259,14 @@ pub fn evaluate_agent(config: &Config, learner: &mut Learner, checkpoint: &Path,
             break;
         }
         actions.resize(live.len(), 0);
-        greedy_actions(learner, &obs, &goals, live.len(), &mut actions);
+        match learner.as_deref_mut() {
+            Some(l) => greedy_actions(l, &obs, &goals, live.len(), &mut actions),
+            None => {
+                for (k, &j) in live.iter().enumerate() {
+                    actions[k] = slots[j].rng.random_range(0..na);
+                }
+            }
+        }
         let mut chosen = vec![None; slots.len()];
         for (k, &j) in live.iter().enumerate() {
             chosen[j] = Some(actions[k]);
@@ -257,17 +298,7 @@ pub fn evaluate_agent(config: &Config, learner: &mut Learner, checkpoint: &Path,
             o.shortest = Some(l);
         }
     }
-    let policy = config.agent.algo.name();
-    let mut report = output::aggregate(
-        &config.name,
-        policy,
-        &checkpoint.display().to_string(),
-        &world.name,
-        opts.seed,
-        &outcomes,
-        &config.env.actions,
-        true,
-    );
+    let mut report = output::aggregate(agent, policy, checkpoint, &world.name, opts.seed, &outcomes, &env_cfg.actions, true);
     report.envs = slots.len();
     report.wall_time_s = clock.elapsed().as_secs_f64();
     report.renderer = renderer;
