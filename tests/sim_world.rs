@@ -150,6 +150,9 @@ fn shipped_worlds_match_spec() {
     let c = World::load("circuit").unwrap();
     let n = World::load("navigation").unwrap();
     let ne = World::load("navigation_eval").unwrap();
+    let ns = World::load("navigation_same").unwrap();
+    assert_eq!((ns.scene.clone(), ns.starts.clone(), ns.goals.clone()), (n.scene.clone(), n.starts.clone(), n.goals.clone()), "navigation_same is navigation");
+    assert_eq!((ns.rules.max_steps, ns.rules.collision_distance, ns.rules.collision_ends_episode, ns.rules.eval_episodes), (350, 0.2, false, 1000));
     assert_eq!((o.starts.len(), o.goals.len()), (15, 0));
     assert_eq!((oe.starts.len(), oe.goals.len()), (12, 0));
     assert_eq!((c.starts.len(), c.goals.len()), (4, 0));
@@ -242,7 +245,7 @@ impl Grid {
 
 #[test]
 fn every_world_is_solvable() {
-    for name in ["obstacles", "obstacles_eval", "circuit", "navigation", "navigation_eval"] {
+    for name in ["obstacles", "obstacles_eval", "circuit", "navigation", "navigation_eval", "navigation_same"] {
         let w = World::load(name).unwrap();
         let g = Grid::new(&w);
         for (si, s) in w.starts.iter().enumerate() {

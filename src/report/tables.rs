@@ -23,9 +23,9 @@ pub struct PaperResult {
     pub avg_steps: f64,
 }
 
-/// The paper's evaluation tables. "Navigation, same conditions" is the
-/// training world `navigation`; "different initial conditions" is
-/// `navigation_eval` (SPEC §5).
+/// The paper's evaluation tables. "Navigation, same conditions" is
+/// `navigation_same` (the training world with collisions turned off, as the paper
+/// evaluated); "different initial conditions" is `navigation_eval` (SPEC §5).
 pub const PAPER: [PaperResult; 12] = [
     PaperResult { world: "obstacles_eval", agent: "simple_rainbow", paper_name: "SimpleRainbow", pct: 43.16, avg_steps: 69.0 },
     PaperResult { world: "obstacles_eval", agent: "simple_rainbow_l", paper_name: "SimpleRainbowL", pct: 41.83, avg_steps: 71.0 },
@@ -35,8 +35,8 @@ pub const PAPER: [PaperResult; 12] = [
     PaperResult { world: "circuit", agent: "simple_rainbow_l", paper_name: "SimpleRainbowL", pct: 48.0, avg_steps: 150.0 },
     PaperResult { world: "circuit", agent: "behaviour_rainbow", paper_name: "BehaviourRainbow", pct: 82.25, avg_steps: 115.0 },
     PaperResult { world: "circuit", agent: "behaviour_rainbow_l", paper_name: "BehaviourRainbowL", pct: 58.25, avg_steps: 146.0 },
-    PaperResult { world: "navigation", agent: "negative_rainbow", paper_name: "NegativeRainbow", pct: 96.9, avg_steps: 79.0 },
-    PaperResult { world: "navigation", agent: "positive_rainbow", paper_name: "PositiveRainbow", pct: 67.9, avg_steps: 173.0 },
+    PaperResult { world: "navigation_same", agent: "negative_rainbow", paper_name: "NegativeRainbow", pct: 96.9, avg_steps: 79.0 },
+    PaperResult { world: "navigation_same", agent: "positive_rainbow", paper_name: "PositiveRainbow", pct: 67.9, avg_steps: 173.0 },
     PaperResult { world: "navigation_eval", agent: "negative_rainbow", paper_name: "NegativeRainbow", pct: 35.5, avg_steps: 200.0 },
     PaperResult { world: "navigation_eval", agent: "positive_rainbow", paper_name: "PositiveRainbow", pct: 22.6, avg_steps: 228.0 },
 ];
@@ -87,7 +87,7 @@ impl Rate {
 pub fn rate_for(world: &str, evals: &[&Eval]) -> Rate {
     match world {
         "obstacles_eval" | "circuit" | "obstacles" => Rate::Collision,
-        "navigation" | "navigation_eval" => Rate::Goal,
+        "navigation" | "navigation_eval" | "navigation_same" => Rate::Goal,
         _ if evals.iter().any(|e| e.spl.is_some()) => Rate::Goal,
         _ => Rate::Collision,
     }
