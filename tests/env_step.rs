@@ -203,3 +203,34 @@ fn vec_env_matches_single_envs() {
     }
     assert!(v.times().steps == 75);
 }
+
+/// Survival steps of "action `a` for `k` steps, then action `b`" from start `s`.
+fn two_phase_survival(env: &mut Env, s: usize, (a, k, b): (usize, usize, usize), max: usize) -> usize {
+    env.reset_to(s, None, 1).unwrap();
+    for t in 0..max {
+        if env.step(if t < k { a } else { b }).unwrap().terminated {
+            return t + 1;
+        }
+    }
+    max
+}
+
+#[test]
+fn every_obstacles_eval_start_can_be_survived() {
+    // Each start is beside an obstacle, but some action sequence must avoid it: with the
+    // 0.38 m turning radius of (0.2 m/s, π/6 rad/s) a start facing an obstacle 0.4 m away
+    // cannot, and such starts only add a floor to every agent's collision rate. The witness
+    // per start is a two-phase policy found by searching all (a, k, b).
+    let witness = [(0, 0, 4), (4, 20, 0), (0, 0, 0), (0, 4, 1), (0, 0, 0), (0, 15, 1), (0, 4, 4), (1, 4, 9), (0, 0, 0), (0, 0, 0), (0, 0, 0), (0, 0, 0)];
+    let mut c = cfg("obstacles_eval", RewardKind::Simple);
+    (c.width, c.height) = (36, 36);
+    let mut env = Env::new(&c).unwrap();
+    let w = World::load("obstacles_eval").unwrap();
+    assert_eq!(w.starts.len(), witness.len());
+    for (s, &p) in witness.iter().enumerate() {
+        assert_eq!(two_phase_survival(&mut env, s, p, w.rules.max_steps), w.rules.max_steps, "start {s} with {p:?}");
+    }
+    // ... and the eval is not passed by circling: always turning left collides from some starts.
+    let circling = (0..w.starts.len()).filter(|&s| two_phase_survival(&mut env, s, (0, 0, 0), w.rules.max_steps) < w.rules.max_steps).count();
+    assert!(circling >= 4, "circling left collides from only {circling} starts");
+}
