@@ -21,6 +21,10 @@ type Job = dyn Fn(usize) + Sync;
 /// whole learner step and gives the core back soon after (e.g. while the env steps).
 const SPIN: std::time::Duration = std::time::Duration::from_micros(1000);
 
+/// After this long a spinning thread also yields its core at every clock check, so that on an
+/// oversubscribed machine (two trainings on two cores) the thread with work gets to run.
+const SPIN_YIELD_AFTER: std::time::Duration = std::time::Duration::from_micros(200);
+
 /// Spins (checking the clock every 64 iterations) until `ready()` or `SPIN` has passed.
 #[inline]
 fn spin_until(ready: impl Fn() -> bool) -> bool {
@@ -32,8 +36,12 @@ fn spin_until(ready: impl Fn() -> bool) -> bool {
             }
             std::hint::spin_loop();
         }
-        if start.elapsed() > SPIN {
+        let waited = start.elapsed();
+        if waited > SPIN {
             return ready();
+        }
+        if waited > SPIN_YIELD_AFTER {
+            std::thread::yield_now();
         }
     }
 }
