@@ -299,6 +299,12 @@ pub fn conv_backward<T: Real>(
     let (m, kdim, co) = (batch * s.positions(), s.window(), s.cout);
     // dWᵀ[K, cout] = rowsᵀ[K, B·P] · dy[B·P, cout]; stored as dw[cout, K].
     gemm(par, kdim, co, m, MatRef::trans(rows, kdim), MatRef::rows(dy, co), MatMut::trans(dw, kdim), false);
+    bias_and_rows_grad(par, s, w, dy, batch, db, drows);
+}
+
+/// The bias gradient (column sums of `dy`) and, if asked, `drows = dy · W`.
+fn bias_and_rows_grad<T: Real>(par: Par, s: &ConvShape, w: &[T], dy: &[T], batch: usize, db: &mut [T], drows: Option<&mut [T]>) {
+    let (m, kdim, co) = (batch * s.positions(), s.window(), s.cout);
     column_sums(par, &dy[..m * co], co, db);
     if let Some(dr) = drows {
         gemm(par, m, kdim, co, MatRef::rows(dy, co), MatRef::rows(w, kdim), MatMut::rows(dr, kdim), false);
@@ -368,10 +374,7 @@ pub fn conv_backward_nhwc<T: Real>(
     };
     // dWᵀ[K, cout] = rowsᵀ[K, B·P] · dy[B·P, cout]; stored as dw[cout, K].
     gemm_implicit_a(par, kdim, co, m, &pack, MatRef::rows(dy, co), MatMut::trans(dw, kdim), false);
-    column_sums(par, &dy[..m * co], co, db);
-    if let Some(dr) = drows {
-        gemm(par, m, kdim, co, MatRef::rows(dy, co), MatRef::rows(w, kdim), MatMut::rows(dr, kdim), false);
-    }
+    bias_and_rows_grad(par, s, w, dy, batch, db, drows);
 }
 
 /// `out[j] = Σ_i x[i, j]` for a row-major `[rows, n]` matrix, in a fixed order.
