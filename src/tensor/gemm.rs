@@ -27,8 +27,6 @@ const NC: usize = 8 * NR;
 
 /// A tile kernel: `acc[MR×NR] = Σ_p a_i[p·csa] · b[p·NR + j]` for `p < kc`.
 pub type TileKernel<T> = unsafe fn(kc: usize, a: &[*const T; MR], csa: isize, b: *const T, acc: *mut T);
-/// A tile kernel on a packed A panel: `acc[MR×NR] = Σ_p a[p·MR + i] · b[p·NR + j]` for `p < kc`.
-pub type PackedKernel<T> = unsafe fn(kc: usize, a: *const T, b: *const T, acc: *mut T);
 
 /// Packs rows `ic..ic+mc`, columns `pc..pc+kc` of an implicit A into `MR`-row panels
 /// `[panel][kk][MR]` at `out` (rows past `mc` in the last panel may hold anything finite).
@@ -241,7 +239,6 @@ unsafe fn gemm_seq<T: Real>(
     // read by the kernel one strided cache line per k step, which defeats the prefetcher and
     // halves the throughput: such blocks are packed first, one contiguous copy per k.
     let pack_a_block = pack_a.is_some() || (a.cs != 1 && a.rs == 1);
-    let packed_kernel = T::fast_packed_kernel().unwrap_or(generic_packed_kernel::<T>);
     PACK.with(|cell| PACK_A.with(|cell_a| {
         let mut buf = cell.borrow_mut();
         let need = (KC * NC * std::mem::size_of::<T>()).div_ceil(8);
@@ -280,17 +277,23 @@ unsafe fn gemm_seq<T: Real>(
                         let mut ir = ic;
                         while ir < ic + mc {
                             let mr = MR.min(ic + mc - ir);
-                            if pack_a_block {
-                                packed_kernel(kc, packed_a.add((ir - ic) * kc), bp, tile.as_mut_ptr());
+                            let mut ptrs = [std::ptr::null::<T>(); MR];
+                            let csa = if pack_a_block {
+                                // Row i of the panel is at offset i, one k step is MR values on.
+                                let panel = packed_a.add((ir - ic) * kc) as *const T;
+                                for (i, p) in ptrs.iter_mut().enumerate() {
+                                    *p = panel.add(i);
+                                }
+                                MR
                             } else {
-                                let mut ptrs = [std::ptr::null::<T>(); MR];
                                 for (i, p) in ptrs.iter_mut().enumerate() {
                                     // Rows past the end repeat the last valid row; their results are dropped.
                                     let row = ir + i.min(mr - 1);
                                     *p = a.data.as_ptr().add(row * a.rs + pc * a.cs);
                                 }
-                                kernel(kc, &ptrs, a.cs as isize, bp, tile.as_mut_ptr());
-                            }
+                                a.cs
+                            };
+                            kernel(kc, &ptrs, csa as isize, bp, tile.as_mut_ptr());
                             let c0 = c.0.add(ir * crs + (jc + p * NR) * ccs);
                             if last && !ep.is_none() {
                                 store_tile_ep(&tile, mr, nr, c0, crs, ccs, acc, ir, jc + p * NR, &ep);
@@ -465,12 +468,6 @@ unsafe fn generic_kernel<T: Real>(kc: usize, a: &[*const T; MR], csa: isize, b: 
     }
 }
 
-/// The portable kernel on a packed A panel.
-unsafe fn generic_packed_kernel<T: Real>(kc: usize, a: *const T, b: *const T, acc: *mut T) {
-    let ptrs: [*const T; MR] = std::array::from_fn(|i| a.add(i));
-    generic_kernel(kc, &ptrs, MR as isize, b, acc)
-}
-
 /// `C[rows, cols]` for at most two columns, as dot products of contiguous rows of A with columns of B.
 #[allow(clippy::too_many_arguments)]
 unsafe fn gemv_rows<T: Real>(
@@ -486,7 +483,7 @@ unsafe fn gemv_rows<T: Real>(
     ep: Epilogue<T>,
 ) {
     #[cfg(target_arch = "x86_64")]
-    if b.rs == 1 && std::any::TypeId::of::<T>() == std::any::TypeId::of::<f32>() && has_avx512() {
+    if b.rs == 1 && f32_dot_fast::<T>().is_some() {
         // Four rows per pass: acting at batch 1 is a read of the linear weights, and four
         // streams in flight draw about twice the memory bandwidth of one. Same bits as `dot`.
         for j in cols {
@@ -594,17 +591,6 @@ pub fn f32_fast_kernel() -> Option<TileKernel<f32>> {
     None
 }
 
-/// The AVX-512 `f32` kernel on packed A panels when the CPU has it.
-pub fn f32_fast_packed_kernel() -> Option<PackedKernel<f32>> {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if has_avx512() {
-            return Some(avx512::kernel_packed);
-        }
-    }
-    None
-}
-
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
     use super::{MR, NR};
@@ -623,26 +609,6 @@ mod avx512 {
                 c[2 * i] = _mm512_fmadd_ps(ai, b0, c[2 * i]);
                 c[2 * i + 1] = _mm512_fmadd_ps(ai, b1, c[2 * i + 1]);
                 pa[i] = pa[i].offset(csa);
-            }
-        }
-        for (i, v) in c.iter().enumerate() {
-            _mm512_storeu_ps(acc.add(i * 16), *v);
-        }
-    }
-
-    /// 12×32 tile on a packed A panel: one pointer, broadcasts at fixed offsets (folded into
-    /// the FMAs as memory operands).
-    #[target_feature(enable = "avx512f")]
-    pub unsafe fn kernel_packed(kc: usize, a: *const f32, b: *const f32, acc: *mut f32) {
-        let mut c = [_mm512_setzero_ps(); 2 * MR];
-        for p in 0..kc {
-            let b0 = _mm512_loadu_ps(b.add(p * NR));
-            let b1 = _mm512_loadu_ps(b.add(p * NR + 16));
-            let pa = a.add(p * MR);
-            for i in 0..MR {
-                let ai = _mm512_set1_ps(*pa.add(i));
-                c[2 * i] = _mm512_fmadd_ps(ai, b0, c[2 * i]);
-                c[2 * i + 1] = _mm512_fmadd_ps(ai, b1, c[2 * i + 1]);
             }
         }
         for (i, v) in c.iter().enumerate() {

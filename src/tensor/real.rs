@@ -53,10 +53,6 @@ pub trait Real:
     fn fast_kernel() -> Option<super::gemm::TileKernel<Self>> {
         None
     }
-    /// The fast tile kernel on packed A panels, if any (see `gemm`).
-    fn fast_packed_kernel() -> Option<super::gemm::PackedKernel<Self>> {
-        None
-    }
 }
 
 macro_rules! impl_real {
@@ -105,9 +101,6 @@ impl Real for f32 {
     impl_real!(f32);
     fn fast_kernel() -> Option<super::gemm::TileKernel<Self>> {
         super::gemm::f32_fast_kernel()
-    }
-    fn fast_packed_kernel() -> Option<super::gemm::PackedKernel<Self>> {
-        super::gemm::f32_fast_packed_kernel()
     }
 }
 
