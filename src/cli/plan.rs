@@ -91,7 +91,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
         plan.grid_path.iter().flat_map(|p| p.cells.iter().map(|&c| grid.cell_center(c))).collect();
     let outcome = if rec.goal_reached {
         "goal"
-    } else if rec.collided.iter().any(|&c| c) && world.rules.collision_ends_episode {
+    } else if rec.any_collision() && world.rules.collision_ends_episode {
         "collision"
     } else {
         "timeout"

@@ -53,11 +53,9 @@ pub struct EvalOptions {
     pub out_dir: PathBuf,
 }
 
-/// The agent's env config with the evaluation world swapped in.
-fn eval_env_config(config: &Config, world: &str) -> EnvConfig {
-    let mut env = config.env.clone();
-    env.world = world.to_string();
-    env
+/// An env config with the evaluation world swapped in.
+fn with_world(env: &EnvConfig, world: &str) -> EnvConfig {
+    EnvConfig { world: world.to_string(), ..env.clone() }
 }
 
 /// Per-env episode state.
@@ -180,7 +178,7 @@ pub fn load_checkpoint(target: &Path, world: &str) -> Result<LoadedAgent> {
     let checkpoint = crate::train::checkpoint::find_checkpoint(target)?;
     let run_dir = crate::train::checkpoint::run_of_checkpoint(&checkpoint).unwrap_or_else(|| target.to_path_buf());
     let config = Config::load(&run_dir.join("config.toml"))?;
-    let env_cfg = eval_env_config(&config, world);
+    let env_cfg = with_world(&config.env, world);
     let shape = crate::agent::ObsShape {
         width: env_cfg.width,
         height: env_cfg.height,
@@ -201,7 +199,7 @@ pub fn baseline_env_config(path: &Path) -> Result<EnvConfig> {
 /// Evaluates `learner` (greedy, μ only) for the agent `config` on `opts.world`,
 /// writes `eval.json` + `trajectories.csv` into `opts.out_dir`, and returns the report.
 pub fn evaluate_agent(config: &Config, learner: &mut Learner, checkpoint: &Path, opts: &EvalOptions) -> Result<EvalReport> {
-    let env_cfg = eval_env_config(config, &opts.world);
+    let env_cfg = with_world(&config.env, &opts.world);
     let policy = config.agent.algo.name();
     evaluate_discrete(&env_cfg, &config.name, policy, &checkpoint.display().to_string(), Some(learner), opts)
 }
@@ -210,9 +208,7 @@ pub fn evaluate_agent(config: &Config, learner: &mut Learner, checkpoint: &Path,
 /// draws from its own sub-seed, so the result does not depend on `opts.envs`): the floor any
 /// learned policy has to beat, on the same episode list as the agents.
 pub fn evaluate_random(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<EvalReport> {
-    let mut env_cfg = env_cfg.clone();
-    env_cfg.world = opts.world.clone();
-    evaluate_discrete(&env_cfg, "random", "random", "", None, opts)
+    evaluate_discrete(&with_world(env_cfg, &opts.world), "random", "random", "", None, opts)
 }
 
 /// The agent (`learner`, greedy) or, without one, the random policy on `opts.world`.
@@ -234,10 +230,9 @@ fn evaluate_discrete(
     if gf > 0 && goal_count == 0 {
         return Err(Error::Argument(format!("agent {agent} needs goals; world {} has none", world.name)));
     }
-    let env_cfg = &env_cfg.clone();
     let na = env_cfg.actions.len();
     let list = episode_list(world.starts.len(), goal_count, n, opts.seed);
-    let mut slots = make_slots(&env_cfg, &list, opts.envs, gf)?;
+    let mut slots = make_slots(env_cfg, &list, opts.envs, gf)?;
     let renderer = slots[0].env.renderer_name();
     let mut done: Vec<Option<EpisodeOutcome>> = vec![None; n];
     for s in &mut slots {
@@ -344,9 +339,9 @@ pub fn evaluate_baseline(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<Eval
             }
             done[spec.index] = Some(EpisodeOutcome {
                 index: spec.index,
-                collided: rec.collided.iter().any(|&c| c),
+                collided: rec.any_collision(),
                 goal_reached: rec.goal_reached,
-                truncated: !rec.goal_reached && !(world.rules.collision_ends_episode && rec.collided.iter().any(|&c| c)),
+                truncated: rec.timed_out(world.rules.collision_ends_episode),
                 steps: rec.commands.len(),
                 path_length: rec.path_length() as f64,
                 shortest: Some(rec.shortest.map_or_else(|| straight_line(&world, spec), |l| l as f64)),

@@ -257,6 +257,16 @@ impl EpisodeRecord {
     pub fn path_length(&self) -> f32 {
         self.poses.windows(2).map(|w| (w[1].x - w[0].x).hypot(w[1].y - w[0].y)).sum()
     }
+
+    /// At least one step collided.
+    pub fn any_collision(&self) -> bool {
+        self.collided.iter().any(|&c| c)
+    }
+
+    /// The step limit ended the episode: no goal and no terminating collision.
+    pub fn timed_out(&self, collision_ends_episode: bool) -> bool {
+        !self.goal_reached && !(collision_ends_episode && self.any_collision())
+    }
 }
 
 /// The result of an evaluation.
@@ -369,7 +379,7 @@ impl BaselineEval {
 
     /// % of episodes with at least one collision.
     pub fn collision_pct(&self) -> f64 {
-        self.pct(|r| r.collided.iter().any(|&c| c))
+        self.pct(|r| r.any_collision())
     }
 
     /// % of episodes that reached the goal.
@@ -379,7 +389,7 @@ impl BaselineEval {
 
     /// % of episodes that ran out of steps (no goal, no terminating collision).
     pub fn timeout_pct(&self, collision_ends_episode: bool) -> f64 {
-        self.pct(|r| !r.goal_reached && !(collision_ends_episode && r.collided.iter().any(|&c| c)))
+        self.pct(|r| r.timed_out(collision_ends_episode))
     }
 
     /// Mean steps per episode.
