@@ -13,7 +13,10 @@ fn tiny(algo: Algo, goal: usize) -> QNetConfig {
 /// Central differences on a sample of coordinates of every tensor (all of them would take
 /// minutes in f64), with the upstream gradient `up` (L = Σ up ⊙ out).
 fn net_gradcheck(algo: Algo) {
-    let cfg = tiny(algo, 2);
+    net_gradcheck_sized(algo, tiny(algo, 2));
+}
+
+fn net_gradcheck_sized(algo: Algo, cfg: QNetConfig) {
     let net = QNet::new(&cfg).unwrap();
     let batch = 2;
     let mut params = lcg_vec(net.num_params(), 11, 0.3);
@@ -66,6 +69,17 @@ fn d3qn_whole_net_gradients_match_central_differences() {
 #[test]
 fn rainbow_whole_net_gradients_match_central_differences() {
     net_gradcheck(Algo::Rainbow);
+}
+
+#[test]
+fn whole_net_gradients_on_the_nchw_conv1_path() {
+    // 45×41 is not a multiple of conv1's stride, so conv1 runs on the NCHW input with a kept
+    // im2row matrix instead of the space-to-depth form.
+    for algo in [Algo::D3qn, Algo::Rainbow] {
+        let cfg = QNetConfig { width: 45, height: 41, ..tiny(algo, 2) };
+        assert!(QNet::new(&cfg).unwrap().convs[0].space_to_depth().is_none());
+        net_gradcheck_sized(algo, cfg);
+    }
 }
 
 #[test]

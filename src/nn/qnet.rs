@@ -19,6 +19,7 @@ use crate::tensor::conv::{
     conv_backward, conv_backward_nhwc, conv_relu_forward, row2im_relu, space_to_depth, weight_from_ohwi, weight_from_s2d, weight_to_ohwi, weight_to_s2d, ConvShape,
     Layout,
 };
+use crate::tensor::alloc::grow_scratch as grow;
 use crate::tensor::{Par, Real, SharedMut};
 
 /// Which learner: D3QN (dueling double DQN) or Rainbow (C51 + noisy + n-step + PER).
@@ -280,7 +281,7 @@ impl QNet {
                 // NHWC layers keep no im2row matrix: their backward reads the input itself.
                 conv_relu_forward(par, t, Layout::Nhwc, &a.s2d, &a.w1s, b1, batch, None, &mut a.y[0]);
             }
-            None => conv_relu_forward(par, c1, Layout::Nchw, obs, w1, b1, batch, keep.then_some(&mut a.rows[0][..]), &mut a.y[0]),
+            None => conv_relu_forward(par, c1, Layout::Nchw, obs, w1, b1, batch, keep.then_some(&mut a.rows1[..]), &mut a.y[0]),
         }
         // conv2, conv3: NHWC input, OHWI weights.
         for (i, s) in [(1, c2), (2, c3)] {
@@ -404,7 +405,7 @@ impl QNet {
                 conv_backward_nhwc(par, t, &a.s2d, &a.w1s, &ws.dy[0], batch, &mut ws.dwperm, db, None);
                 weight_from_s2d(c1, &ws.dwperm, dw);
             }
-            None => conv_backward(par, c1, &a.rows[0], &params[w..w + c1.cout * c1.window()], &ws.dy[0], batch, dw, db, None),
+            None => conv_backward(par, c1, &a.rows1, &params[w..w + c1.cout * c1.window()], &ws.dy[0], batch, dw, db, None),
         }
     }
 }
@@ -415,10 +416,12 @@ pub struct Acts<T> {
     cap: usize,
     /// Batch of the last forward.
     pub batch: usize,
-    /// Keep the im2row matrices for a backward pass (true by default; inference-only
-    /// activations set it to false and never store them).
+    /// Keep what a backward pass needs beyond the activations, conv1's im2row matrix on
+    /// the NCHW path (true by default; inference-only activations set it to false).
     pub keep_rows: bool,
-    rows: [Vec<T>; 3],
+    /// conv1's im2row matrix, kept only on the NCHW path (no space-to-depth form): the NHWC
+    /// layers' backward reads their input instead.
+    rows1: Vec<T>,
     y: [Vec<T>; 3],
     wperm: [Vec<T>; 2],
     s2d: Vec<T>,
@@ -434,9 +437,6 @@ pub struct Acts<T> {
     pub out: Vec<T>,
 }
 
-fn grow<T: Real>(v: &mut Vec<T>, n: usize) {
-    crate::tensor::alloc::grow_scratch(v, n);
-}
 
 impl<T: Real> Acts<T> {
     /// Empty buffers (they grow on first use).
@@ -454,11 +454,11 @@ impl<T: Real> Acts<T> {
         if batch <= self.cap {
             return;
         }
+        if self.keep_rows && net.conv1_s2d.is_none() {
+            let c1 = &net.convs[0];
+            grow(&mut self.rows1, batch * c1.positions() * c1.window());
+        }
         for (i, s) in net.convs.iter().enumerate() {
-            // Only conv1 on the NCHW input (no space-to-depth form) keeps its im2row matrix.
-            if self.keep_rows && i == 0 && net.conv1_s2d.is_none() {
-                grow(&mut self.rows[i], batch * s.positions() * s.window());
-            }
             grow(&mut self.y[i], batch * s.out_len());
         }
         for i in 0..2 {
