@@ -63,7 +63,6 @@ pub fn adam_step<T: Real>(par: Par, cfg: &AdamConfig, step: u64, tau: f64, s: Ad
     });
     let grads = s.grads;
     let k = AdamConsts { step_size, bc2_sqrt, b2, ob1, ob2, eps, tau: tau_t, one_m_tau };
-    let wide = crate::tensor::gemm::has_avx512();
     par.for_ranges(n, 4096, &|r| {
         // Chunks small enough that θ is still in L1 when the soft update re-reads it.
         let mut c0 = r.start;
@@ -72,19 +71,20 @@ pub fn adam_step<T: Real>(par: Par, cfg: &AdamConfig, step: u64, tau: f64, s: Ad
             // SAFETY: disjoint ranges per thread.
             let (p, m, v) = unsafe { (p.slice(c.clone()), m.slice(c.clone()), v.slice(c.clone())) };
             let t = t.as_ref().map(|t| unsafe { t.slice(c.clone()) });
-            let g = &grads[c.clone()];
-            #[cfg(target_arch = "x86_64")]
-            if wide {
-                // SAFETY: the CPU has AVX-512F (checked once); same operations, same bits.
-                unsafe { adam_chunk_avx512(&k, g, p, m, v, t) };
-                c0 = c.end;
-                continue;
-            }
-            let _ = wide;
-            adam_chunk(&k, g, p, m, v, t);
+            adam_chunk_fast(&k, &grads[c.clone()], p, m, v, t);
             c0 = c.end;
         }
     });
+}
+
+/// [`adam_chunk`], compiled for AVX-512 when the CPU has it (same operations, same bits).
+fn adam_chunk_fast<T: Real>(k: &AdamConsts<T>, g: &[T], p: &mut [T], m: &mut [T], v: &mut [T], t: Option<&mut [T]>) {
+    #[cfg(target_arch = "x86_64")]
+    if crate::tensor::gemm::has_avx512() {
+        // SAFETY: the CPU has AVX-512F.
+        return unsafe { adam_chunk_avx512(k, g, p, m, v, t) };
+    }
+    adam_chunk(k, g, p, m, v, t)
 }
 
 /// Elements per fused Adam + soft-update chunk.
