@@ -147,8 +147,8 @@ pub fn dense_backward<T: Real>(
     let _ = xe;
     if let Some(dx) = dx {
         let dx = &mut dx[..batch * inp];
-        // dxᵀ[in, B] = Wᵀ[in, out] · dyᵀ[out, B]
-        gemm(par, inp, batch, out, MatRef::trans(p.w, inp), MatRef::trans(dy, out), MatMut::trans(dx, inp), accumulate_dx);
+        // dx[B, in] = dy[B, out] · W[out, in]: W is read row by row.
+        gemm(par, batch, inp, out, MatRef::rows(dy, out), MatRef::rows(p.w, inp), MatMut::rows(dx, inp), accumulate_dx);
         if let Some((sw, _, ein, eout)) = p.noise {
             let dye = &mut dye[..batch * out];
             for (dr, yr) in dye.chunks_exact_mut(out).zip(dy.chunks_exact(out)) {
@@ -157,7 +157,7 @@ pub fn dense_backward<T: Real>(
                 }
             }
             let t2 = &mut t2[..batch * inp];
-            gemm(par, inp, batch, out, MatRef::trans(sw, inp), MatRef::trans(dye, out), MatMut::trans(t2, inp), false);
+            gemm(par, batch, inp, out, MatRef::rows(dye, out), MatRef::rows(sw, inp), MatMut::rows(t2, inp), false);
             for (dr, tr) in dx.chunks_exact_mut(inp).zip(t2.chunks_exact(inp)) {
                 for i in 0..inp {
                     dr[i] += ein[i] * tr[i];

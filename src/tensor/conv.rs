@@ -9,7 +9,7 @@
 
 use std::cell::RefCell;
 
-use super::gemm::{gemm, gemm_ex, gemm_implicit_a, gemm_raw, Epilogue, MatMut, MatRef, MR};
+use super::gemm::{gemm, gemm_ex, gemm_implicit_a, gemm_raw_packed_b, pack_b_full, packed_b_len, Epilogue, MatMut, MatRef, MR};
 use super::pool::{Par, SharedMut};
 use super::real::Real;
 
@@ -129,6 +129,8 @@ fn copy_small<T: Copy>(d: &mut [T], s: &[T]) {
 thread_local! {
     /// im2row rows of forwards that do not keep them (inference): one cache-sized chunk.
     static CHUNK: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
+    /// A convolution's packed `Wᵀ`, on the thread that calls the forward.
+    static WPACK: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
 }
 
 /// Output positions per im2row chunk: the chunk (≤ 96 × 576 floats) stays in L2 between
@@ -161,6 +163,36 @@ pub fn conv_relu_forward<T: Real>(
     });
     let yp = SharedMut::new(y);
     let ep = Epilogue { row_bias: None, col_bias: Some(bias), relu: true };
+    WPACK.with(|cell| {
+        // Wᵀ is packed for the kernel once here, not once per chunk.
+        let mut buf = cell.borrow_mut();
+        let len = packed_b_len(kdim, co);
+        let need = (len * std::mem::size_of::<T>()).div_ceil(8);
+        if buf.len() < need {
+            buf.resize(need, 0.0);
+        }
+        // SAFETY: the f64 buffer holds at least `len` values of T, and f64 alignment covers T's.
+        let wpack = unsafe { std::slice::from_raw_parts_mut(buf.as_mut_ptr() as *mut T, len) };
+        pack_b_full(MatRef::trans(w, kdim), kdim, co, wpack);
+        let wpack = &wpack[..];
+        conv_chunks(par, s, layout, src, wpack, ep, m, keep, yp);
+    });
+}
+
+/// The parallel region of [`conv_relu_forward`], with `Wᵀ` already packed.
+#[allow(clippy::too_many_arguments)]
+fn conv_chunks<T: Real>(
+    par: Par,
+    s: &ConvShape,
+    layout: Layout,
+    src: &[T],
+    wpack: &[T],
+    ep: Epilogue<T>,
+    m: usize,
+    keep: Option<SharedMut<T>>,
+    yp: SharedMut<T>,
+) {
+    let (kdim, co) = (s.window(), s.cout);
     par.for_ranges(m, MR, &|r| {
         CHUNK.with(|cell| {
             let mut scratch = cell.borrow_mut();
@@ -181,7 +213,7 @@ pub fn conv_relu_forward<T: Real>(
                     };
                     im2row_range(s, layout, src, q0..q1, dst);
                     let a = MatRef::rows(std::slice::from_raw_parts(dst as *const T, len * kdim), kdim);
-                    gemm_raw(0..len, 0..co, kdim, a, MatRef::trans(w, kdim), yp.ptr().add(q0 * co), co, 1, false, ep);
+                    gemm_raw_packed_b(0..len, co, kdim, a, wpack, yp.ptr().add(q0 * co), co, 1, false, ep);
                 }
                 q0 = q1;
             }

@@ -46,7 +46,7 @@ pub fn gemm_implicit_a<T: Real>(par: Par, m: usize, n: usize, k: usize, pack_a: 
     let kernel = T::fast_kernel().unwrap_or(generic_kernel::<T>);
     // SAFETY: bounds checked above; threads get disjoint row ranges.
     par.for_ranges(m, MR, &|rows| unsafe {
-        gemm_seq(kernel, rows, 0..n, k, none, Some(pack_a), b, cp, crs, ccs, accumulate, Epilogue::none())
+        gemm_seq(kernel, rows, 0..n, k, none, Some(pack_a), BSrc::View(b), cp, crs, ccs, accumulate, Epilogue::none())
     });
 }
 
@@ -186,7 +186,7 @@ pub unsafe fn gemm_raw<T: Real>(
         gemv_rows(rows, cols, k, a, b, c, crs, ccs, accumulate, ep);
     } else {
         let kernel = T::fast_kernel().unwrap_or(generic_kernel::<T>);
-        gemm_seq(kernel, rows, cols, k, a, None, b, SharedMut(c), crs, ccs, accumulate, ep);
+        gemm_seq(kernel, rows, cols, k, a, None, BSrc::View(b), SharedMut(c), crs, ccs, accumulate, ep);
     }
 }
 
@@ -209,7 +209,20 @@ thread_local! {
     static PACK: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
     /// Packed panels of a transposed A (`[panel][kk][MR]`).
     static PACK_A: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
+    /// Tile sums of a strided C over k blocks.
+    static ACC: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
 }
+
+/// Where the kernel's B panels come from: packed per block from a view, or packed once up front
+/// by [`pack_b_full`] (for a B shared by many products, e.g. a convolution's weights).
+#[derive(Clone, Copy)]
+enum BSrc<'a, T> {
+    View(MatRef<'a, T>),
+    Packed(&'a [T]),
+}
+
+/// Rows of C accumulated at a time in the contiguous scratch of a strided C (see `gemm_seq`).
+const SCRATCH_ROWS: usize = 8 * MC;
 
 #[allow(clippy::too_many_arguments)]
 unsafe fn gemm_seq<T: Real>(
@@ -219,7 +232,7 @@ unsafe fn gemm_seq<T: Real>(
     k: usize,
     a: MatRef<T>,
     pack_a: Option<APacker<T>>,
-    b: MatRef<T>,
+    b: BSrc<T>,
     c: SharedMut<T>,
     crs: usize,
     ccs: usize,
@@ -235,81 +248,179 @@ unsafe fn gemm_seq<T: Real>(
         }
         return;
     }
+    if let BSrc::Packed(p) = b {
+        assert!(cols.start == 0 && p.len() >= packed_b_len(k, cols.end), "gemm: packed B is for columns 0..n");
+    }
     // A transposed A (column stride ≠ 1, e.g. the im2row matrix in a weight gradient) would be
     // read by the kernel one strided cache line per k step, which defeats the prefetcher and
     // halves the throughput: such blocks are packed first, one contiguous copy per k.
     let pack_a_block = pack_a.is_some() || (a.cs != 1 && a.rs == 1);
-    PACK.with(|cell| PACK_A.with(|cell_a| {
-        let mut buf = cell.borrow_mut();
-        let need = (KC * NC * std::mem::size_of::<T>()).div_ceil(8);
-        if buf.len() < need {
-            buf.resize(need, 0.0);
-        }
-        let mut buf_a = cell_a.borrow_mut();
-        let need_a = if pack_a_block { (KC * MC * std::mem::size_of::<T>()).div_ceil(8) } else { 0 };
-        if buf_a.len() < need_a {
-            buf_a.resize(need_a, 0.0);
-        }
-        let packed = buf.as_mut_ptr() as *mut T;
-        let packed_a = buf_a.as_mut_ptr() as *mut T;
-        let mut tile = [T::ZERO; MR * NR];
-        let mut jc = cols.start;
-        while jc < cols.end {
-            let nc = NC.min(cols.end - jc);
-            let panels = nc.div_ceil(NR);
-            let mut pc = 0;
-            while pc < k {
-                let kc = KC.min(k - pc);
-                pack_b(b, pc, kc, jc, nc, packed);
-                let acc = accumulate || pc > 0;
-                let last = pc + kc == k;
-                let mut ic = rows.start;
-                while ic < rows.end {
-                    let mc = MC.min(rows.end - ic);
-                    match pack_a {
-                        Some(f) => f(ic, mc, pc, kc, packed_a),
-                        None if pack_a_block => pack_a_trans(a, ic, mc, pc, kc, packed_a),
-                        None => {}
-                    }
-                    for p in 0..panels {
-                        let nr = NR.min(nc - p * NR);
-                        let bp = packed.add(p * kc * NR);
-                        let mut ir = ic;
-                        while ir < ic + mc {
-                            let mr = MR.min(ic + mc - ir);
-                            let mut ptrs = [std::ptr::null::<T>(); MR];
-                            let csa = if pack_a_block {
-                                // Row i of the panel is at offset i, one k step is MR values on.
-                                let panel = packed_a.add((ir - ic) * kc) as *const T;
-                                for (i, p) in ptrs.iter_mut().enumerate() {
-                                    *p = panel.add(i);
-                                }
-                                MR
-                            } else {
-                                for (i, p) in ptrs.iter_mut().enumerate() {
-                                    // Rows past the end repeat the last valid row; their results are dropped.
-                                    let row = ir + i.min(mr - 1);
-                                    *p = a.data.as_ptr().add(row * a.rs + pc * a.cs);
-                                }
-                                a.cs
-                            };
-                            kernel(kc, &ptrs, csa as isize, bp, tile.as_mut_ptr());
-                            let c0 = c.0.add(ir * crs + (jc + p * NR) * ccs);
-                            if last && !ep.is_none() {
-                                store_tile_ep(&tile, mr, nr, c0, crs, ccs, acc, ir, jc + p * NR, &ep);
-                            } else {
-                                store_tile(&tile, mr, nr, c0, crs, ccs, acc);
-                            }
-                            ir += MR;
-                        }
-                    }
-                    ic += mc;
+    // A strided C (e.g. a transposed weight gradient) summed over many k blocks would be read
+    // and written one scalar at a time per block: its tiles are summed in a contiguous scratch
+    // instead (same additions in the same order) and stored once.
+    let in_scratch = ccs != 1 && k > KC;
+    PACK.with(|cell| {
+        PACK_A.with(|cell_a| {
+            ACC.with(|cell_s| {
+                let mut buf = cell.borrow_mut();
+                let need = (KC * NC * std::mem::size_of::<T>()).div_ceil(8);
+                if buf.len() < need {
+                    buf.resize(need, 0.0);
                 }
-                pc += kc;
-            }
-            jc += nc;
+                let mut buf_a = cell_a.borrow_mut();
+                let need_a = if pack_a_block { (KC * MC * std::mem::size_of::<T>()).div_ceil(8) } else { 0 };
+                if buf_a.len() < need_a {
+                    buf_a.resize(need_a, 0.0);
+                }
+                let mut buf_s = cell_s.borrow_mut();
+                let need_s = if in_scratch { (SCRATCH_ROWS * NC * std::mem::size_of::<T>()).div_ceil(8) } else { 0 };
+                if buf_s.len() < need_s {
+                    buf_s.resize(need_s, 0.0);
+                }
+                let packed = buf.as_mut_ptr() as *mut T;
+                let packed_a = buf_a.as_mut_ptr() as *mut T;
+                let scratch = buf_s.as_mut_ptr() as *mut T;
+                let mut tile = [T::ZERO; MR * NR];
+                let step = if in_scratch { SCRATCH_ROWS } else { rows.len() };
+                let mut r0 = rows.start;
+                while r0 < rows.end {
+                    let r1 = (r0 + step).min(rows.end);
+                    let mut jc = cols.start;
+                    while jc < cols.end {
+                        let nc = NC.min(cols.end - jc);
+                        let panels = nc.div_ceil(NR);
+                        let mut pc = 0;
+                        while pc < k {
+                            let kc = KC.min(k - pc);
+                            let b_block = match b {
+                                BSrc::View(v) => {
+                                    pack_b(v, pc, kc, jc, nc, packed);
+                                    packed as *const T
+                                }
+                                BSrc::Packed(p) => p.as_ptr().add(jc * k + pc * panels * NR),
+                            };
+                            let acc = accumulate || pc > 0;
+                            let last = pc + kc == k;
+                            let mut ic = r0;
+                            while ic < r1 {
+                                let mc = MC.min(r1 - ic);
+                                match pack_a {
+                                    Some(f) => f(ic, mc, pc, kc, packed_a),
+                                    None if pack_a_block => pack_a_trans(a, ic, mc, pc, kc, packed_a),
+                                    None => {}
+                                }
+                                for p in 0..panels {
+                                    let nr = NR.min(nc - p * NR);
+                                    let bp = b_block.add(p * kc * NR);
+                                    let mut ir = ic;
+                                    while ir < ic + mc {
+                                        let mr = MR.min(ic + mc - ir);
+                                        let mut ptrs = [std::ptr::null::<T>(); MR];
+                                        let csa = if pack_a_block {
+                                            // Row i of the panel is at offset i, one k step is MR values on.
+                                            let panel = packed_a.add((ir - ic) * kc) as *const T;
+                                            for (i, p) in ptrs.iter_mut().enumerate() {
+                                                *p = panel.add(i);
+                                            }
+                                            MR
+                                        } else {
+                                            for (i, p) in ptrs.iter_mut().enumerate() {
+                                                // Rows past the end repeat the last valid row; their results are dropped.
+                                                let row = ir + i.min(mr - 1);
+                                                *p = a.data.as_ptr().add(row * a.rs + pc * a.cs);
+                                            }
+                                            a.cs
+                                        };
+                                        kernel(kc, &ptrs, csa as isize, bp, tile.as_mut_ptr());
+                                        let c0 = c.0.add(ir * crs + (jc + p * NR) * ccs);
+                                        if in_scratch {
+                                            let s = &mut *(scratch.add(((ir - r0) / MR * panels + p) * MR * NR) as *mut [T; MR * NR]);
+                                            if pc == 0 {
+                                                *s = tile;
+                                                if accumulate {
+                                                    for i in 0..mr {
+                                                        for j in 0..nr {
+                                                            s[i * NR + j] += *c0.add(i * crs + j * ccs);
+                                                        }
+                                                    }
+                                                }
+                                            } else {
+                                                for (sv, &t) in s.iter_mut().zip(&tile) {
+                                                    *sv += t;
+                                                }
+                                            }
+                                            if last && ep.is_none() {
+                                                store_tile(s, mr, nr, c0, crs, ccs, false);
+                                            } else if last {
+                                                store_tile_ep(s, mr, nr, c0, crs, ccs, false, ir, jc + p * NR, &ep);
+                                            }
+                                        } else if last && !ep.is_none() {
+                                            store_tile_ep(&tile, mr, nr, c0, crs, ccs, acc, ir, jc + p * NR, &ep);
+                                        } else {
+                                            store_tile(&tile, mr, nr, c0, crs, ccs, acc);
+                                        }
+                                        ir += MR;
+                                    }
+                                }
+                                ic += mc;
+                            }
+                            pc += kc;
+                        }
+                        jc += nc;
+                    }
+                    r0 = r1;
+                }
+            })
+        })
+    });
+}
+
+/// Length of [`pack_b_full`]'s output for a `[k, n]` B.
+pub fn packed_b_len(k: usize, n: usize) -> usize {
+    n.div_ceil(NR) * NR * k
+}
+
+/// Packs all of `B[k, n]` the way the kernel reads it, `[NC block][KC block][panel][kk][NR]`,
+/// so that many products with the same B (one per im2row chunk) skip their own packing.
+pub fn pack_b_full<T: Real>(b: MatRef<T>, k: usize, n: usize, out: &mut [T]) {
+    check_bounds("B", b.data.len(), k, n, b.rs, b.cs);
+    assert!(out.len() >= packed_b_len(k, n), "pack_b_full: output too short");
+    let mut jc = 0;
+    while jc < n {
+        let nc = NC.min(n - jc);
+        let mut pc = 0;
+        while pc < k {
+            let kc = KC.min(k - pc);
+            // SAFETY: bounds checked above; the block lies inside `out` (offsets as in gemm_seq).
+            unsafe { pack_b(b, pc, kc, jc, nc, out.as_mut_ptr().add(jc * k + pc * nc.div_ceil(NR) * NR)) };
+            pc += kc;
         }
-    }));
+        jc += nc;
+    }
+}
+
+/// [`gemm_raw`] with B given as [`pack_b_full`]'s output for `[k, n]`: `C[rows, 0..n]`.
+///
+/// # Safety
+/// As [`gemm_raw`].
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn gemm_raw_packed_b<T: Real>(
+    rows: std::ops::Range<usize>,
+    n: usize,
+    k: usize,
+    a: MatRef<T>,
+    b_packed: &[T],
+    c: *mut T,
+    crs: usize,
+    ccs: usize,
+    accumulate: bool,
+    ep: Epilogue<T>,
+) {
+    if rows.is_empty() || n == 0 {
+        return;
+    }
+    let kernel = T::fast_kernel().unwrap_or(generic_kernel::<T>);
+    gemm_seq(kernel, rows, 0..n, k, a, None, BSrc::Packed(b_packed), SharedMut(c), crs, ccs, accumulate, ep);
 }
 
 /// Packs `A[ic..ic+mc, pc..pc+kc]` of a transposed A (`rs = 1`) into `MR`-row panels
@@ -697,7 +808,7 @@ mod tests {
     #[test]
     fn matches_naive_on_odd_shapes_and_layouts() {
         let pool = ThreadPool::new(2);
-        for &(m, n, k) in &[(1, 1, 1), (13, 33, 7), (40, 70, 300), (100, 2, 50), (5, 300, 600), (64, 64, 64)] {
+        for &(m, n, k) in &[(1, 1, 1), (13, 33, 7), (40, 70, 300), (100, 2, 50), (5, 300, 600), (64, 64, 64), (1000, 40, 300)] {
             for &(ta, tb) in &[(false, false), (true, false), (false, true), (true, true)] {
                 let ad = fill(m * k, 1);
                 let bd = fill(k * n, 2);
@@ -720,6 +831,30 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    #[test]
+    fn prepacked_b_gives_the_bits_of_a_b_view() {
+        // Several NC and KC blocks, ragged edges, a transposed B and an epilogue.
+        let (m, n, k) = (29, 2 * NC + 45, 2 * KC + 77);
+        let af: Vec<f32> = fill(m * k, 7).iter().map(|&x| x as f32).collect();
+        let bf: Vec<f32> = fill(k * n, 8).iter().map(|&x| x as f32).collect();
+        let bias: Vec<f32> = fill(n, 9).iter().map(|&x| x as f32).collect();
+        let (a, b) = (MatRef::rows(&af, k), MatRef::trans(&bf, k));
+        let ep = Epilogue { row_bias: None, col_bias: Some(&bias), relu: true };
+        let mut want = vec![0f32; m * n];
+        gemm_ex(Par::Seq, m, n, k, a, b, MatMut::rows(&mut want, n), false, ep);
+        let mut packed = vec![f32::NAN; packed_b_len(k, n)];
+        pack_b_full(b, k, n, &mut packed);
+        let mut c = vec![0f32; m * n];
+        // SAFETY: c holds [m, n] row-major.
+        unsafe { gemm_raw_packed_b(0..m, n, k, a, &packed, c.as_mut_ptr(), n, 1, false, ep) };
+        assert!(c.iter().zip(&want).all(|(x, y)| x.to_bits() == y.to_bits()));
+        let exact = naive(m, n, k, MatRef::rows(&fill(m * k, 7), k), MatRef::trans(&fill(k * n, 8), k));
+        for (i, (&x, &e)) in c.iter().zip(&exact).enumerate() {
+            let e = (e + bias[i % n] as f64).max(0.0);
+            assert!((x as f64 - e).abs() < 1e-3, "{i}: {x} vs {e}");
         }
     }
 
