@@ -446,9 +446,18 @@ pub fn space_to_depth<T: Real>(par: Par, c: usize, h: usize, w: usize, s: usize,
             for ch in 0..c {
                 for dy in 0..s {
                     let row = &src[((b * c + ch) * h + y * s + dy) * w..][..w];
-                    for x in 0..ws {
-                        let d = &mut dst[x * cs + (ch * s + dy) * s..][..s];
-                        d.copy_from_slice(&row[x * s..x * s + s]);
+                    let off = (ch * s + dy) * s;
+                    // A run of `s` values: a fixed-size copy for the network's stride 4 (a
+                    // memcpy call per 16 bytes cost more than the copy).
+                    if s == 4 {
+                        for (x, run) in row[..ws * 4].chunks_exact(4).enumerate() {
+                            let d: &mut [T; 4] = (&mut dst[x * cs + off..x * cs + off + 4]).try_into().unwrap();
+                            *d = run.try_into().unwrap();
+                        }
+                    } else {
+                        for x in 0..ws {
+                            dst[x * cs + off..][..s].copy_from_slice(&row[x * s..x * s + s]);
+                        }
                     }
                 }
             }

@@ -25,8 +25,37 @@ const KC: usize = 256;
 const MC: usize = 8 * MR;
 const NC: usize = 8 * NR;
 
-/// A tile kernel: `acc[MR×NR] = Σ_p a_i[p·csa] · b[p·NR + j]` for `p < kc`.
-pub type TileKernel<T> = unsafe fn(kc: usize, a: &[*const T; MR], csa: isize, b: *const T, acc: *mut T);
+/// A tile kernel: `t[MR×NR] = Σ_p a_i[p·csa] · b[p·NR + j]` for `p < kc`, put where `out` says.
+pub type TileKernel<T> = unsafe fn(kc: usize, a: &[*const T; MR], csa: isize, b: *const T, out: &TileOut<T>);
+
+/// Where a tile kernel puts its result: rows `i < mr` of `t` go to `c + i·rs` (unit column
+/// stride, all `NR` columns) as `relu(t + c_old (if acc) + row_bias[i] + col_bias[j])`, each
+/// part optional (null bias pointers are skipped), in that order; the bias pointers are already
+/// offset to the tile.
+#[derive(Clone, Copy, Debug)]
+pub struct TileOut<T> {
+    /// First element of the tile in C.
+    pub c: *mut T,
+    /// Row stride of C.
+    pub rs: usize,
+    /// Rows to write (≤ MR).
+    pub mr: usize,
+    /// Add to what C holds.
+    pub acc: bool,
+    /// `row_bias[i]` for the tile's rows, or null.
+    pub row_bias: *const T,
+    /// `col_bias[j]` for the tile's columns, or null.
+    pub col_bias: *const T,
+    /// Clamp at zero (after the biases).
+    pub relu: bool,
+}
+
+impl<T> TileOut<T> {
+    /// A plain `MR×NR` row-major buffer.
+    fn buffer(t: *mut T) -> Self {
+        TileOut { c: t, rs: NR, mr: MR, acc: false, row_bias: std::ptr::null(), col_bias: std::ptr::null(), relu: false }
+    }
+}
 
 /// Packs rows `ic..ic+mc`, columns `pc..pc+kc` of an implicit A into `MR`-row panels
 /// `[panel][kk][MR]` at `out` (rows past `mc` in the last panel may hold anything finite).
@@ -331,22 +360,16 @@ unsafe fn gemm_seq<T: Real>(
                                             }
                                             a.cs
                                         };
-                                        kernel(kc, &ptrs, csa as isize, bp, tile.as_mut_ptr());
                                         let c0 = c.0.add(ir * crs + (jc + p * NR) * ccs);
                                         if in_scratch {
-                                            let s = &mut *(scratch.add(((ir - r0) / MR * panels + p) * MR * NR) as *mut [T; MR * NR]);
-                                            if pc == 0 {
-                                                *s = tile;
-                                                if accumulate {
-                                                    for i in 0..mr {
-                                                        for j in 0..nr {
-                                                            s[i * NR + j] += *c0.add(i * crs + j * ccs);
-                                                        }
+                                            let sp = scratch.add(((ir - r0) / MR * panels + p) * MR * NR);
+                                            kernel(kc, &ptrs, csa as isize, bp, &TileOut { acc: pc > 0, ..TileOut::buffer(sp) });
+                                            let s = &mut *(sp as *mut [T; MR * NR]);
+                                            if pc == 0 && accumulate {
+                                                for i in 0..mr {
+                                                    for j in 0..nr {
+                                                        s[i * NR + j] += *c0.add(i * crs + j * ccs);
                                                     }
-                                                }
-                                            } else {
-                                                for (sv, &t) in s.iter_mut().zip(&tile) {
-                                                    *sv += t;
                                                 }
                                             }
                                             if last && ep.is_none() {
@@ -354,10 +377,30 @@ unsafe fn gemm_seq<T: Real>(
                                             } else if last {
                                                 store_tile_ep(s, mr, nr, c0, crs, ccs, false, ir, jc + p * NR, &ep);
                                             }
-                                        } else if last && !ep.is_none() {
-                                            store_tile_ep(&tile, mr, nr, c0, crs, ccs, acc, ir, jc + p * NR, &ep);
+                                        } else if ccs == 1 && nr == NR {
+                                            // Full-width tiles of a row-major C: the kernel stores them itself.
+                                            let (j0, with_ep) = (jc + p * NR, last && !ep.is_none());
+                                            let bias = |v: Option<&[T]>, at: usize| match v {
+                                                Some(v) if with_ep => v.as_ptr().add(at),
+                                                _ => std::ptr::null(),
+                                            };
+                                            let out = TileOut {
+                                                c: c0,
+                                                rs: crs,
+                                                mr,
+                                                acc,
+                                                row_bias: bias(ep.row_bias, ir),
+                                                col_bias: bias(ep.col_bias, j0),
+                                                relu: with_ep && ep.relu,
+                                            };
+                                            kernel(kc, &ptrs, csa as isize, bp, &out);
                                         } else {
-                                            store_tile(&tile, mr, nr, c0, crs, ccs, acc);
+                                            kernel(kc, &ptrs, csa as isize, bp, &TileOut::buffer(tile.as_mut_ptr()));
+                                            if last && !ep.is_none() {
+                                                store_tile_ep(&tile, mr, nr, c0, crs, ccs, acc, ir, jc + p * NR, &ep);
+                                            } else {
+                                                store_tile(&tile, mr, nr, c0, crs, ccs, acc);
+                                            }
                                         }
                                         ir += MR;
                                     }
@@ -561,7 +604,7 @@ unsafe fn store_tile_ep<T: Real>(
 }
 
 /// The portable tile kernel (also the `f64` path used by gradient checks).
-unsafe fn generic_kernel<T: Real>(kc: usize, a: &[*const T; MR], csa: isize, b: *const T, acc: *mut T) {
+unsafe fn generic_kernel<T: Real>(kc: usize, a: &[*const T; MR], csa: isize, b: *const T, out: &TileOut<T>) {
     let mut c = [[T::ZERO; NR]; MR];
     for p in 0..kc {
         let bp = std::slice::from_raw_parts(b.add(p * NR), NR);
@@ -572,9 +615,20 @@ unsafe fn generic_kernel<T: Real>(kc: usize, a: &[*const T; MR], csa: isize, b: 
             }
         }
     }
-    for i in 0..MR {
-        for j in 0..NR {
-            *acc.add(i * NR + j) = c[i][j];
+    for (i, row) in c.iter().enumerate().take(out.mr) {
+        for (j, &t) in row.iter().enumerate() {
+            let o = out.c.add(i * out.rs + j);
+            let mut v = if out.acc { *o + t } else { t };
+            if !out.row_bias.is_null() {
+                v += *out.row_bias.add(i);
+            }
+            if !out.col_bias.is_null() {
+                v += *out.col_bias.add(j);
+            }
+            if out.relu && v < T::ZERO {
+                v = T::ZERO;
+            }
+            *o = v;
         }
     }
 }
@@ -704,12 +758,13 @@ pub fn f32_fast_kernel() -> Option<TileKernel<f32>> {
 
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
-    use super::{MR, NR};
+    use super::{TileOut, MR, NR};
     use std::arch::x86_64::*;
 
-    /// 12×32 tile: 24 accumulators, 2 loads of B and 12 broadcasts of A per step of k.
+    /// 12×32 tile: 24 accumulators, 2 loads of B and 12 broadcasts of A per step of k; the
+    /// accumulators go to C (with the epilogue) straight from the registers.
     #[target_feature(enable = "avx512f")]
-    pub unsafe fn kernel(kc: usize, a: &[*const f32; MR], csa: isize, b: *const f32, acc: *mut f32) {
+    pub unsafe fn kernel(kc: usize, a: &[*const f32; MR], csa: isize, b: *const f32, out: &TileOut<f32>) {
         let mut c = [_mm512_setzero_ps(); 2 * MR];
         let mut pa = *a;
         for p in 0..kc {
@@ -722,8 +777,33 @@ mod avx512 {
                 pa[i] = pa[i].offset(csa);
             }
         }
-        for (i, v) in c.iter().enumerate() {
-            _mm512_storeu_ps(acc.add(i * 16), *v);
+        let zero = _mm512_setzero_ps();
+        for i in 0..MR {
+            if i >= out.mr {
+                break;
+            }
+            let row = out.c.add(i * out.rs);
+            let (mut v0, mut v1) = (c[2 * i], c[2 * i + 1]);
+            if out.acc {
+                v0 = _mm512_add_ps(_mm512_loadu_ps(row), v0);
+                v1 = _mm512_add_ps(_mm512_loadu_ps(row.add(16)), v1);
+            }
+            if !out.row_bias.is_null() {
+                let r = _mm512_set1_ps(*out.row_bias.add(i));
+                v0 = _mm512_add_ps(v0, r);
+                v1 = _mm512_add_ps(v1, r);
+            }
+            if !out.col_bias.is_null() {
+                v0 = _mm512_add_ps(v0, _mm512_loadu_ps(out.col_bias));
+                v1 = _mm512_add_ps(v1, _mm512_loadu_ps(out.col_bias.add(16)));
+            }
+            if out.relu {
+                // `v < 0 → 0` exactly as the scalar path: −0.0 and NaN pass through.
+                v0 = _mm512_mask_mov_ps(v0, _mm512_cmp_ps_mask::<_CMP_LT_OQ>(v0, zero), zero);
+                v1 = _mm512_mask_mov_ps(v1, _mm512_cmp_ps_mask::<_CMP_LT_OQ>(v1, zero), zero);
+            }
+            _mm512_storeu_ps(row, v0);
+            _mm512_storeu_ps(row.add(16), v1);
         }
     }
 
