@@ -29,7 +29,9 @@ fn close(what: &str, got: &[f32], want: &[f32]) {
     assert!(err <= 1e-4 * scale + 1e-7, "{what}: max abs error {err} vs scale {scale}");
 }
 
-fn run(algo: Algo, file: &str) {
+/// `fused`: the learner's default, where the big layers' weight gradients go straight into
+/// Adam (so `last_grads` lacks them); both modes must match PyTorch's step.
+fn run(algo: Algo, file: &str, fused: bool) {
     let g = read(file);
     let v = |k: &str| &g.get(k).unwrap_or_else(|| panic!("golden lacks {k}")).1;
     let c = v("config");
@@ -38,6 +40,8 @@ fn run(algo: Algo, file: &str) {
     let cfg = QNetConfig::new(algo, w, h, gf, a);
     let lc = LearnerConfig { lr: lr_eps[0], adam_eps: lr_eps[1], tau: 0.0, batch: b, threads: 2, seed: 0 };
     let mut l = Learner::new(cfg, lc).unwrap();
+    l.set_fused_fc1_adam(fused);
+    let fc1 = l.net().fc1_weight_ranges();
     let layout = l.net().layout.clone();
     for e in &layout.entries {
         let (shape, data) = &g[&format!("param.{}", e.name)];
@@ -65,7 +69,10 @@ fn run(algo: Algo, file: &str) {
     close("forward output", l.last_train_output(), v("out"));
     close("per-sample losses", &losses, v("losses"));
     for e in &layout.entries {
-        close(&format!("grad of {}", e.name), &l.last_grads()[e.range()], v(&format!("grad.{}", e.name)));
+        let handed_to_adam = fc1.iter().any(|r| r.start <= e.offset && e.offset < r.end);
+        if !(fused && handed_to_adam) {
+            close(&format!("grad of {}", e.name), &l.last_grads()[e.range()], v(&format!("grad.{}", e.name)));
+        }
         if let Some((_, after)) = g.get(&format!("adam1.{}", e.name)) {
             close(&format!("{} after one Adam step", e.name), &l.online_params()[e.range()], after);
         }
@@ -75,12 +82,14 @@ fn run(algo: Algo, file: &str) {
 
 #[test]
 fn d3qn_matches_pytorch() {
-    run(Algo::D3qn, "d3qn.safetensors");
+    run(Algo::D3qn, "d3qn.safetensors", false);
+    run(Algo::D3qn, "d3qn.safetensors", true);
 }
 
 #[test]
 fn rainbow_matches_pytorch() {
-    run(Algo::Rainbow, "rainbow.safetensors");
+    run(Algo::Rainbow, "rainbow.safetensors", false);
+    run(Algo::Rainbow, "rainbow.safetensors", true);
 }
 
 fn small_rainbow() -> Learner {

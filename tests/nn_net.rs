@@ -195,8 +195,13 @@ fn soft_update_inside_train() {
 }
 
 fn run_steps(algo: Algo, threads: usize, steps: usize) -> (Vec<u32>, Vec<u32>) {
+    run_steps_fused(algo, threads, steps, true)
+}
+
+fn run_steps_fused(algo: Algo, threads: usize, steps: usize, fused: bool) -> (Vec<u32>, Vec<u32>) {
     let cfg = QNetConfig::new(algo, 80, 64, 2, 10);
     let mut l = Learner::new(cfg, LearnerConfig { batch: 8, threads, seed: 42, ..Default::default() }).unwrap();
+    l.set_fused_fc1_adam(fused);
     let (obs, goals) = batch_inputs(l.net(), 8, 21);
     let n = l.net().cfg.atoms_out();
     let mut losses = Vec::new();
@@ -218,6 +223,18 @@ fn learner_is_bit_identical_run_to_run_and_across_thread_counts() {
         assert!(a == b, "{algo:?}: two runs with 2 threads differ");
         let c = run_steps(algo, 1, 3);
         assert!(a == c, "{algo:?}: 1 and 2 threads differ");
+    }
+}
+
+#[test]
+fn adam_fused_into_the_weight_gradient_gives_the_bits_of_the_separate_pass() {
+    for algo in [Algo::D3qn, Algo::Rainbow] {
+        for threads in [1, 2] {
+            let fused = run_steps_fused(algo, threads, 3, true);
+            let separate = run_steps_fused(algo, threads, 3, false);
+            assert!(fused.0 == separate.0, "{algo:?}, {threads} threads: losses differ");
+            assert!(fused.1 == separate.1, "{algo:?}, {threads} threads: online or target parameters differ");
+        }
     }
 }
 

@@ -46,23 +46,19 @@ pub struct AdamState<'a, T> {
 
 /// One Adam step number `step` (1-based), then the soft update with `tau` if a target is given.
 pub fn adam_step<T: Real>(par: Par, cfg: &AdamConfig, step: u64, tau: f64, s: AdamState<T>) {
+    adam_step_with(par, &AdamConsts::new(cfg, step, tau), s)
+}
+
+/// [`adam_step`] with its constants already derived (to update a buffer in several parts).
+pub(crate) fn adam_step_with<T: Real>(par: Par, k: &AdamConsts<T>, s: AdamState<T>) {
     let n = s.params.len();
     assert!(s.grads.len() == n && s.m.len() == n && s.v.len() == n, "adam: buffer lengths differ");
-    let bc1 = 1.0 - cfg.beta1.powi(step as i32);
-    let bc2_sqrt = (1.0 - cfg.beta2.powi(step as i32)).sqrt();
-    let step_size = T::from_f64(cfg.lr / bc1);
-    let bc2_sqrt = T::from_f64(bc2_sqrt);
-    let b2 = T::from_f64(cfg.beta2);
-    let (ob1, ob2) = (T::from_f64(1.0 - cfg.beta1), T::from_f64(1.0 - cfg.beta2));
-    let eps = T::from_f64(cfg.eps);
-    let (tau_t, one_m_tau) = (T::from_f64(tau), T::from_f64(1.0 - tau));
     let (p, m, v) = (SharedMut::new(s.params), SharedMut::new(s.m), SharedMut::new(s.v));
     let t = s.target.map(|t| {
         assert_eq!(t.len(), n, "adam: target length differs");
         SharedMut::new(t)
     });
     let grads = s.grads;
-    let k = AdamConsts { step_size, bc2_sqrt, b2, ob1, ob2, eps, tau: tau_t, one_m_tau };
     par.for_ranges(n, 4096, &|r| {
         // Chunks small enough that θ is still in L1 when the soft update re-reads it.
         let mut c0 = r.start;
@@ -71,14 +67,15 @@ pub fn adam_step<T: Real>(par: Par, cfg: &AdamConfig, step: u64, tau: f64, s: Ad
             // SAFETY: disjoint ranges per thread.
             let (p, m, v) = unsafe { (p.slice(c.clone()), m.slice(c.clone()), v.slice(c.clone())) };
             let t = t.as_ref().map(|t| unsafe { t.slice(c.clone()) });
-            adam_chunk_fast(&k, &grads[c.clone()], p, m, v, t);
+            adam_chunk_fast(k, &grads[c.clone()], p, m, v, t);
             c0 = c.end;
         }
     });
 }
 
 /// [`adam_chunk`], compiled for AVX-512 when the CPU has it (same operations, same bits).
-fn adam_chunk_fast<T: Real>(k: &AdamConsts<T>, g: &[T], p: &mut [T], m: &mut [T], v: &mut [T], t: Option<&mut [T]>) {
+/// Elementwise, so any split of a buffer into runs gives the bits of one pass.
+pub(crate) fn adam_chunk_fast<T: Real>(k: &AdamConsts<T>, g: &[T], p: &mut [T], m: &mut [T], v: &mut [T], t: Option<&mut [T]>) {
     #[cfg(target_arch = "x86_64")]
     if crate::tensor::gemm::has_avx512() {
         // SAFETY: the CPU has AVX-512F.
@@ -90,7 +87,8 @@ fn adam_chunk_fast<T: Real>(k: &AdamConsts<T>, g: &[T], p: &mut [T], m: &mut [T]
 /// Elements per fused Adam + soft-update chunk.
 const ADAM_CHUNK: usize = 2048;
 
-struct AdamConsts<T> {
+/// The per-step constants of Adam step `step` and the soft update with `tau`.
+pub(crate) struct AdamConsts<T> {
     step_size: T,
     bc2_sqrt: T,
     b2: T,
@@ -99,6 +97,24 @@ struct AdamConsts<T> {
     eps: T,
     tau: T,
     one_m_tau: T,
+}
+
+impl<T: Real> AdamConsts<T> {
+    /// Bias corrections in f64, as PyTorch computes them in Python.
+    pub(crate) fn new(cfg: &AdamConfig, step: u64, tau: f64) -> Self {
+        let bc1 = 1.0 - cfg.beta1.powi(step as i32);
+        let bc2_sqrt = (1.0 - cfg.beta2.powi(step as i32)).sqrt();
+        AdamConsts {
+            step_size: T::from_f64(cfg.lr / bc1),
+            bc2_sqrt: T::from_f64(bc2_sqrt),
+            b2: T::from_f64(cfg.beta2),
+            ob1: T::from_f64(1.0 - cfg.beta1),
+            ob2: T::from_f64(1.0 - cfg.beta2),
+            eps: T::from_f64(cfg.eps),
+            tau: T::from_f64(tau),
+            one_m_tau: T::from_f64(1.0 - tau),
+        }
+    }
 }
 
 #[cfg(target_arch = "x86_64")]

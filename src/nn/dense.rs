@@ -7,7 +7,7 @@
 //! eq. 10–11, factorised noise f(x) = sgn(x)√|x|).
 
 use crate::tensor::conv::column_sums;
-use crate::tensor::gemm::{gemm_raw, Epilogue, MR};
+use crate::tensor::gemm::{gemm_raw, gemm_sink, Epilogue, MR, NC};
 use crate::tensor::{gemm, MatMut, MatRef, Par, Real, SharedMut};
 
 /// Parameters of a dense layer, borrowed from a flat buffer.
@@ -114,37 +114,46 @@ pub fn dense_backward<T: Real>(
     dye: &mut [T],
     t2: &mut [T],
 ) {
-    let (x, dy) = (&x[..batch * inp], &dy[..batch * out]);
-    // dW[out, in] = dyᵀ[out, B] · x[B, in]
-    gemm(par, out, inp, batch, MatRef::trans(dy, out), MatRef::rows(x, inp), MatMut::rows(g.w, inp), false);
-    column_sums(par, dy, out, g.b);
-    match (p.noise, g.sigma) {
-        (Some((_, _, ein, eout)), Some((gsw, gsb))) => {
-            // ∂σ_w = ∂μ_w ⊙ ε_out ε_inᵀ, ∂σ_b = ∂μ_b ⊙ ε_out
-            let src = &*g.w;
-            let dst = SharedMut::new(gsw);
-            par.for_ranges(out, 8, &|rows| {
-                // SAFETY: disjoint row ranges.
-                let d = unsafe { dst.slice(rows.start * inp..rows.end * inp) };
-                for (k, o) in rows.clone().enumerate() {
-                    let e = eout[o];
-                    let (dr, sr) = (&mut d[k * inp..(k + 1) * inp], &src[o * inp..(o + 1) * inp]);
-                    for ((dv, &sv), &ei) in dr.iter_mut().zip(sr).zip(ein) {
-                        *dv = sv * e * ei;
-                    }
-                }
-            });
-            for o in 0..out {
-                gsb[o] = g.b[o] * eout[o];
-            }
-        }
-        (None, Some((gsw, gsb))) => {
-            gsw.fill(T::ZERO);
-            gsb.fill(T::ZERO);
-        }
-        _ => {}
-    }
     let _ = xe;
+    let (sigma_w, sigma_b) = match g.sigma {
+        Some((w, b)) => (Some(w), Some(b)),
+        None => (None, None),
+    };
+    dense_backward_input(par, inp, out, batch, dy, p, g.b, sigma_b, dx, accumulate_dx, dye, t2);
+    let noise = p.noise.map(|(_, _, ein, eout)| (ein, eout));
+    dense_weight_grads(par, inp, out, batch, x, dy, noise, WeightGrads::Buffers { w: g.w, sigma: sigma_w });
+}
+
+/// The part of [`dense_backward`] that needs the weights: the bias gradients (`db`, and
+/// `dsb = ∂σ_b` for noisy layers, zero when the forward ran on μ only) and `dx` if given.
+#[allow(clippy::too_many_arguments)]
+pub fn dense_backward_input<T: Real>(
+    par: Par,
+    inp: usize,
+    out: usize,
+    batch: usize,
+    dy: &[T],
+    p: DenseParams<T>,
+    db: &mut [T],
+    dsb: Option<&mut [T]>,
+    dx: Option<&mut [T]>,
+    accumulate_dx: bool,
+    dye: &mut [T],
+    t2: &mut [T],
+) {
+    let dy = &dy[..batch * out];
+    column_sums(par, dy, out, db);
+    if let Some(dsb) = dsb {
+        match p.noise {
+            // ∂σ_b = ∂μ_b ⊙ ε_out
+            Some((_, _, _, eout)) => {
+                for o in 0..out {
+                    dsb[o] = db[o] * eout[o];
+                }
+            }
+            None => dsb.fill(T::ZERO),
+        }
+    }
     if let Some(dx) = dx {
         let dx = &mut dx[..batch * inp];
         // dx[B, in] = dy[B, out] · W[out, in]: W is read row by row.
@@ -164,6 +173,77 @@ pub fn dense_backward<T: Real>(
                 }
             }
         }
+    }
+}
+
+/// Where [`dense_weight_grads`] puts `∂W` (μ for noisy layers) and `∂σ_w`.
+pub enum WeightGrads<'a, T> {
+    /// Overwrites `[out, in]` buffers; `sigma` (noisy layers) is zeroed when there is no noise.
+    Buffers {
+        /// `∂W`.
+        w: &'a mut [T],
+        /// `∂σ_w`.
+        sigma: Option<&'a mut [T]>,
+    },
+    /// Hands over each gradient once, a run of one row at a time: `sink(tensor, o, i0, g)` with
+    /// `g = ∂[o, i0..i0 + g.len()]` of W (`tensor = 0`) or of σ_w (`tensor = 1`, when `sigma`).
+    /// The weights are not read, so the sink may update them (Adam while the tile is in cache).
+    Sink {
+        /// The layer has σ_w (zero gradients when there is no noise).
+        sigma: bool,
+        /// The receiver, called from the pool's threads.
+        sink: &'a (dyn Fn(usize, usize, usize, &[T]) + Sync),
+    },
+}
+
+/// The weight gradients of a dense layer: `∂W = dyᵀ·x`, and for noisy layers
+/// `∂σ_w = ∂W ⊙ ε_out ε_inᵀ` (`noise = (ε_in, ε_out)`).
+#[allow(clippy::too_many_arguments)]
+pub fn dense_weight_grads<T: Real>(par: Par, inp: usize, out: usize, batch: usize, x: &[T], dy: &[T], noise: Option<(&[T], &[T])>, g: WeightGrads<T>) {
+    let (x, dy) = (&x[..batch * inp], &dy[..batch * out]);
+    let (a, b) = (MatRef::trans(dy, out), MatRef::rows(x, inp));
+    match g {
+        WeightGrads::Buffers { w, sigma } => {
+            // dW[out, in] = dyᵀ[out, B] · x[B, in]
+            gemm(par, out, inp, batch, a, b, MatMut::rows(w, inp), false);
+            match (noise, sigma) {
+                (Some((ein, eout)), Some(gsw)) => {
+                    let src = &*w;
+                    let dst = SharedMut::new(gsw);
+                    par.for_ranges(out, 8, &|rows| {
+                        // SAFETY: disjoint row ranges.
+                        let d = unsafe { dst.slice(rows.start * inp..rows.end * inp) };
+                        for (k, o) in rows.clone().enumerate() {
+                            sigma_row(&src[o * inp..(o + 1) * inp], eout[o], ein, &mut d[k * inp..(k + 1) * inp]);
+                        }
+                    });
+                }
+                (None, Some(gsw)) => gsw.fill(T::ZERO),
+                _ => {}
+            }
+        }
+        WeightGrads::Sink { sigma, sink } => gemm_sink(par, out, inp, batch, a, b, &|o0, i0, rows, cols, data, ld| {
+            let mut row_sigma = [T::ZERO; NC];
+            for r in 0..rows {
+                let (o, row) = (o0 + r, &data[r * ld..r * ld + cols]);
+                sink(0, o, i0, row);
+                if sigma {
+                    let d = &mut row_sigma[..cols];
+                    if let Some((ein, eout)) = noise {
+                        sigma_row(row, eout[o], &ein[i0..i0 + cols], d);
+                    }
+                    sink(1, o, i0, d);
+                }
+            }
+        }),
+    }
+}
+
+/// `∂σ_w[o, ·] = ∂W[o, ·] · ε_out[o] · ε_in[·]`.
+#[inline(always)]
+fn sigma_row<T: Real>(dw: &[T], eout: T, ein: &[T], out: &mut [T]) {
+    for ((d, &g), &ei) in out.iter_mut().zip(dw).zip(ein) {
+        *d = g * eout * ei;
     }
 }
 

@@ -16,12 +16,12 @@ use serde::{Deserialize, Serialize};
 
 use crate::tensor::alloc;
 
-use super::adam::{adam_step, AdamConfig, AdamState};
+use super::adam::{adam_chunk_fast, adam_step_with, AdamConfig, AdamConsts, AdamState};
 use super::dense::scale_noise;
 use super::head::{cross_entropy_loss, huber_loss};
 use super::qnet::{Acts, Algo, BackWs, QNet, QNetConfig};
 use crate::error::{Error, Result};
-use crate::tensor::{Par, ThreadPool};
+use crate::tensor::{Par, SharedMut, ThreadPool};
 
 /// Optimiser and execution settings of a learner.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -70,6 +70,7 @@ pub struct Learner {
     losses: Vec<f32>,
     dout: Vec<f32>,
     train_phases: TrainPhases,
+    fuse_fc1_adam: bool,
 }
 
 /// Wall time of the phases of the last [`Learner::train`], in milliseconds (for benchmarks).
@@ -77,9 +78,11 @@ pub struct Learner {
 pub struct TrainPhases {
     /// Online forward on `s` and the loss.
     pub forward_ms: f64,
-    /// Backward pass.
+    /// Backward pass (without the weight gradients of `value.0` and `advantage.0` when they
+    /// are fused with Adam, the default).
     pub backward_ms: f64,
-    /// Adam fused with the soft update.
+    /// Adam fused with the soft update (and, by default, the `value.0` / `advantage.0`
+    /// weight gradients it consumes).
     pub adam_ms: f64,
 }
 
@@ -134,6 +137,7 @@ impl Learner {
             losses: Vec::new(),
             dout: Vec::new(),
             train_phases: TrainPhases::default(),
+            fuse_fc1_adam: true,
             net,
             cfg,
         };
@@ -336,21 +340,53 @@ impl Learner {
             return Err(Error::NonFinite { what: format!("loss at learner step {}", self.step + 1) });
         }
         let t1 = Instant::now();
-        self.net.backward(par, &self.online, noise, &self.acts_train, &self.dout, &mut self.grads, &mut self.back);
+        let fused = self.fuse_fc1_adam;
+        if fused {
+            self.net.backward_without_fc1_weights(par, &self.online, noise, &self.acts_train, &self.dout, &mut self.grads, &mut self.back);
+        } else {
+            self.net.backward(par, &self.online, noise, &self.acts_train, &self.dout, &mut self.grads, &mut self.back);
+        }
         let t2 = Instant::now();
         self.step += 1;
         let adam = AdamConfig::new(self.cfg.lr as f64, self.cfg.adam_eps as f64);
-        let state = AdamState {
-            params: &mut self.online,
-            grads: &self.grads,
-            m: &mut self.adam_m,
-            v: &mut self.adam_v,
-            target: Some(&mut self.target),
-        };
-        adam_step(par, &adam, self.step, self.cfg.tau as f64, state);
+        let k = AdamConsts::new(&adam, self.step, self.cfg.tau as f64);
+        let total = self.net.num_params();
+        // What the fused pass does not cover (empty ranges when unfused).
+        let mut rest = [0..total, total..total, total..total];
+        if fused {
+            // The two big layers' weight gradients go from the GEMM's tiles straight into Adam,
+            // never to memory: for the 160×128 nets that saves writing and re-reading 50–100 MB
+            // per step. Same elementwise update, same bits (tests/nn_net.rs).
+            let fc1 = self.net.fc1_weight_ranges();
+            rest = [0..fc1[0].start, fc1[0].end..fc1[1].start, fc1[1].end..total];
+            let (p, m, v, t) =
+                (SharedMut::new(&mut self.online[..]), SharedMut::new(&mut self.adam_m[..]), SharedMut::new(&mut self.adam_v[..]), SharedMut::new(&mut self.target[..]));
+            self.net.fc1_weight_grads(par, noise, &self.acts_train, &self.back, &|off, g| {
+                let r = off..off + g.len();
+                // SAFETY: every element is handed over once, so the runs are disjoint.
+                unsafe { adam_chunk_fast(&k, g, p.slice(r.clone()), m.slice(r.clone()), v.slice(r.clone()), Some(t.slice(r))) }
+            });
+        }
+        for r in rest {
+            let state = AdamState {
+                params: &mut self.online[r.clone()],
+                grads: &self.grads[r.clone()],
+                m: &mut self.adam_m[r.clone()],
+                v: &mut self.adam_v[r.clone()],
+                target: Some(&mut self.target[r]),
+            };
+            adam_step_with(par, &k, state);
+        }
         let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
         self.train_phases = TrainPhases { forward_ms: ms(t0, t1), backward_ms: ms(t1, t2), adam_ms: ms(t2, Instant::now()) };
         Ok(&self.losses[..batch])
+    }
+
+    /// Whether `value.0` / `advantage.0` weight gradients go straight into Adam (default true;
+    /// false also writes them to [`Learner::last_grads`], for goldens and the test that both
+    /// give the same bits).
+    pub fn set_fused_fc1_adam(&mut self, fused: bool) {
+        self.fuse_fc1_adam = fused;
     }
 
     /// Phase timings of the last [`Learner::train`].
@@ -358,7 +394,8 @@ impl Learner {
         self.train_phases
     }
 
-    /// The gradients of the last [`Learner::train`] (layout order; tests and goldens).
+    /// The gradients of the last [`Learner::train`] (layout order; tests and goldens). With the
+    /// fused Adam (the default) the `value.0` / `advantage.0` weight entries are not written.
     pub fn last_grads(&self) -> &[f32] {
         &self.grads
     }

@@ -11,7 +11,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::dense::{dense_backward, dense_forward, relu_backward, DenseGrads, DenseParams};
+use super::dense::{dense_backward, dense_backward_input, dense_forward, dense_weight_grads, relu_backward, DenseGrads, DenseParams, WeightGrads};
 use super::head::{dueling_backward, dueling_forward, log_softmax, log_softmax_backward};
 use super::params::{ParamKind, ParamLayout};
 use crate::error::{Error, Result};
@@ -327,6 +327,72 @@ impl QNet {
     /// `acts`; every gradient in `grads` (layout order) is overwritten.
     #[allow(clippy::too_many_arguments)]
     pub fn backward<T: Real>(&self, par: Par, params: &[T], noise: Option<&[T]>, acts: &Acts<T>, dout: &[T], grads: &mut [T], ws: &mut BackWs<T>) {
+        self.backward_impl(par, params, noise, acts, dout, grads, ws, true);
+    }
+
+    /// [`QNet::backward`] without the weight gradients of `value.0` and `advantage.0` (and
+    /// their σ): those are left untouched in `grads`, for [`QNet::fc1_weight_grads`] to hand
+    /// over once the caller no longer reads `params`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn backward_without_fc1_weights<T: Real>(
+        &self,
+        par: Par,
+        params: &[T],
+        noise: Option<&[T]>,
+        acts: &Acts<T>,
+        dout: &[T],
+        grads: &mut [T],
+        ws: &mut BackWs<T>,
+    ) {
+        self.backward_impl(par, params, noise, acts, dout, grads, ws, false);
+    }
+
+    /// Parameter ranges of the gradients [`QNet::fc1_weight_grads`] hands over (`value.0` and
+    /// `advantage.0` weights, μ and σ contiguous for noisy layers).
+    pub fn fc1_weight_ranges(&self) -> [std::ops::Range<usize>; 2] {
+        [0, 2].map(|i| {
+            let f = &self.fc[i];
+            let end = match f.sigma {
+                Some((sw, _)) => {
+                    debug_assert_eq!(sw, f.w + f.out * f.inp, "σ_w follows μ_w in the layout");
+                    sw + f.out * f.inp
+                }
+                None => f.w + f.out * f.inp,
+            };
+            f.w..end
+        })
+    }
+
+    /// The weight gradients [`QNet::backward_without_fc1_weights`] left out, from the same
+    /// forward and workspace: `sink(offset, g)` receives every element once as runs
+    /// `g = ∂θ[offset..offset + g.len()]` (layout offsets), from the pool's threads.
+    pub fn fc1_weight_grads<T: Real>(&self, par: Par, noise: Option<&[T]>, acts: &Acts<T>, ws: &BackWs<T>, sink: &(dyn Fn(usize, &[T]) + Sync)) {
+        let batch = acts.batch;
+        for (i, hi) in [(0usize, 0usize), (2, 1)] {
+            let f = &self.fc[i];
+            let nz = match (f.sigma, noise) {
+                (Some(_), Some(nz)) => Some((&nz[f.noise..f.noise + f.inp], &nz[f.noise + f.inp..f.noise + f.inp + f.out])),
+                _ => None,
+            };
+            let base = |tensor: usize| if tensor == 0 { f.w } else { f.sigma.map_or(f.w, |(sw, _)| sw) };
+            let to_layout = |tensor: usize, o: usize, i0: usize, g: &[T]| sink(base(tensor) + o * f.inp + i0, g);
+            let out = WeightGrads::Sink { sigma: f.sigma.is_some(), sink: &to_layout };
+            dense_weight_grads(par, f.inp, f.out, batch, &acts.flat, &ws.dh[hi], nz, out);
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn backward_impl<T: Real>(
+        &self,
+        par: Par,
+        params: &[T],
+        noise: Option<&[T]>,
+        acts: &Acts<T>,
+        dout: &[T],
+        grads: &mut [T],
+        ws: &mut BackWs<T>,
+        fc1_weights: bool,
+    ) {
         assert_eq!(grads.len(), self.layout.total, "backward: gradient buffer length");
         let batch = acts.batch;
         assert!(acts.keep_rows, "backward: the forward did not keep its im2row matrices");
@@ -362,7 +428,13 @@ impl QNet {
         for (i, hi) in [(0usize, 0usize), (2, 1)] {
             let f = &self.fc[i];
             let acc = i == 2;
-            dense_backward(par, f.inp, f.out, batch, &a.flat, &a.xe[i], &ws.dh[hi], self.dense(i, params, noise), grads_of(i), Some(&mut ws.dflat), acc, &mut ws.dye, &mut ws.t2);
+            let (p, g) = (self.dense(i, params, noise), grads_of(i));
+            if fc1_weights {
+                dense_backward(par, f.inp, f.out, batch, &a.flat, &a.xe[i], &ws.dh[hi], p, g, Some(&mut ws.dflat), acc, &mut ws.dye, &mut ws.t2);
+            } else {
+                let dsb = g.sigma.map(|(_, b)| b);
+                dense_backward_input(par, f.inp, f.out, batch, &ws.dh[hi], p, g.b, dsb, Some(&mut ws.dflat), acc, &mut ws.dye, &mut ws.t2);
+            }
         }
         // unflatten into conv3's NHWC gradient.
         let [c1, _, c3] = &self.convs;

@@ -23,7 +23,8 @@ pub const MR: usize = 12;
 pub const NR: usize = 32;
 const KC: usize = 256;
 const MC: usize = 8 * MR;
-const NC: usize = 8 * NR;
+/// Columns of a packed B block (and the widest block a [`TileSink`] receives).
+pub const NC: usize = 8 * NR;
 
 /// A tile kernel: `t[MR×NR] = Σ_p a_i[p·csa] · b[p·NR + j]` for `p < kc`, put where `out` says.
 pub type TileKernel<T> = unsafe fn(kc: usize, a: &[*const T; MR], csa: isize, b: *const T, out: &TileOut<T>);
@@ -75,8 +76,123 @@ pub fn gemm_implicit_a<T: Real>(par: Par, m: usize, n: usize, k: usize, pack_a: 
     let kernel = T::fast_kernel().unwrap_or(generic_kernel::<T>);
     // SAFETY: bounds checked above; threads get disjoint row ranges.
     par.for_ranges(m, MR, &|rows| unsafe {
-        gemm_seq(kernel, rows, 0..n, k, none, Some(pack_a), BSrc::View(b), cp, crs, ccs, accumulate, Epilogue::none())
+        gemm_seq(kernel, rows, 0..n, k, none, Some(pack_a), BSrc::View(b), cp, crs, ccs, accumulate, Epilogue::none(), None)
     });
+}
+
+/// Receives finished blocks of a product instead of a C matrix: `(i0, j0, rows, cols, data,
+/// ld)` is the block `C[i0..i0+rows, j0..j0+cols]`, element `(i, j)` at `data[i·ld + j]` (e.g.
+/// to apply Adam to a weight gradient while it is in cache, without ever storing it).
+pub type TileSink<'a, T> = &'a (dyn Fn(usize, usize, usize, usize, &[T], usize) + Sync);
+
+/// The blocks of `A[m,k]·B[k,n]` handed to `sink` (each element once, on one thread, with the
+/// bits [`gemm`] would store). With `k ≤ KC` (a weight gradient at batch ≤ 256) the blocks are
+/// strips of `MR` rows and up to `NC` columns, so the sink sees long row runs.
+pub fn gemm_sink<T: Real>(par: Par, m: usize, n: usize, k: usize, a: MatRef<T>, b: MatRef<T>, sink: TileSink<T>) {
+    check_bounds("A", a.data.len(), m, k, a.rs, a.cs);
+    check_bounds("B", b.data.len(), k, n, b.rs, b.cs);
+    if m == 0 || n == 0 {
+        return;
+    }
+    assert!(k > 0, "gemm_sink: k = 0");
+    let kernel = T::fast_kernel().unwrap_or(generic_kernel::<T>);
+    let none = Epilogue::none();
+    let c = SharedMut(std::ptr::null_mut());
+    // SAFETY: bounds checked above; no C is written (crs = ccs = 0 route every tile to the sink).
+    let run = |rows: std::ops::Range<usize>, cols: std::ops::Range<usize>| unsafe {
+        if k <= KC {
+            gemm_strips(kernel, rows, cols, k, a, b, sink)
+        } else {
+            gemm_seq(kernel, rows, cols, k, a, None, BSrc::View(b), c, 0, 0, false, none, Some(sink))
+        }
+    };
+    if m >= n {
+        par.for_ranges(m, MR, &|rows| run(rows, 0..n));
+    } else {
+        par.for_ranges(n, NR, &|cols| run(0..m, cols));
+    }
+}
+
+/// [`gemm_sink`] for one k block: for each `MR`-row tile, all panels of an `NC` column block
+/// go into one strip, handed over whole.
+unsafe fn gemm_strips<T: Real>(
+    kernel: TileKernel<T>,
+    rows: std::ops::Range<usize>,
+    cols: std::ops::Range<usize>,
+    k: usize,
+    a: MatRef<T>,
+    b: MatRef<T>,
+    sink: TileSink<T>,
+) {
+    let pack_a_block = a.cs != 1 && a.rs == 1;
+    PACK.with(|cell| PACK_A.with(|cell_a| ACC.with(|cell_s| {
+        let grow = |v: &mut Vec<f64>, n: usize| {
+            let need = (n * std::mem::size_of::<T>()).div_ceil(8);
+            if v.len() < need {
+                v.resize(need, 0.0);
+            }
+            v.as_mut_ptr() as *mut T
+        };
+        let packed = grow(&mut cell.borrow_mut(), KC * NC);
+        let packed_a = grow(&mut cell_a.borrow_mut(), if pack_a_block { KC * MC } else { 0 });
+        let strip = grow(&mut cell_s.borrow_mut(), MR * NC);
+        let mut jc = cols.start;
+        while jc < cols.end {
+            let nc = NC.min(cols.end - jc);
+            pack_b(b, 0, k, jc, nc, packed);
+            let mut ic = rows.start;
+            while ic < rows.end {
+                let mc = MC.min(rows.end - ic);
+                if pack_a_block {
+                    pack_a_trans(a, ic, mc, 0, k, packed_a);
+                }
+                let mut ir = ic;
+                while ir < ic + mc {
+                    let mr = MR.min(ic + mc - ir);
+                    let (ptrs, csa) = a_pointers(a, pack_a_block, packed_a, ic, ir, mr, 0, k);
+                    for p in 0..nc.div_ceil(NR) {
+                        let out = TileOut { c: strip.add(p * NR), rs: NC, ..TileOut::buffer(strip) };
+                        kernel(k, &ptrs, csa, packed.add(p * k * NR), &out);
+                    }
+                    sink(ir, jc, mr, nc, std::slice::from_raw_parts(strip, MR * NC), NC);
+                    ir += MR;
+                }
+                ic += mc;
+            }
+            jc += nc;
+        }
+    })));
+}
+
+/// The kernel's row pointers and k stride for the tile at row `ir` of the block at `ic`:
+/// into the packed panel, or into A itself (rows past `mr` repeat the last valid row; their
+/// results are dropped).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+unsafe fn a_pointers<T: Real>(
+    a: MatRef<T>,
+    packed: bool,
+    packed_a: *const T,
+    ic: usize,
+    ir: usize,
+    mr: usize,
+    pc: usize,
+    kc: usize,
+) -> ([*const T; MR], isize) {
+    let mut ptrs = [std::ptr::null::<T>(); MR];
+    if packed {
+        // Row i of the panel is at offset i, one k step is MR values on.
+        let panel = packed_a.add((ir - ic) * kc);
+        for (i, p) in ptrs.iter_mut().enumerate() {
+            *p = panel.add(i);
+        }
+        (ptrs, MR as isize)
+    } else {
+        for (i, p) in ptrs.iter_mut().enumerate() {
+            *p = a.data.as_ptr().add((ir + i.min(mr - 1)) * a.rs + pc * a.cs);
+        }
+        (ptrs, a.cs as isize)
+    }
 }
 
 /// A strided read-only matrix view: element `(i, j)` is `data[i*rs + j*cs]`.
@@ -215,7 +331,7 @@ pub unsafe fn gemm_raw<T: Real>(
         gemv_rows(rows, cols, k, a, b, c, crs, ccs, accumulate, ep);
     } else {
         let kernel = T::fast_kernel().unwrap_or(generic_kernel::<T>);
-        gemm_seq(kernel, rows, cols, k, a, None, BSrc::View(b), SharedMut(c), crs, ccs, accumulate, ep);
+        gemm_seq(kernel, rows, cols, k, a, None, BSrc::View(b), SharedMut(c), crs, ccs, accumulate, ep, None);
     }
 }
 
@@ -267,8 +383,10 @@ unsafe fn gemm_seq<T: Real>(
     ccs: usize,
     accumulate: bool,
     ep: Epilogue<T>,
+    sink: Option<TileSink<T>>,
 ) {
     if k == 0 {
+        assert!(sink.is_none(), "gemm: a tile sink needs k > 0");
         for i in rows.clone() {
             for j in cols.clone() {
                 let o = c.0.add(i * crs + j * ccs);
@@ -287,7 +405,7 @@ unsafe fn gemm_seq<T: Real>(
     // A strided C (e.g. a transposed weight gradient) summed over many k blocks would be read
     // and written one scalar at a time per block: its tiles are summed in a contiguous scratch
     // instead (same additions in the same order) and stored once.
-    let in_scratch = ccs != 1 && k > KC;
+    let in_scratch = (ccs != 1 || sink.is_some()) && k > KC;
     PACK.with(|cell| {
         PACK_A.with(|cell_a| {
             ACC.with(|cell_s| {
@@ -344,26 +462,11 @@ unsafe fn gemm_seq<T: Real>(
                                     let mut ir = ic;
                                     while ir < ic + mc {
                                         let mr = MR.min(ic + mc - ir);
-                                        let mut ptrs = [std::ptr::null::<T>(); MR];
-                                        let csa = if pack_a_block {
-                                            // Row i of the panel is at offset i, one k step is MR values on.
-                                            let panel = packed_a.add((ir - ic) * kc) as *const T;
-                                            for (i, p) in ptrs.iter_mut().enumerate() {
-                                                *p = panel.add(i);
-                                            }
-                                            MR
-                                        } else {
-                                            for (i, p) in ptrs.iter_mut().enumerate() {
-                                                // Rows past the end repeat the last valid row; their results are dropped.
-                                                let row = ir + i.min(mr - 1);
-                                                *p = a.data.as_ptr().add(row * a.rs + pc * a.cs);
-                                            }
-                                            a.cs
-                                        };
+                                        let (ptrs, csa) = a_pointers(a, pack_a_block, packed_a, ic, ir, mr, pc, kc);
                                         let c0 = c.0.add(ir * crs + (jc + p * NR) * ccs);
                                         if in_scratch {
                                             let sp = scratch.add(((ir - r0) / MR * panels + p) * MR * NR);
-                                            kernel(kc, &ptrs, csa as isize, bp, &TileOut { acc: pc > 0, ..TileOut::buffer(sp) });
+                                            kernel(kc, &ptrs, csa, bp, &TileOut { acc: pc > 0, ..TileOut::buffer(sp) });
                                             let s = &mut *(sp as *mut [T; MR * NR]);
                                             if pc == 0 && accumulate {
                                                 for i in 0..mr {
@@ -372,11 +475,16 @@ unsafe fn gemm_seq<T: Real>(
                                                     }
                                                 }
                                             }
-                                            if last && ep.is_none() {
+                                            if let (true, Some(f)) = (last, sink) {
+                                                f(ir, jc + p * NR, mr, nr, s, NR);
+                                            } else if last && ep.is_none() {
                                                 store_tile(s, mr, nr, c0, crs, ccs, false);
                                             } else if last {
                                                 store_tile_ep(s, mr, nr, c0, crs, ccs, false, ir, jc + p * NR, &ep);
                                             }
+                                        } else if let Some(f) = sink {
+                                            kernel(kc, &ptrs, csa, bp, &TileOut::buffer(tile.as_mut_ptr()));
+                                            f(ir, jc + p * NR, mr, nr, &tile, NR);
                                         } else if ccs == 1 && nr == NR {
                                             // Full-width tiles of a row-major C: the kernel stores them itself.
                                             let (j0, with_ep) = (jc + p * NR, last && !ep.is_none());
@@ -393,9 +501,9 @@ unsafe fn gemm_seq<T: Real>(
                                                 col_bias: bias(ep.col_bias, j0),
                                                 relu: with_ep && ep.relu,
                                             };
-                                            kernel(kc, &ptrs, csa as isize, bp, &out);
+                                            kernel(kc, &ptrs, csa, bp, &out);
                                         } else {
-                                            kernel(kc, &ptrs, csa as isize, bp, &TileOut::buffer(tile.as_mut_ptr()));
+                                            kernel(kc, &ptrs, csa, bp, &TileOut::buffer(tile.as_mut_ptr()));
                                             if last && !ep.is_none() {
                                                 store_tile_ep(&tile, mr, nr, c0, crs, ccs, acc, ir, jc + p * NR, &ep);
                                             } else {
@@ -463,7 +571,7 @@ pub unsafe fn gemm_raw_packed_b<T: Real>(
         return;
     }
     let kernel = T::fast_kernel().unwrap_or(generic_kernel::<T>);
-    gemm_seq(kernel, rows, 0..n, k, a, None, BSrc::Packed(b_packed), SharedMut(c), crs, ccs, accumulate, ep);
+    gemm_seq(kernel, rows, 0..n, k, a, None, BSrc::Packed(b_packed), SharedMut(c), crs, ccs, accumulate, ep, None);
 }
 
 /// Packs `A[ic..ic+mc, pc..pc+kc]` of a transposed A (`rs = 1`) into `MR`-row panels
@@ -935,6 +1043,35 @@ mod tests {
         for (i, (&x, &e)) in c.iter().zip(&exact).enumerate() {
             let e = (e + bias[i % n] as f64).max(0.0);
             assert!((x as f64 - e).abs() < 1e-3, "{i}: {x} vs {e}");
+        }
+    }
+
+    #[test]
+    fn tile_sink_sees_every_element_once_with_gemm_bits() {
+        let pool = ThreadPool::new(2);
+        // Splits by rows and by columns; one and several k blocks; a transposed A.
+        for &(m, n, k, ta) in &[(40, 700, 32, true), (700, 40, 32, false), (29, 70, 2 * KC + 5, true), (70, 29, KC + 1, false), (13, 2 * NC + 40, KC, true)] {
+            let af: Vec<f32> = fill(m * k, 11).iter().map(|&x| x as f32).collect();
+            let bf: Vec<f32> = fill(k * n, 12).iter().map(|&x| x as f32).collect();
+            let a = if ta { MatRef::trans(&af, m) } else { MatRef::rows(&af, k) };
+            let b = MatRef::rows(&bf, n);
+            let mut want = vec![0f32; m * n];
+            gemm(Par::Seq, m, n, k, a, b, MatMut::rows(&mut want, n), false);
+            let got: Vec<std::sync::atomic::AtomicU32> = (0..m * n).map(|_| std::sync::atomic::AtomicU32::new(u32::MAX)).collect();
+            let seen: Vec<std::sync::atomic::AtomicU32> = (0..m * n).map(|_| std::sync::atomic::AtomicU32::new(0)).collect();
+            gemm_sink(Par::Pool(&pool), m, n, k, a, b, &|i0, j0, mr, nr, t, ld| {
+                assert!(nr <= NC && mr <= MR);
+                for i in 0..mr {
+                    for j in 0..nr {
+                        got[(i0 + i) * n + j0 + j].store(t[i * ld + j].to_bits(), std::sync::atomic::Ordering::Relaxed);
+                        seen[(i0 + i) * n + j0 + j].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    }
+                }
+            });
+            for q in 0..m * n {
+                assert_eq!(seen[q].load(std::sync::atomic::Ordering::Relaxed), 1, "{m}x{n}x{k}: element {q} seen");
+                assert_eq!(got[q].load(std::sync::atomic::Ordering::Relaxed), want[q].to_bits(), "{m}x{n}x{k}: element {q}");
+            }
         }
     }
 
