@@ -7,7 +7,7 @@
 //! eq. 10–11, factorised noise f(x) = sgn(x)√|x|).
 
 use crate::tensor::conv::column_sums;
-use crate::tensor::gemm::{gemm_raw, gemm_sink, Epilogue, MR, NC};
+use crate::tensor::gemm::{gemm_raw, gemm_raw_packed_b, gemm_sink, pack_b_full_par, packed_b_len, Epilogue, MR, NC};
 use crate::tensor::{gemm, MatMut, MatRef, Par, Real, SharedMut};
 
 /// Parameters of a dense layer, borrowed from a flat buffer.
@@ -53,9 +53,21 @@ pub fn dense_forward<T: Real>(
     assert!(y.len() >= batch * out && p.w.len() >= out * inp && p.b.len() >= out, "dense forward: buffers too short");
     let yp = SharedMut::new(&mut y[..batch * out]);
     match p.noise {
+        None if batch > 2 => XPACK.with(|cell| {
+            // xᵀ is packed for the kernel once, by both threads, instead of once by each.
+            let mut buf = cell.borrow_mut();
+            let xt = packed_scratch(&mut buf, packed_b_len(inp, batch));
+            pack_b_full_par(par, MatRef::trans(x, inp), inp, batch, xt);
+            let (xt, ep) = (&xt[..], Epilogue { row_bias: Some(p.b), col_bias: None, relu });
+            // yᵀ[out, B] = W[out, in] · xᵀ[in, B]; rows of yᵀ (features) split across threads.
+            par.for_ranges(out, MR, &|r| unsafe {
+                // SAFETY: each thread writes the features in `r` only.
+                gemm_raw_packed_b(r, batch, inp, MatRef::rows(p.w, inp), xt, yp.ptr(), 1, out, false, ep)
+            });
+        }),
         None => {
             let ep = Epilogue { row_bias: Some(p.b), col_bias: None, relu };
-            // yᵀ[out, B] = W[out, in] · xᵀ[in, B]; rows of yᵀ (features) split across threads.
+            // Batch 1–2 (acting): dot products of the weight rows with x.
             par.for_ranges(out, MR, &|r| unsafe {
                 // SAFETY: each thread writes the features in `r` only.
                 gemm_raw(r, 0..batch, inp, MatRef::rows(p.w, inp), MatRef::trans(x, inp), yp.ptr(), 1, out, false, ep)
@@ -76,11 +88,31 @@ pub fn dense_forward<T: Real>(
             });
             let xe = &xe[..batch * inp];
             let tp = SharedMut::new(&mut t[..batch * out]);
+            let mut cell = XPACK.with(|c| c.take());
+            let len = packed_b_len(inp, batch);
+            let packed = if batch > 2 {
+                let buf = packed_scratch(&mut cell, 2 * len);
+                let (xt, xet) = buf.split_at_mut(len);
+                pack_b_full_par(par, MatRef::trans(x, inp), inp, batch, xt);
+                pack_b_full_par(par, MatRef::trans(xe, inp), inp, batch, xet);
+                Some((&xt[..], &xet[..]))
+            } else {
+                None
+            };
             par.for_ranges(out, MR, &|r| unsafe {
                 // SAFETY: each thread reads and writes the features in `r` only.
                 let none = Epilogue::none();
-                gemm_raw(r.clone(), 0..batch, inp, MatRef::rows(p.w, inp), MatRef::trans(x, inp), yp.ptr(), 1, out, false, none);
-                gemm_raw(r.clone(), 0..batch, inp, MatRef::rows(sw, inp), MatRef::trans(xe, inp), tp.ptr(), 1, out, false, none);
+                let (w, s) = (MatRef::rows(p.w, inp), MatRef::rows(sw, inp));
+                match packed {
+                    Some((xt, xet)) => {
+                        gemm_raw_packed_b(r.clone(), batch, inp, w, xt, yp.ptr(), 1, out, false, none);
+                        gemm_raw_packed_b(r.clone(), batch, inp, s, xet, tp.ptr(), 1, out, false, none);
+                    }
+                    None => {
+                        gemm_raw(r.clone(), 0..batch, inp, w, MatRef::trans(x, inp), yp.ptr(), 1, out, false, none);
+                        gemm_raw(r.clone(), 0..batch, inp, s, MatRef::trans(xe, inp), tp.ptr(), 1, out, false, none);
+                    }
+                }
                 for b in 0..batch {
                     for o in r.clone() {
                         let yo = yp.ptr().add(b * out + o);
@@ -92,8 +124,24 @@ pub fn dense_forward<T: Real>(
                     }
                 }
             });
+            XPACK.with(|c| c.replace(cell));
         }
     }
+}
+
+thread_local! {
+    /// Packed `xᵀ` (and `(x ⊙ ε_in)ᵀ`) of the forward running on this thread.
+    static XPACK: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// `len` values of `T` in an f64 buffer that grows once.
+fn packed_scratch<T: Real>(buf: &mut Vec<f64>, len: usize) -> &mut [T] {
+    let need = (len * std::mem::size_of::<T>()).div_ceil(8);
+    if buf.len() < need {
+        buf.resize(need, 0.0);
+    }
+    // SAFETY: the buffer holds at least `len` values of T, and f64 alignment covers T's.
+    unsafe { std::slice::from_raw_parts_mut(buf.as_mut_ptr() as *mut T, len) }
 }
 
 /// Backward of [`dense_forward`]: parameter gradients, and `dx` if given (overwritten, or

@@ -534,20 +534,29 @@ pub fn packed_b_len(k: usize, n: usize) -> usize {
 /// Packs all of `B[k, n]` the way the kernel reads it, `[NC block][KC block][panel][kk][NR]`,
 /// so that many products with the same B (one per im2row chunk) skip their own packing.
 pub fn pack_b_full<T: Real>(b: MatRef<T>, k: usize, n: usize, out: &mut [T]) {
+    pack_b_full_par(Par::Seq, b, k, n, out)
+}
+
+/// [`pack_b_full`] with its k blocks shared among the pool's threads (e.g. a layer input
+/// `xᵀ` that every thread's share of the product reads).
+pub fn pack_b_full_par<T: Real>(par: Par, b: MatRef<T>, k: usize, n: usize, out: &mut [T]) {
     check_bounds("B", b.data.len(), k, n, b.rs, b.cs);
     assert!(out.len() >= packed_b_len(k, n), "pack_b_full: output too short");
-    let mut jc = 0;
-    while jc < n {
-        let nc = NC.min(n - jc);
-        let mut pc = 0;
-        while pc < k {
+    let o = SharedMut(out.as_mut_ptr());
+    let par = if k * n < 1 << 15 { Par::Seq } else { par };
+    par.for_ranges(k.div_ceil(KC), 1, &|blocks| {
+        for blk in blocks {
+            let (pc, mut jc) = (blk * KC, 0);
             let kc = KC.min(k - pc);
-            // SAFETY: bounds checked above; the block lies inside `out` (offsets as in gemm_seq).
-            unsafe { pack_b(b, pc, kc, jc, nc, out.as_mut_ptr().add(jc * k + pc * nc.div_ceil(NR) * NR)) };
-            pc += kc;
+            while jc < n {
+                let nc = NC.min(n - jc);
+                // SAFETY: bounds checked above; each (jc, pc) block lies inside `out` (offsets as
+                // in gemm_seq) and is written by one thread.
+                unsafe { pack_b(b, pc, kc, jc, nc, o.ptr().add(jc * k + pc * nc.div_ceil(NR) * NR)) };
+                jc += nc;
+            }
         }
-        jc += nc;
-    }
+    });
 }
 
 /// [`gemm_raw`] with B given as [`pack_b_full`]'s output for `[k, n]`: `C[rows, 0..n]`.
