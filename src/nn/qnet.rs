@@ -16,7 +16,7 @@ use super::head::{dueling_backward, dueling_forward, log_softmax, log_softmax_ba
 use super::params::{ParamKind, ParamLayout};
 use crate::error::{Error, Result};
 use crate::tensor::conv::{
-    conv_backward, conv_backward_nhwc, conv_relu_forward, row2im_relu, space_to_depth, weight_from_ohwi, weight_from_s2d, weight_to_ohwi, weight_to_s2d, ConvShape,
+    conv_backward, conv_backward_nhwc, conv_input_grad_relu, conv_relu_forward, space_to_depth, weight_from_ohwi, weight_from_s2d, weight_to_ohwi, weight_to_s2d, ConvShape,
     Layout,
 };
 use crate::tensor::alloc::grow_scratch as grow;
@@ -463,10 +463,11 @@ impl QNet {
             let (lo, hi) = ws.dy.split_at_mut(i);
             // SAFETY: disjoint tensors of the layout.
             let db = unsafe { g.slice(b..b + s.cout) };
-            conv_backward_nhwc(par, s, &a.y[i - 1], &a.wperm[i - 1], &hi[0], batch, &mut ws.dwperm, db, Some(&mut ws.drows));
+            conv_backward_nhwc(par, s, &a.y[i - 1], &a.wperm[i - 1], &hi[0], batch, &mut ws.dwperm, db, None);
             weight_from_ohwi(s, &ws.dwperm, unsafe { g.slice(w..w + s.cout * s.window()) });
             let prev = &self.convs[i - 1];
-            row2im_relu(par, s, &ws.drows, batch, Some(&a.y[i - 1][..batch * prev.out_len()]), &mut lo[i - 1]);
+            // dy·W straight into the input gradient (and the previous ReLU), MR positions at a time.
+            conv_input_grad_relu(par, s, &a.wperm[i - 1], &hi[0], batch, Some(&a.y[i - 1][..batch * prev.out_len()]), &mut lo[i - 1]);
         }
         // conv1: no input gradient.
         let (w, b) = self.conv_p[0];
@@ -568,7 +569,6 @@ pub struct BackWs<T> {
     dh: [Vec<T>; 2],
     dflat: Vec<T>,
     dy: [Vec<T>; 3],
-    drows: Vec<T>,
     dwperm: Vec<T>,
     dye: Vec<T>,
     t2: Vec<T>,
@@ -595,8 +595,6 @@ impl<T: Real> BackWs<T> {
         for (i, s) in net.convs.iter().enumerate() {
             grow(&mut self.dy[i], batch * s.out_len());
         }
-        let maxrows = net.convs[1..].iter().map(|s| s.positions() * s.window()).max().unwrap_or(0);
-        grow(&mut self.drows, batch * maxrows);
         grow(&mut self.dwperm, net.convs.iter().map(|s| s.cout * s.window()).max().unwrap_or(0));
         grow(&mut self.dye, batch * net.fc.iter().map(|f| f.out).max().unwrap_or(0));
         grow(&mut self.t2, batch * net.fc.iter().map(|f| f.inp).max().unwrap_or(0));

@@ -9,7 +9,7 @@
 
 use std::cell::RefCell;
 
-use super::gemm::{gemm, gemm_ex, gemm_implicit_a, gemm_raw_packed_b, pack_b_full, packed_b_len, Epilogue, MatMut, MatRef, MR};
+use super::gemm::{gemm, gemm_ex, gemm_implicit_a, gemm_raw_packed_b, gemm_rows_sink, pack_b_full, packed_b_len, Epilogue, MatMut, MatRef, MR};
 use super::pool::{Par, SharedMut};
 use super::real::Real;
 
@@ -241,27 +241,79 @@ pub fn row2im_relu<T: Real>(par: Par, s: &ConvShape, drows: &[T], batch: usize, 
             let x = unsafe { out.slice(b * s.in_len()..(b + 1) * s.in_len()) };
             x.fill(T::ZERO);
             let src = &drows[b * p * kdim..(b + 1) * p * kdim];
-            let (ow, k, st) = (s.ow(), s.k, s.stride);
-            for oy in 0..s.oh() {
-                for ox in 0..ow {
-                    let row = &src[(oy * ow + ox) * kdim..(oy * ow + ox + 1) * kdim];
-                    for ky in 0..k {
-                        let to = ((oy * st + ky) * s.w + ox * st) * s.cin;
-                        let n = k * s.cin;
-                        for (d, &g) in x[to..to + n].iter_mut().zip(&row[ky * n..(ky + 1) * n]) {
-                            *d += g;
-                        }
-                    }
-                }
+            for (pos, row) in src.chunks_exact(kdim).enumerate() {
+                add_window(s, x, pos, row);
             }
             if let Some(y) = relu_out {
-                for (d, &v) in x.iter_mut().zip(&y[b * s.in_len()..(b + 1) * s.in_len()]) {
-                    if v <= T::ZERO {
-                        *d = T::ZERO;
-                    }
-                }
+                relu_mask(x, &y[b * s.in_len()..(b + 1) * s.in_len()]);
             }
         }
+    });
+}
+
+/// Adds the window gradient `row` of output position `pos` into one sample's NHWC `x`.
+#[inline(always)]
+fn add_window<T: Real>(s: &ConvShape, x: &mut [T], pos: usize, row: &[T]) {
+    let (ow, k, st, n) = (s.ow(), s.k, s.stride, s.k * s.cin);
+    let (oy, ox) = (pos / ow, pos % ow);
+    for ky in 0..k {
+        let to = ((oy * st + ky) * s.w + ox * st) * s.cin;
+        for (d, &g) in x[to..to + n].iter_mut().zip(&row[ky * n..(ky + 1) * n]) {
+            *d += g;
+        }
+    }
+}
+
+/// The ReLU backward on a layer input's gradient: `d = 0` where the ReLU output `y ≤ 0`.
+#[inline(always)]
+fn relu_mask<T: Real>(d: &mut [T], y: &[T]) {
+    for (d, &v) in d.iter_mut().zip(y) {
+        if v <= T::ZERO {
+            *d = T::ZERO;
+        }
+    }
+}
+
+/// `row2im_relu(dy · W)` without the im2row gradient matrix: each thread takes whole samples,
+/// computes `MR` positions' window gradients at a time and adds them into the sample's `dx`
+/// while they are in cache — the additions of [`row2im_relu`] in its order, so the same bits.
+/// `w` is `[cout, window]` in the window order of the input layout (OHWI for NHWC).
+#[allow(clippy::too_many_arguments)]
+pub fn conv_input_grad_relu<T: Real>(par: Par, s: &ConvShape, w: &[T], dy: &[T], batch: usize, relu_out: Option<&[T]>, dx: &mut [T]) {
+    let (p, kdim, co) = (s.positions(), s.window(), s.cout);
+    assert!(dx.len() >= batch * s.in_len() && dy.len() >= batch * p * co && w.len() >= co * kdim, "conv input grad: buffers too short");
+    if let Some(y) = relu_out {
+        assert!(y.len() >= batch * s.in_len(), "conv input grad: ReLU output too short");
+    }
+    WPACK.with(|cell| {
+        let mut buf = cell.borrow_mut();
+        let len = packed_b_len(co, kdim);
+        let need = (len * std::mem::size_of::<T>()).div_ceil(8);
+        if buf.len() < need {
+            buf.resize(need, 0.0);
+        }
+        // SAFETY: the f64 buffer holds at least `len` values of T, and f64 alignment covers T's.
+        let wpack = unsafe { std::slice::from_raw_parts_mut(buf.as_mut_ptr() as *mut T, len) };
+        pack_b_full(MatRef::rows(w, kdim), co, kdim, wpack);
+        let wpack = &wpack[..];
+        let out = SharedMut::new(dx);
+        par.for_ranges(batch, 1, &|bs| {
+            for b in bs {
+                // SAFETY: each sample's input gradient is written by one thread only; `dy`
+                // holds rows b·P..(b+1)·P (checked above).
+                let x = unsafe { out.slice(b * s.in_len()..(b + 1) * s.in_len()) };
+                x.fill(T::ZERO);
+                let mut add = |q0: usize, mr: usize, strip: &[T], ld: usize| {
+                    for r in 0..mr {
+                        add_window(s, x, q0 + r - b * p, &strip[r * ld..r * ld + kdim]);
+                    }
+                };
+                unsafe { gemm_rows_sink(b * p..(b + 1) * p, kdim, co, MatRef::rows(dy, co), wpack, &mut add) };
+                if let Some(y) = relu_out {
+                    relu_mask(x, &y[b * s.in_len()..(b + 1) * s.in_len()]);
+                }
+            }
+        });
     });
 }
 
@@ -673,6 +725,27 @@ mod grad_tests {
             conv_backward_nhwc(Par::Pool(&pool), &s, &x, &w, &dy, batch, &mut dw2, &mut db2, None);
             assert!(dw.iter().zip(&dw2).all(|(a, b)| a.to_bits() == b.to_bits()), "{s:?}");
             assert_eq!(db, db2);
+        }
+    }
+
+    #[test]
+    fn fused_input_gradient_gives_the_bits_of_im2row_gradient_then_row2im() {
+        let pool = crate::tensor::ThreadPool::new(2);
+        // Windows of 512 and 576 values: several packed column blocks per strip.
+        for s in [ConvShape { cin: 32, cout: 64, k: 4, stride: 2, h: 15, w: 19 }, ConvShape { cin: 64, cout: 64, k: 3, stride: 1, h: 6, w: 8 }] {
+            let batch = 5;
+            let w: Vec<f32> = lcg_vec(s.cout * s.window(), 8, 0.5).iter().map(|&v| v as f32).collect();
+            let dy: Vec<f32> = lcg_vec(batch * s.positions() * s.cout, 9, 1.0).iter().map(|&v| v as f32).collect();
+            // A ReLU output with zeros, so the mask matters.
+            let y: Vec<f32> = lcg_vec(batch * s.in_len(), 10, 1.0).iter().map(|&v| (v as f32).max(0.0)).collect();
+            let mut drows = vec![0f32; batch * s.positions() * s.window()];
+            gemm(Par::Seq, batch * s.positions(), s.window(), s.cout, MatRef::rows(&dy, s.cout), MatRef::rows(&w, s.window()), MatMut::rows(&mut drows, s.window()), false);
+            let mut want = vec![0f32; batch * s.in_len()];
+            row2im_relu(Par::Seq, &s, &drows, batch, Some(&y), &mut want);
+            let mut got = vec![f32::NAN; batch * s.in_len()];
+            conv_input_grad_relu(Par::Pool(&pool), &s, &w, &dy, batch, Some(&y), &mut got);
+            assert!(want.iter().zip(&got).all(|(a, b)| a.to_bits() == b.to_bits()), "{s:?}");
+            assert!(want.iter().any(|&v| v == 0.0) && want.iter().any(|&v| v != 0.0));
         }
     }
 }

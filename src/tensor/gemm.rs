@@ -113,6 +113,46 @@ pub fn gemm_sink<T: Real>(par: Par, m: usize, n: usize, k: usize, a: MatRef<T>, 
     }
 }
 
+/// Rows `rows` of `A[·, k]·B[k, n]`, B packed by [`pack_b_full`] and `k ≤ KC`, handed to
+/// `sink(i0, mr, strip, ld)` in row order as strips of `mr ≤ MR` whole rows (`strip[i·ld + j]`),
+/// on the calling thread, with the bits [`gemm`] would store.
+///
+/// # Safety
+/// `A` must hold rows `rows` (`A(i, p)` at `a.data[i·rs + p·cs]`, bounds not checked here).
+pub unsafe fn gemm_rows_sink<T: Real>(
+    rows: std::ops::Range<usize>,
+    n: usize,
+    k: usize,
+    a: MatRef<T>,
+    b_packed: &[T],
+    sink: &mut dyn FnMut(usize, usize, &[T], usize),
+) {
+    assert!(k <= KC && k > 0 && b_packed.len() >= packed_b_len(k, n), "gemm_rows_sink: k must be in 1..=KC, B packed for [k, n]");
+    let kernel = T::fast_kernel().unwrap_or(generic_kernel::<T>);
+    let ld = n.div_ceil(NR) * NR;
+    ACC.with(|cell| {
+        let mut buf = cell.borrow_mut();
+        let need = (MR * ld * std::mem::size_of::<T>()).div_ceil(8);
+        if buf.len() < need {
+            buf.resize(need, 0.0);
+        }
+        let strip = buf.as_mut_ptr() as *mut T;
+        let mut ir = rows.start;
+        while ir < rows.end {
+            let mr = MR.min(rows.end - ir);
+            let (ptrs, csa) = a_pointers(a, false, std::ptr::null(), ir, ir, mr, 0, k);
+            for p in 0..n.div_ceil(NR) {
+                // Panel p of the packed B: block jc = p·NR rounded down to NC, then its panel.
+                let (jc, q) = (p * NR / NC * NC, p % (NC / NR));
+                let bp = b_packed.as_ptr().add(jc * k + q * k * NR);
+                kernel(k, &ptrs, csa, bp, &TileOut { c: strip.add(p * NR), rs: ld, ..TileOut::buffer(strip) });
+            }
+            sink(ir, mr, std::slice::from_raw_parts(strip, MR * ld), ld);
+            ir += MR;
+        }
+    });
+}
+
 /// [`gemm_sink`] for one k block: for each `MR`-row tile, all panels of an `NC` column block
 /// go into one strip, handed over whole.
 unsafe fn gemm_strips<T: Real>(
