@@ -49,6 +49,10 @@ fn learner_steps_allocate_nothing_after_warm_up() {
             let boot = l.bootstrap(&obs, &goals, b);
             targets.copy_from_slice(boot);
             l.train(&obs, &goals, &actions, targets, &weights).unwrap();
+            // The agent's path: both online forwards in one pass.
+            let boot = l.bootstrap_pair(&obs, &goals, &obs, &goals, b);
+            targets.copy_from_slice(boot);
+            l.train_prepared(&actions, targets, &weights).unwrap();
         };
         ON.store(true, Ordering::SeqCst);
         step(&mut l, &mut targets); // warm-up: thread-local packing buffers grow here

@@ -251,3 +251,51 @@ fn train_rejects_bad_inputs() {
     assert!(e.to_string().contains("non-finite"), "{e}");
     assert_eq!(l.online_params(), &before[..], "a NaN loss leaves the weights unchanged");
 }
+
+/// Losses and parameter bits after `steps` learner steps through `bootstrap_pair` +
+/// `train_prepared` (`pair`) or `bootstrap` + `train`.
+fn run_pair_steps(algo: Algo, width: usize, height: usize, pair: bool) -> (Vec<u32>, Vec<u32>) {
+    let cfg = QNetConfig::new(algo, width, height, 2, 10);
+    let mut l = Learner::new(cfg, LearnerConfig { batch: 6, threads: 2, seed: 5, ..Default::default() }).unwrap();
+    let (obs, goals) = batch_inputs(l.net(), 6, 31);
+    let (next, next_goals) = batch_inputs(l.net(), 6, 32);
+    let n = l.net().cfg.atoms_out();
+    let mut out = Vec::new();
+    for s in 0..3 {
+        l.reset_noise();
+        let boot = if pair { l.bootstrap_pair(&obs, &goals, &next, &next_goals, 6).to_vec() } else { l.bootstrap(&next, &next_goals, 6).to_vec() };
+        out.extend(boot.iter().map(|v| v.to_bits()));
+        let targets: Vec<f32> = if n == 1 { boot.iter().map(|b| 0.99 * b + 0.1).collect() } else { boot.clone() };
+        let actions: Vec<usize> = (0..6).map(|i| (i + s) % 10).collect();
+        let losses = if pair { l.train_prepared(&actions, &targets, &[0.7; 6]).unwrap() } else { l.train(&obs, &goals, &actions, &targets, &[0.7; 6]).unwrap() };
+        out.extend(losses.iter().map(|v| v.to_bits()));
+    }
+    (out, l.online_params().iter().chain(l.target_params()).map(|v| v.to_bits()).collect())
+}
+
+#[test]
+fn paired_online_forward_gives_the_bits_of_bootstrap_then_train() {
+    for algo in [Algo::D3qn, Algo::Rainbow] {
+        // 80×64: space-to-depth conv1 (one pass of 2B); 45×41: the NCHW fallback.
+        for (w, h) in [(80, 64), (45, 41)] {
+            let a = run_pair_steps(algo, w, h, true);
+            let b = run_pair_steps(algo, w, h, false);
+            assert!(a.0 == b.0, "{algo:?} {w}×{h}: bootstraps or losses differ");
+            assert!(a.1 == b.1, "{algo:?} {w}×{h}: parameters differ");
+        }
+    }
+}
+
+#[test]
+fn train_prepared_needs_a_fresh_paired_forward() {
+    let mut l = Learner::new(QNetConfig::new(Algo::Rainbow, 80, 64, 0, 4), LearnerConfig { batch: 2, ..Default::default() }).unwrap();
+    let (obs, goals) = batch_inputs(l.net(), 2, 3);
+    let t = vec![1.0 / 51.0; 2 * 51];
+    assert!(l.train_prepared(&[0, 1], &t, &[1.0, 1.0]).is_err(), "nothing prepared");
+    l.bootstrap_pair(&obs, &goals, &obs, &goals, 2);
+    l.reset_noise();
+    assert!(l.train_prepared(&[0, 1], &t, &[1.0, 1.0]).is_err(), "noise changed since the forward");
+    l.bootstrap_pair(&obs, &goals, &obs, &goals, 2);
+    l.train_prepared(&[0, 1], &t, &[1.0, 1.0]).unwrap();
+    assert!(l.train_prepared(&[0, 1], &t, &[1.0, 1.0]).is_err(), "a forward serves one step");
+}

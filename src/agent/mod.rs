@@ -307,13 +307,14 @@ impl Agent {
         let beta = self.state.beta.value(self.state.progress);
         self.replay.sample(b, beta, &mut self.state.sample_rng, &mut self.batch)?;
         let s = &self.batch;
-        let boot = self.learner.bootstrap(&s.next_obs, &s.next_goals, b);
+        // The online net's forwards on s and s' run as one pass (see Learner::bootstrap_pair).
+        let boot = self.learner.bootstrap_pair(&s.obs, &s.goals, &s.next_obs, &s.next_goals, b);
         match self.cfg.algo {
             AlgoKind::D3qn => d3qn::td_targets(&s.returns, &s.discounts, boot, &mut self.targets),
             AlgoKind::Rainbow => rainbow::categorical_targets(&self.support, boot, &s.returns, &s.discounts, &mut self.targets),
         }
         let step = self.state.learner_steps + 1;
-        let losses = self.learner.train(&s.obs, &s.goals, &s.actions, &self.targets, &s.weights)?;
+        let losses = self.learner.train_prepared(&s.actions, &self.targets, &s.weights)?;
         let mean = losses.iter().map(|&l| l as f64).sum::<f64>() / b as f64;
         if !mean.is_finite() {
             return Err(Error::NonFinite { what: format!("loss at learner step {step}") });

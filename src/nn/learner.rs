@@ -19,7 +19,7 @@ use crate::tensor::alloc;
 use super::adam::{adam_chunk_fast, adam_step_with, AdamConfig, AdamConsts, AdamState};
 use super::dense::scale_noise;
 use super::head::{cross_entropy_loss, huber_loss};
-use super::qnet::{Acts, Algo, BackWs, QNet, QNetConfig};
+use super::qnet::{Acts, Algo, BackWs, NetInput, QNet, QNetConfig};
 use crate::error::{Error, Result};
 use crate::tensor::{Par, SharedMut, ThreadPool};
 
@@ -71,12 +71,14 @@ pub struct Learner {
     dout: Vec<f32>,
     train_phases: TrainPhases,
     fuse_fc1_adam: bool,
+    /// Batch whose online forward on `s` is in `acts_train`, from [`Learner::bootstrap_pair`].
+    prepared: Option<usize>,
 }
 
 /// Wall time of the phases of the last [`Learner::train`], in milliseconds (for benchmarks).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct TrainPhases {
-    /// Online forward on `s` and the loss.
+    /// Online forward on `s` (none after [`Learner::bootstrap_pair`], which ran it) and the loss.
     pub forward_ms: f64,
     /// Backward pass (without the weight gradients of `value.0` and `advantage.0` when they
     /// are fused with Adam, the default).
@@ -138,6 +140,7 @@ impl Learner {
             dout: Vec::new(),
             train_phases: TrainPhases::default(),
             fuse_fc1_adam: true,
+            prepared: None,
             net,
             cfg,
         };
@@ -184,6 +187,7 @@ impl Learner {
 
     /// Mutable online parameters (tests and weight surgery; call [`Learner::sync_target`] to copy).
     pub fn online_params_mut(&mut self) -> &mut [f32] {
+        self.prepared = None;
         &mut self.online
     }
 
@@ -204,6 +208,7 @@ impl Learner {
 
     /// Overwrites the online and target noise (goldens and tests).
     pub fn set_noise(&mut self, online: &[f32], target: &[f32]) {
+        self.prepared = None;
         self.noise_online.copy_from_slice(online);
         self.noise_target.copy_from_slice(target);
     }
@@ -230,6 +235,7 @@ impl Learner {
     /// Draws new factorised noise for the online net (Rainbow; no-op for D3QN). Noise changes
     /// only here and, for the target net, inside [`Learner::bootstrap`].
     pub fn reset_noise(&mut self) {
+        self.prepared = None;
         sample_noise(&mut self.rng, &mut self.noise_online);
     }
 
@@ -269,16 +275,21 @@ impl Learner {
             self.resample_target_noise();
         }
         let par = Par::Pool(&self.pool);
-        let a = self.net.cfg.actions;
-        let n = self.net.cfg.atoms_out();
         let noise = rainbow.then_some(&self.noise_online[..]);
         self.net.forward(par, &self.online, noise, next_obs, next_goals, batch, &mut self.acts_infer);
         expected_q(&self.net, &self.support, &self.acts_infer.out, batch, &mut self.q_out);
+        let noise = rainbow.then_some(&self.noise_target[..]);
+        self.net.forward(par, &self.target, noise, next_obs, next_goals, batch, &mut self.acts_infer);
+        self.boot_from_target(batch)
+    }
+
+    /// The bootstrap from the target net's output in `acts_infer` and `greedy` ← argmax of `q_out`.
+    fn boot_from_target(&mut self, batch: usize) -> &[f32] {
+        let (a, n) = (self.net.cfg.actions, self.net.cfg.atoms_out());
+        let rainbow = self.net.cfg.algo == Algo::Rainbow;
         for b in 0..batch {
             self.greedy[b] = argmax(&self.q_out[b * a..(b + 1) * a]);
         }
-        let noise = rainbow.then_some(&self.noise_target[..]);
-        self.net.forward(par, &self.target, noise, next_obs, next_goals, batch, &mut self.acts_infer);
         let out = &self.acts_infer.out;
         for b in 0..batch {
             let j = (b * a + self.greedy[b]) * n;
@@ -302,21 +313,86 @@ impl Learner {
     /// lengths, out-of-range actions, or a non-finite loss (the parameters are then unchanged).
     pub fn train(&mut self, obs: &[f32], goals: &[f32], actions: &[usize], targets: &[f32], weights: &[f32]) -> Result<&[f32]> {
         let batch = actions.len();
+        self.check_train_inputs(batch, actions, targets, weights)?;
+        if obs.len() != batch * self.net.obs_len() || goals.len() != batch * self.net.cfg.goal_features {
+            return Err(Error::Shape {
+                op: "learner train",
+                message: format!(
+                    "batch of {batch} actions needs obs {}×{} and goals {}×{}, got {} and {}",
+                    batch,
+                    self.net.obs_len(),
+                    batch,
+                    self.net.cfg.goal_features,
+                    obs.len(),
+                    goals.len()
+                ),
+            });
+        }
+        self.reserve(batch);
+        let t0 = Instant::now();
+        let noise = (self.net.cfg.algo == Algo::Rainbow).then_some(&self.noise_online[..]);
+        self.net.forward(Par::Pool(&self.pool), &self.online, noise, obs, goals, batch, &mut self.acts_train);
+        self.prepared = Some(batch);
+        self.train_from(t0, actions, targets, weights)
+    }
+
+    /// [`Learner::bootstrap`] on `next_obs` and the online forward of [`Learner::train`] on
+    /// `obs` in one pass: the online net runs on both as one batch of 2B (its weights read once),
+    /// and the target net on that pass's space-to-depth `s'`. Follow with
+    /// [`Learner::train_prepared`]; the two give the bits of `bootstrap` then `train`.
+    pub fn bootstrap_pair(&mut self, obs: &[f32], goals: &[f32], next_obs: &[f32], next_goals: &[f32], batch: usize) -> &[f32] {
+        self.check_obs("bootstrap_pair", obs, goals, batch);
+        self.check_obs("bootstrap_pair", next_obs, next_goals, batch);
+        let rainbow = self.net.cfg.algo == Algo::Rainbow;
+        if !self.net.has_space_to_depth() {
+            // Odd input sizes (conv1 on NCHW): the two passes, one after the other.
+            self.reserve(batch);
+            let noise = rainbow.then_some(&self.noise_online[..]);
+            self.net.forward(Par::Pool(&self.pool), &self.online, noise, obs, goals, batch, &mut self.acts_train);
+            self.bootstrap(next_obs, next_goals, batch);
+            self.prepared = Some(batch);
+            return &self.boot[..batch * self.net.cfg.atoms_out()];
+        }
+        self.reserve(batch);
+        self.acts_train.ensure(&self.net, 2 * batch);
+        if rainbow {
+            self.resample_target_noise();
+        }
+        let par = Par::Pool(&self.pool);
+        let noise = rainbow.then_some(&self.noise_online[..]);
+        let input = NetInput::Pair { obs: [obs, next_obs], goals: [goals, next_goals] };
+        self.net.forward_input(par, &self.online, noise, input, batch, &mut self.acts_train);
+        let half = batch * self.net.out_len();
+        expected_q(&self.net, &self.support, &self.acts_train.out[half..2 * half], batch, &mut self.q_out);
+        // The backward sees the s half (samples 0..B) only.
+        self.acts_train.batch = batch;
+        self.prepared = Some(batch);
+        let s2d = self.acts_train.space_to_depth(&self.net, batch..2 * batch);
+        let noise = rainbow.then_some(&self.noise_target[..]);
+        let input = NetInput::SpaceToDepth { s2d, goals: next_goals };
+        self.net.forward_input(par, &self.target, noise, input, batch, &mut self.acts_infer);
+        self.boot_from_target(batch)
+    }
+
+    /// [`Learner::train`] after [`Learner::bootstrap_pair`], whose online forward on `s` it
+    /// uses. Errors if that forward is not there (another batch size, or the online weights
+    /// or noise changed since).
+    pub fn train_prepared(&mut self, actions: &[usize], targets: &[f32], weights: &[f32]) -> Result<&[f32]> {
+        let batch = actions.len();
+        self.check_train_inputs(batch, actions, targets, weights)?;
+        if self.prepared != Some(batch) {
+            return Err(Error::Argument(format!(
+                "learner train_prepared: no online forward of a batch of {batch} (call bootstrap_pair with the same batch first)"
+            )));
+        }
+        self.train_from(Instant::now(), actions, targets, weights)
+    }
+
+    fn check_train_inputs(&self, batch: usize, actions: &[usize], targets: &[f32], weights: &[f32]) -> Result<()> {
         let (na, n) = (self.net.cfg.actions, self.net.cfg.atoms_out());
         let shape = |m: String| Err(Error::Shape { op: "learner train", message: m });
         if batch == 0 {
             return shape("empty batch".into());
-        }
-        if obs.len() != batch * self.net.obs_len() || goals.len() != batch * self.net.cfg.goal_features {
-            return shape(format!(
-                "batch of {batch} actions needs obs {}×{} and goals {}×{}, got {} and {}",
-                batch,
-                self.net.obs_len(),
-                batch,
-                self.net.cfg.goal_features,
-                obs.len(),
-                goals.len()
-            ));
         }
         if targets.len() != batch * n || weights.len() != batch {
             return shape(format!("targets have {} values (expected {batch}×{n}), weights {} (expected {batch})", targets.len(), weights.len()));
@@ -324,12 +400,17 @@ impl Learner {
         if let Some((i, &a)) = actions.iter().enumerate().find(|(_, &a)| a >= na) {
             return Err(Error::Argument(format!("learner train: action {a} of sample {i} is out of range (0..{na})")));
         }
-        self.reserve(batch);
-        let t0 = Instant::now();
+        Ok(())
+    }
+
+    /// The rest of a learner step once `acts_train` holds the online forward on `s`.
+    fn train_from(&mut self, t0: Instant, actions: &[usize], targets: &[f32], weights: &[f32]) -> Result<&[f32]> {
+        let batch = actions.len();
+        let (na, n) = (self.net.cfg.actions, self.net.cfg.atoms_out());
+        self.prepared = None;
         let par = Par::Pool(&self.pool);
         let rainbow = self.net.cfg.algo == Algo::Rainbow;
         let noise = rainbow.then_some(&self.noise_online[..]);
-        self.net.forward(par, &self.online, noise, obs, goals, batch, &mut self.acts_train);
         let out = &self.acts_train.out;
         let loss = if rainbow {
             cross_entropy_loss(out, actions, targets, weights, na, n, &mut self.losses, &mut self.dout)

@@ -260,10 +260,37 @@ impl QNet {
     /// `Q [B, A]` (D3QN) or `log p [B, A, N]` (Rainbow) — is `acts.out`; `acts` keeps what the
     /// backward pass needs.
     pub fn forward<T: Real>(&self, par: Par, params: &[T], noise: Option<&[T]>, obs: &[T], goals: &[T], batch: usize, acts: &mut Acts<T>) {
+        self.forward_input(par, params, noise, NetInput::Obs { obs, goals }, batch, acts)
+    }
+
+    /// Whether conv1 runs in space-to-depth form, so that [`NetInput::Pair`] and
+    /// [`NetInput::SpaceToDepth`] inputs are accepted.
+    pub fn has_space_to_depth(&self) -> bool {
+        self.conv1_s2d.is_some()
+    }
+
+    /// [`QNet::forward`] on any [`NetInput`]; `batch` is B (a pair runs 2B samples, the first
+    /// B from `obs[0]`). Per sample the bits are those of [`QNet::forward`] on that sample's batch.
+    pub fn forward_input<T: Real>(&self, par: Par, params: &[T], noise: Option<&[T]>, input: NetInput<T>, batch: usize, acts: &mut Acts<T>) {
         assert_eq!(params.len(), self.layout.total, "forward: parameter buffer length");
-        assert!(obs.len() >= batch * self.obs_len(), "forward: obs too short");
-        assert!(goals.len() >= batch * self.cfg.goal_features, "forward: goals too short");
-        acts.ensure(self, batch);
+        let (ol, g) = (self.obs_len(), self.cfg.goal_features);
+        let (obs_in, goals_in): (&[&[T]], [&[T]; 2]) = match &input {
+            NetInput::Obs { obs, goals } => (std::slice::from_ref(obs), [goals, goals]),
+            NetInput::Pair { obs, goals } => (&obs[..], *goals),
+            NetInput::SpaceToDepth { goals, .. } => (&[], [goals, goals]),
+        };
+        for o in obs_in {
+            assert!(o.len() >= batch * ol, "forward: obs too short");
+        }
+        assert!(goals_in.iter().all(|x| x.len() >= batch * g), "forward: goals too short");
+        let pair = matches!(input, NetInput::Pair { .. });
+        let total = if pair { 2 * batch } else { batch };
+        let goals_of = move |b: usize| match b.checked_sub(batch) {
+            Some(j) if pair => &goals_in[1][j * g..(j + 1) * g],
+            _ => &goals_in[0][b * g..(b + 1) * g],
+        };
+        acts.ensure(self, total);
+        let batch = total;
         let keep = acts.keep_rows;
         let a = acts;
         let [c1, c2, c3] = &self.convs;
@@ -274,14 +301,27 @@ impl QNet {
         };
         // conv1: NCHW input, OIHW weights in (c, ky, kx) window order. y0 [B, P1, 32] NHWC
         let (w1, b1) = cw(0);
-        match &self.conv1_s2d {
-            Some(t) => {
-                space_to_depth(par, c1.cin, c1.h, c1.w, c1.stride, obs, batch, &mut a.s2d);
+        match (&self.conv1_s2d, &input) {
+            (Some(t), NetInput::SpaceToDepth { s2d, .. }) => {
+                assert!(s2d.len() >= batch * t.in_len(), "forward: space-to-depth input too short");
+                weight_to_s2d(c1, w1, &mut a.w1s);
+                conv_relu_forward(par, t, Layout::Nhwc, s2d, &a.w1s, b1, batch, None, &mut a.y[0]);
+            }
+            (Some(t), _) => {
+                let half = obs_in.len().max(1);
+                for (i, o) in obs_in.iter().enumerate() {
+                    let n = batch / half;
+                    let dst = &mut a.s2d[i * n * t.in_len()..(i + 1) * n * t.in_len()];
+                    space_to_depth(par, c1.cin, c1.h, c1.w, c1.stride, o, n, dst);
+                }
                 weight_to_s2d(c1, w1, &mut a.w1s);
                 // NHWC layers keep no im2row matrix: their backward reads the input itself.
                 conv_relu_forward(par, t, Layout::Nhwc, &a.s2d, &a.w1s, b1, batch, None, &mut a.y[0]);
             }
-            None => conv_relu_forward(par, c1, Layout::Nchw, obs, w1, b1, batch, keep.then_some(&mut a.rows1[..]), &mut a.y[0]),
+            (None, NetInput::Obs { obs, .. }) => {
+                conv_relu_forward(par, c1, Layout::Nchw, obs, w1, b1, batch, keep.then_some(&mut a.rows1[..]), &mut a.y[0])
+            }
+            (None, _) => panic!("forward: pair and space-to-depth inputs need conv1's space-to-depth form"),
         }
         // conv2, conv3: NHWC input, OHWI weights.
         for (i, s) in [(1, c2), (2, c3)] {
@@ -291,7 +331,7 @@ impl QNet {
             conv_relu_forward(par, s, Layout::Nhwc, &prev[i - 1], &a.wperm[i - 1], b, batch, None, &mut rest[0]);
         }
         // flatten to PyTorch's (c, h, w) order, then the goal features: flat [B, F + G]
-        let (p3, fin, g) = (c3.positions(), self.fc_in, self.cfg.goal_features);
+        let (p3, fin) = (c3.positions(), self.fc_in);
         for b in 0..batch {
             let src = &a.y[2][b * p3 * 64..(b + 1) * p3 * 64];
             let dst = &mut a.flat[b * fin..(b + 1) * fin];
@@ -300,7 +340,7 @@ impl QNet {
                     dst[c * p3 + p] = src[p * 64 + c];
                 }
             }
-            dst[self.features..].copy_from_slice(&goals[b * g..(b + 1) * g]);
+            dst[self.features..].copy_from_slice(goals_of(b));
         }
         // value.0 / advantage.0 + ReLU: h [B, hidden]
         for (i, hi) in [(0, 0), (2, 1)] {
@@ -483,6 +523,34 @@ impl QNet {
     }
 }
 
+/// What a forward pass reads.
+#[derive(Clone, Copy, Debug)]
+pub enum NetInput<'a, T> {
+    /// `obs [B, C, H, W]`, `goals [B, G]`.
+    Obs {
+        /// Observations.
+        obs: &'a [T],
+        /// Goal features.
+        goals: &'a [T],
+    },
+    /// Two batches of B samples run as one of 2B (the online net on s and s': its weights are
+    /// read once, and its space-to-depth s' serves the target net).
+    Pair {
+        /// `[obs_a, obs_b]`.
+        obs: [&'a [T]; 2],
+        /// `[goals_a, goals_b]`.
+        goals: [&'a [T]; 2],
+    },
+    /// An input already in conv1's space-to-depth form `[B, H/s, W/s, C·s²]` (see
+    /// [`Acts::space_to_depth`]).
+    SpaceToDepth {
+        /// The space-to-depth input.
+        s2d: &'a [T],
+        /// Goal features.
+        goals: &'a [T],
+    },
+}
+
 /// Activations of one forward pass (kept for the backward), sized for a batch capacity.
 #[derive(Debug, Default)]
 pub struct Acts<T> {
@@ -520,6 +588,15 @@ impl<T: Real> Acts<T> {
     /// Buffers for inference only: the im2row matrices are never stored (no backward).
     pub fn inference() -> Self {
         Acts { keep_rows: false, ..Acts::new() }
+    }
+
+    /// The space-to-depth input of samples `samples` of the last forward (empty when conv1
+    /// runs on NCHW input, or when the forward took a [`NetInput::SpaceToDepth`]).
+    pub fn space_to_depth(&self, net: &QNet, samples: std::ops::Range<usize>) -> &[T] {
+        match &net.conv1_s2d {
+            Some(t) => &self.s2d[samples.start * t.in_len()..samples.end * t.in_len()],
+            None => &[],
+        }
     }
 
     /// Grows the buffers to hold `batch` samples (allocates only when the capacity grows).

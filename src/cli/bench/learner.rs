@@ -1,9 +1,10 @@
 //! `navrl bench learner`: ms per full learner step, acting latency, achieved GFLOP/s.
 //!
-//! A "full learner step" is what the agent does per learning step: `reset_noise`, `bootstrap`
-//! on s' (online + target forwards), the targets (Rainbow: the C51 projection of
-//! `crate::agent::projection`; D3QN: `r + γ Q`), then `train` (forward, loss, backward, Adam,
-//! soft update). Inputs are synthetic (uniform depth in [0, 1]); timings are medians.
+//! A "full learner step" is what the agent does per learning step: `reset_noise`,
+//! `bootstrap_pair` (the online forward on s and s' as one batch of 2B, the target forward on
+//! s'), the targets (Rainbow: the C51 projection of `crate::agent::projection`; D3QN:
+//! `r + γ Q`), then `train_prepared` (loss, backward, Adam, soft update; the big layers' weight
+//! gradients are computed inside the Adam phase). Inputs are synthetic (uniform depth in [0, 1]); timings are medians.
 
 use std::time::Instant;
 
@@ -92,7 +93,8 @@ pub fn run(args: BenchLearnerArgs) -> anyhow::Result<()> {
     let mut step = |l: &mut Learner, phase: &mut [Vec<f64>; 5]| -> anyhow::Result<()> {
         let t0 = Instant::now();
         l.reset_noise();
-        let boot = l.bootstrap(&next_obs, &goals, b);
+        // As the agent does: the online forwards on s and s' in one pass.
+        let boot = l.bootstrap_pair(&obs, &goals, &next_obs, &goals, b);
         if args.algo == Algo::Rainbow {
             project_batch(&support, boot, &rewards, &discounts, &mut targets);
         } else {
@@ -101,7 +103,7 @@ pub fn run(args: BenchLearnerArgs) -> anyhow::Result<()> {
             }
         }
         let t1 = Instant::now();
-        l.train(&obs, &goals, &actions, &targets, &weights)?;
+        l.train_prepared(&actions, &targets, &weights)?;
         phase[0].push((t1 - t0).as_secs_f64() * 1e3);
         phase[1].push(t1.elapsed().as_secs_f64() * 1e3);
         let p = l.train_phases();
@@ -145,8 +147,8 @@ pub fn run(args: BenchLearnerArgs) -> anyhow::Result<()> {
         l.net().num_params() as f64 / 1e6,
         flops / 1e6
     );
-    println!("  learner step  {step_ms:8.2} ms  (bootstrap+targets {boot_ms:.2} ms, train {train_ms:.2} ms)  ~{step_gflops:.1} GFLOP/s");
-    println!("    train = forward+loss {train_fwd_ms:.2} ms, backward {train_bwd_ms:.2} ms, Adam+soft update {adam_ms:.2} ms");
+    println!("  learner step  {step_ms:8.2} ms  (forwards+targets {boot_ms:.2} ms, train {train_ms:.2} ms)  ~{step_gflops:.1} GFLOP/s");
+    println!("    train = loss {train_fwd_ms:.2} ms, backward {train_bwd_ms:.2} ms, Adam+soft update (with value.0/advantage.0 dW) {adam_ms:.2} ms");
     println!("  forward b={b:<3} {fwd_ms:8.2} ms  {fwd_gflops:.1} GFLOP/s");
     println!("  act     b=1   {act_ms:8.3} ms  {act_gflops:.1} GFLOP/s");
     if args.json {
