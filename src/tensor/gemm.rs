@@ -647,6 +647,22 @@ unsafe fn pack_a_trans<T: Real>(a: MatRef<T>, ic: usize, mc: usize, pc: usize, k
 
 /// Packs `B[pc..pc+kc, jc..jc+nc]` into panels `[panel][kk][NR]`, zero-padding past `nc`.
 unsafe fn pack_b<T: Real>(b: MatRef<T>, pc: usize, kc: usize, jc: usize, nc: usize, out: *mut T) {
+    #[cfg(target_arch = "x86_64")]
+    if has_avx512() {
+        // SAFETY: the CPU has AVX-512F; the copies are the same, in 64-byte moves.
+        return pack_b_avx512(b, pc, kc, jc, nc, out);
+    }
+    pack_b_body(b, pc, kc, jc, nc, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn pack_b_avx512<T: Real>(b: MatRef<T>, pc: usize, kc: usize, jc: usize, nc: usize, out: *mut T) {
+    pack_b_body(b, pc, kc, jc, nc, out)
+}
+
+#[inline(always)]
+unsafe fn pack_b_body<T: Real>(b: MatRef<T>, pc: usize, kc: usize, jc: usize, nc: usize, out: *mut T) {
     let src = b.data.as_ptr();
     for p in 0..nc.div_ceil(NR) {
         let j0 = jc + p * NR;
