@@ -299,3 +299,31 @@ fn train_prepared_needs_a_fresh_paired_forward() {
     l.train_prepared(&[0, 1], &t, &[1.0, 1.0]).unwrap();
     assert!(l.train_prepared(&[0, 1], &t, &[1.0, 1.0]).is_err(), "a forward serves one step");
 }
+
+#[test]
+fn acting_reuses_prepared_weights_only_while_the_online_weights_stay_unchanged() {
+    let mut l = Learner::new(QNetConfig::new(Algo::D3qn, 80, 64, 0, 4), LearnerConfig { batch: 2, ..Default::default() }).unwrap();
+    let (obs, goals) = batch_inputs(l.net(), 2, 41);
+    let o1 = &obs[..l.net().obs_len()];
+    // A fresh forward on the current online weights, nothing cached.
+    let fresh = |l: &Learner| {
+        let mut acts = Acts::inference();
+        l.net().forward(Par::Seq, l.online_params(), None, o1, &[], 1, &mut acts);
+        acts.out[..4].iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+    };
+    let bits = |q: &[f32]| q.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+    let q0 = bits(l.q_values(o1, &[], 1, false));
+    assert_eq!(q0, fresh(&l));
+    assert_eq!(bits(l.q_values(o1, &[], 1, false)), q0, "a second act on the same weights");
+    l.train(&obs, &goals, &[0, 1], &[5.0, -5.0], &[1.0, 1.0]).unwrap();
+    let q1 = bits(l.q_values(o1, &[], 1, false));
+    assert_ne!(q1, q0, "acting after a learner step sees the new weights");
+    assert_eq!(q1, fresh(&l));
+    let w = l.net().layout.entries.iter().find(|e| e.name == "conv2.weight").unwrap().range();
+    for v in &mut l.online_params_mut()[w] {
+        *v *= 1.5;
+    }
+    let q2 = bits(l.q_values(o1, &[], 1, false));
+    assert_ne!(q2, q1, "acting after weight surgery sees it");
+    assert_eq!(q2, fresh(&l));
+}

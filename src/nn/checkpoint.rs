@@ -165,6 +165,7 @@ impl Learner {
         }
         read_safetensors(&dir.join("optimizer.safetensors"), &exp, &mut opt_buf)?;
         self.online = online;
+        self.online_version += 1;
         self.target = target;
         self.adam_m.copy_from_slice(&opt_buf[..n]);
         self.adam_v.copy_from_slice(&opt_buf[n..2 * n]);

@@ -73,6 +73,8 @@ pub struct Learner {
     fuse_fc1_adam: bool,
     /// Batch whose online forward on `s` is in `acts_train`, from [`Learner::bootstrap_pair`].
     prepared: Option<usize>,
+    /// Bumped whenever the online parameters change (names them for [`QNet::forward_input`]).
+    pub(crate) online_version: u64,
 }
 
 /// Wall time of the phases of the last [`Learner::train`], in milliseconds (for benchmarks).
@@ -141,6 +143,7 @@ impl Learner {
             train_phases: TrainPhases::default(),
             fuse_fc1_adam: true,
             prepared: None,
+            online_version: 0,
             net,
             cfg,
         };
@@ -188,6 +191,7 @@ impl Learner {
     /// Mutable online parameters (tests and weight surgery; call [`Learner::sync_target`] to copy).
     pub fn online_params_mut(&mut self) -> &mut [f32] {
         self.prepared = None;
+        self.online_version += 1;
         &mut self.online
     }
 
@@ -257,7 +261,9 @@ impl Learner {
         self.check_obs("q_values", obs, goals, batch);
         self.reserve(batch);
         let noise = (noisy && self.net.cfg.algo == Algo::Rainbow).then_some(&self.noise_online[..]);
-        self.net.forward(Par::Pool(&self.pool), &self.online, noise, obs, goals, batch, &mut self.acts_infer);
+        // Acting between learner steps reuses the convolution weights prepared for the last act.
+        let input = NetInput::Obs { obs, goals };
+        self.net.forward_input(Par::Pool(&self.pool), &self.online, noise, input, batch, &mut self.acts_infer, Some(self.online_version));
         expected_q(&self.net, &self.support, &self.acts_infer.out, batch, &mut self.q_out);
         &self.q_out[..batch * self.net.cfg.actions]
     }
@@ -361,7 +367,7 @@ impl Learner {
         let par = Par::Pool(&self.pool);
         let noise = rainbow.then_some(&self.noise_online[..]);
         let input = NetInput::Pair { obs: [obs, next_obs], goals: [goals, next_goals] };
-        self.net.forward_input(par, &self.online, noise, input, batch, &mut self.acts_train);
+        self.net.forward_input(par, &self.online, noise, input, batch, &mut self.acts_train, None);
         let half = batch * self.net.out_len();
         expected_q(&self.net, &self.support, &self.acts_train.out[half..2 * half], batch, &mut self.q_out);
         // The backward sees the s half (samples 0..B) only.
@@ -370,7 +376,7 @@ impl Learner {
         let s2d = self.acts_train.space_to_depth(&self.net, batch..2 * batch);
         let noise = rainbow.then_some(&self.noise_target[..]);
         let input = NetInput::SpaceToDepth { s2d, goals: next_goals };
-        self.net.forward_input(par, &self.target, noise, input, batch, &mut self.acts_infer);
+        self.net.forward_input(par, &self.target, noise, input, batch, &mut self.acts_infer, None);
         self.boot_from_target(batch)
     }
 
@@ -408,6 +414,7 @@ impl Learner {
         let batch = actions.len();
         let (na, n) = (self.net.cfg.actions, self.net.cfg.atoms_out());
         self.prepared = None;
+        self.online_version += 1;
         let par = Par::Pool(&self.pool);
         let rainbow = self.net.cfg.algo == Algo::Rainbow;
         let noise = rainbow.then_some(&self.noise_online[..]);

@@ -16,10 +16,11 @@ use super::head::{dueling_backward, dueling_forward, log_softmax, log_softmax_ba
 use super::params::{ParamKind, ParamLayout};
 use crate::error::{Error, Result};
 use crate::tensor::conv::{
-    conv_backward, conv_backward_nhwc, conv_input_grad_relu, conv_relu_forward, space_to_depth, weight_from_ohwi, weight_from_s2d, weight_to_ohwi, weight_to_s2d, ConvShape,
+    conv_backward, conv_backward_nhwc, conv_input_grad_relu, conv_relu_forward_packed, pack_conv_weights, space_to_depth, weight_from_ohwi, weight_from_s2d, weight_to_ohwi, weight_to_s2d, ConvShape,
     Layout,
 };
 use crate::tensor::alloc::grow_scratch as grow;
+use crate::tensor::gemm::packed_b_len;
 use crate::tensor::{Par, Real, SharedMut};
 
 /// Which learner: D3QN (dueling double DQN) or Rainbow (C51 + noisy + n-step + PER).
@@ -260,7 +261,7 @@ impl QNet {
     /// `Q [B, A]` (D3QN) or `log p [B, A, N]` (Rainbow) — is `acts.out`; `acts` keeps what the
     /// backward pass needs.
     pub fn forward<T: Real>(&self, par: Par, params: &[T], noise: Option<&[T]>, obs: &[T], goals: &[T], batch: usize, acts: &mut Acts<T>) {
-        self.forward_input(par, params, noise, NetInput::Obs { obs, goals }, batch, acts)
+        self.forward_input(par, params, noise, NetInput::Obs { obs, goals }, batch, acts, None)
     }
 
     /// Whether conv1 runs in space-to-depth form, so that [`NetInput::Pair`] and
@@ -271,7 +272,21 @@ impl QNet {
 
     /// [`QNet::forward`] on any [`NetInput`]; `batch` is B (a pair runs 2B samples, the first
     /// B from `obs[0]`). Per sample the bits are those of [`QNet::forward`] on that sample's batch.
-    pub fn forward_input<T: Real>(&self, par: Par, params: &[T], noise: Option<&[T]>, input: NetInput<T>, batch: usize, acts: &mut Acts<T>) {
+    ///
+    /// `weights_key`: a caller's name for the version of `params`; when it equals the key of the
+    /// last forward into `acts`, the convolution weights permuted and packed then are reused
+    /// (acting between learner steps). `None` always prepares them.
+    #[allow(clippy::too_many_arguments)]
+    pub fn forward_input<T: Real>(
+        &self,
+        par: Par,
+        params: &[T],
+        noise: Option<&[T]>,
+        input: NetInput<T>,
+        batch: usize,
+        acts: &mut Acts<T>,
+        weights_key: Option<u64>,
+    ) {
         assert_eq!(params.len(), self.layout.total, "forward: parameter buffer length");
         let (ol, g) = (self.obs_len(), self.cfg.goal_features);
         let (obs_in, goals_in): (&[&[T]], [&[T]; 2]) = match &input {
@@ -299,13 +314,27 @@ impl QNet {
             let s = &self.convs[i];
             (&params[w..w + s.cout * s.window()], &params[b..b + s.cout])
         };
-        // conv1: NCHW input, OIHW weights in (c, ky, kx) window order. y0 [B, P1, 32] NHWC
+        // The convolution weights in their input layout's window order, packed for the kernel.
         let (w1, b1) = cw(0);
+        if weights_key.is_none() || a.weights_key != weights_key {
+            match &self.conv1_s2d {
+                Some(t) => {
+                    weight_to_s2d(c1, w1, &mut a.w1s);
+                    pack_conv_weights(t, &a.w1s, &mut a.wpack[0]);
+                }
+                None => pack_conv_weights(c1, w1, &mut a.wpack[0]),
+            }
+            for (i, s) in [(1, c2), (2, c3)] {
+                weight_to_ohwi(s, cw(i).0, &mut a.wperm[i - 1]);
+                pack_conv_weights(s, &a.wperm[i - 1], &mut a.wpack[i]);
+            }
+        }
+        a.weights_key = weights_key;
+        // conv1: NCHW input, OIHW weights in (c, ky, kx) window order. y0 [B, P1, 32] NHWC
         match (&self.conv1_s2d, &input) {
             (Some(t), NetInput::SpaceToDepth { s2d, .. }) => {
                 assert!(s2d.len() >= batch * t.in_len(), "forward: space-to-depth input too short");
-                weight_to_s2d(c1, w1, &mut a.w1s);
-                conv_relu_forward(par, t, Layout::Nhwc, s2d, &a.w1s, b1, batch, None, &mut a.y[0]);
+                conv_relu_forward_packed(par, t, Layout::Nhwc, s2d, &a.wpack[0], b1, batch, None, &mut a.y[0]);
             }
             (Some(t), _) => {
                 let half = obs_in.len().max(1);
@@ -314,21 +343,18 @@ impl QNet {
                     let dst = &mut a.s2d[i * n * t.in_len()..(i + 1) * n * t.in_len()];
                     space_to_depth(par, c1.cin, c1.h, c1.w, c1.stride, o, n, dst);
                 }
-                weight_to_s2d(c1, w1, &mut a.w1s);
                 // NHWC layers keep no im2row matrix: their backward reads the input itself.
-                conv_relu_forward(par, t, Layout::Nhwc, &a.s2d, &a.w1s, b1, batch, None, &mut a.y[0]);
+                conv_relu_forward_packed(par, t, Layout::Nhwc, &a.s2d, &a.wpack[0], b1, batch, None, &mut a.y[0]);
             }
             (None, NetInput::Obs { obs, .. }) => {
-                conv_relu_forward(par, c1, Layout::Nchw, obs, w1, b1, batch, keep.then_some(&mut a.rows1[..]), &mut a.y[0])
+                conv_relu_forward_packed(par, c1, Layout::Nchw, obs, &a.wpack[0], b1, batch, keep.then_some(&mut a.rows1[..]), &mut a.y[0])
             }
             (None, _) => panic!("forward: pair and space-to-depth inputs need conv1's space-to-depth form"),
         }
         // conv2, conv3: NHWC input, OHWI weights.
         for (i, s) in [(1, c2), (2, c3)] {
-            let (w, b) = cw(i);
-            weight_to_ohwi(s, w, &mut a.wperm[i - 1]);
             let (prev, rest) = a.y.split_at_mut(i);
-            conv_relu_forward(par, s, Layout::Nhwc, &prev[i - 1], &a.wperm[i - 1], b, batch, None, &mut rest[0]);
+            conv_relu_forward_packed(par, s, Layout::Nhwc, &prev[i - 1], &a.wpack[i], cw(i).1, batch, None, &mut rest[0]);
         }
         // flatten to PyTorch's (c, h, w) order, then the goal features: flat [B, F + G]
         let (p3, fin) = (c3.positions(), self.fc_in);
@@ -565,6 +591,10 @@ pub struct Acts<T> {
     rows1: Vec<T>,
     y: [Vec<T>; 3],
     wperm: [Vec<T>; 2],
+    /// The three convolutions' weights packed for the kernel.
+    wpack: [Vec<T>; 3],
+    /// The `weights_key` they were prepared for.
+    weights_key: Option<u64>,
     s2d: Vec<T>,
     w1s: Vec<T>,
     flat: Vec<T>,
@@ -614,7 +644,10 @@ impl<T: Real> Acts<T> {
         for i in 0..2 {
             let s = &net.convs[i + 1];
             grow(&mut self.wperm[i], s.cout * s.window());
+            grow(&mut self.wpack[i + 1], packed_b_len(s.window(), s.cout));
         }
+        let c1 = net.conv1_s2d.as_ref().unwrap_or(&net.convs[0]);
+        grow(&mut self.wpack[0], packed_b_len(c1.window(), c1.cout));
         if net.conv1_s2d.is_some() {
             let c1 = &net.convs[0];
             grow(&mut self.s2d, batch * c1.in_len());

@@ -154,15 +154,8 @@ pub fn conv_relu_forward<T: Real>(
     rows: Option<&mut [T]>,
     y: &mut [T],
 ) {
-    let (m, kdim, co) = (batch * s.positions(), s.window(), s.cout);
-    assert!(src.len() >= batch * s.in_len() && y.len() >= m * co, "conv forward: buffers too short");
-    assert!(w.len() >= co * kdim && bias.len() >= co, "conv forward: weights too short");
-    let keep = rows.map(|r| {
-        assert!(r.len() >= m * kdim, "conv forward: rows buffer too short");
-        SharedMut::new(r)
-    });
-    let yp = SharedMut::new(y);
-    let ep = Epilogue { row_bias: None, col_bias: Some(bias), relu: true };
+    let (kdim, co) = (s.window(), s.cout);
+    assert!(w.len() >= co * kdim, "conv forward: weights too short");
     WPACK.with(|cell| {
         // Wᵀ is packed for the kernel once here, not once per chunk.
         let mut buf = cell.borrow_mut();
@@ -173,10 +166,41 @@ pub fn conv_relu_forward<T: Real>(
         }
         // SAFETY: the f64 buffer holds at least `len` values of T, and f64 alignment covers T's.
         let wpack = unsafe { std::slice::from_raw_parts_mut(buf.as_mut_ptr() as *mut T, len) };
-        pack_b_full(MatRef::trans(w, kdim), kdim, co, wpack);
-        let wpack = &wpack[..];
-        conv_chunks(par, s, layout, src, wpack, ep, m, keep, yp);
+        pack_conv_weights(s, w, wpack);
+        conv_relu_forward_packed(par, s, layout, src, wpack, bias, batch, rows, y);
     });
+}
+
+/// Packs a convolution's `[cout, window]` weight (window order of the input layout) the way
+/// [`conv_relu_forward_packed`] reads it, into `out` (at least `packed_b_len(window, cout)`).
+pub fn pack_conv_weights<T: Real>(s: &ConvShape, w: &[T], out: &mut [T]) {
+    pack_b_full(MatRef::trans(w, s.window()), s.window(), s.cout, out)
+}
+
+/// [`conv_relu_forward`] with the weight already packed by [`pack_conv_weights`] (so that a
+/// forward on unchanged weights, e.g. acting between learner steps, skips the packing).
+#[allow(clippy::too_many_arguments)]
+pub fn conv_relu_forward_packed<T: Real>(
+    par: Par,
+    s: &ConvShape,
+    layout: Layout,
+    src: &[T],
+    wpack: &[T],
+    bias: &[T],
+    batch: usize,
+    rows: Option<&mut [T]>,
+    y: &mut [T],
+) {
+    let (m, kdim, co) = (batch * s.positions(), s.window(), s.cout);
+    assert!(src.len() >= batch * s.in_len() && y.len() >= m * co, "conv forward: buffers too short");
+    assert!(wpack.len() >= packed_b_len(kdim, co) && bias.len() >= co, "conv forward: weights too short");
+    let keep = rows.map(|r| {
+        assert!(r.len() >= m * kdim, "conv forward: rows buffer too short");
+        SharedMut::new(r)
+    });
+    let yp = SharedMut::new(y);
+    let ep = Epilogue { row_bias: None, col_bias: Some(bias), relu: true };
+    conv_chunks(par, s, layout, src, wpack, ep, m, keep, yp);
 }
 
 /// The parallel region of [`conv_relu_forward`], with `Wᵀ` already packed.
