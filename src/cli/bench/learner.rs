@@ -155,8 +155,8 @@ pub fn run(args: BenchLearnerArgs) -> anyhow::Result<()> {
         let j = serde_json::json!({
             "bench": "learner", "algo": args.algo, "width": w, "height": h, "batch": b, "threads": args.threads,
             "params": l.net().num_params(), "mflop_per_sample": flops / 1e6,
-            "step_ms": step_ms, "bootstrap_ms": boot_ms, "train_ms": train_ms,
-            "train_forward_ms": train_fwd_ms, "backward_ms": train_bwd_ms, "adam_ms": adam_ms,
+            "step_ms": step_ms, "forwards_ms": boot_ms, "train_ms": train_ms,
+            "loss_ms": train_fwd_ms, "backward_ms": train_bwd_ms, "adam_ms": adam_ms,
             "forward_batch_ms": fwd_ms, "act_ms": act_ms,
             "step_gflops": step_gflops, "forward_gflops": fwd_gflops,
         });
