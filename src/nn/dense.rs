@@ -6,6 +6,7 @@
 //! once, instead of building a 12288×512 noisy matrix for every forward (Fortunato et al. 2018,
 //! eq. 10–11, factorised noise f(x) = sgn(x)√|x|).
 
+use crate::tensor::alloc::typed_scratch;
 use crate::tensor::conv::column_sums;
 use crate::tensor::gemm::{gemm_raw, gemm_raw_packed_b, gemm_sink, pack_b_full_par, packed_b_len, Epilogue, MR, NC};
 use crate::tensor::{gemm, MatMut, MatRef, Par, Real, SharedMut};
@@ -56,7 +57,7 @@ pub fn dense_forward<T: Real>(
         None if batch > 2 => XPACK.with(|cell| {
             // xᵀ is packed for the kernel once, by both threads, instead of once by each.
             let mut buf = cell.borrow_mut();
-            let xt = packed_scratch(&mut buf, packed_b_len(inp, batch));
+            let xt = typed_scratch(&mut buf, packed_b_len(inp, batch));
             pack_b_full_par(par, MatRef::trans(x, inp), inp, batch, xt);
             let (xt, ep) = (&xt[..], Epilogue { row_bias: Some(p.b), col_bias: None, relu });
             // yᵀ[out, B] = W[out, in] · xᵀ[in, B]; rows of yᵀ (features) split across threads.
@@ -91,7 +92,7 @@ pub fn dense_forward<T: Real>(
             let mut cell = XPACK.with(|c| c.take());
             let len = packed_b_len(inp, batch);
             let packed = if batch > 2 {
-                let buf = packed_scratch(&mut cell, 2 * len);
+                let buf = typed_scratch(&mut cell, 2 * len);
                 let (xt, xet) = buf.split_at_mut(len);
                 pack_b_full_par(par, MatRef::trans(x, inp), inp, batch, xt);
                 pack_b_full_par(par, MatRef::trans(xe, inp), inp, batch, xet);
@@ -132,16 +133,6 @@ pub fn dense_forward<T: Real>(
 thread_local! {
     /// Packed `xᵀ` (and `(x ⊙ ε_in)ᵀ`) of the forward running on this thread.
     static XPACK: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
-}
-
-/// `len` values of `T` in an f64 buffer that grows once.
-fn packed_scratch<T: Real>(buf: &mut Vec<f64>, len: usize) -> &mut [T] {
-    let need = (len * std::mem::size_of::<T>()).div_ceil(8);
-    if buf.len() < need {
-        buf.resize(need, 0.0);
-    }
-    // SAFETY: the buffer holds at least `len` values of T, and f64 alignment covers T's.
-    unsafe { std::slice::from_raw_parts_mut(buf.as_mut_ptr() as *mut T, len) }
 }
 
 /// Backward of [`dense_forward`]: parameter gradients, and `dx` if given (overwritten, or

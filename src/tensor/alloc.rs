@@ -37,6 +37,19 @@ pub fn grow_scratch<T: Real>(v: &mut Vec<T>, n: usize) {
     }
 }
 
+/// `len` values of `T` in a growable `f64` buffer (f64 storage holds both scalar types with
+/// their alignment; the values are whatever was left there). Grows only when too short, so a
+/// thread-local buffer allocates once.
+pub fn typed_scratch<T: Real>(buf: &mut Vec<f64>, len: usize) -> &mut [T] {
+    let need = (len * std::mem::size_of::<T>()).div_ceil(8);
+    if buf.len() < need {
+        buf.resize(need, 0.0);
+    }
+    // SAFETY: the buffer holds at least `len · size_of::<T>()` initialised bytes, aligned for
+    // f64 and so for T (f32 or f64, both plain data).
+    unsafe { std::slice::from_raw_parts_mut(buf.as_mut_ptr() as *mut T, len) }
+}
+
 /// Whether the advice was given.
 #[cfg(target_os = "linux")]
 fn advise_huge<T>(v: &[T]) -> bool {

@@ -10,6 +10,7 @@
 use std::cell::RefCell;
 
 use super::gemm::{gemm, gemm_ex, gemm_implicit_a, gemm_raw_packed_b, gemm_rows_sink, pack_b_full, packed_b_len, Epilogue, MatMut, MatRef, MR};
+use super::alloc::typed_scratch;
 use super::pool::{Par, SharedMut};
 use super::real::Real;
 
@@ -159,13 +160,7 @@ pub fn conv_relu_forward<T: Real>(
     WPACK.with(|cell| {
         // Wᵀ is packed for the kernel once here, not once per chunk.
         let mut buf = cell.borrow_mut();
-        let len = packed_b_len(kdim, co);
-        let need = (len * std::mem::size_of::<T>()).div_ceil(8);
-        if buf.len() < need {
-            buf.resize(need, 0.0);
-        }
-        // SAFETY: the f64 buffer holds at least `len` values of T, and f64 alignment covers T's.
-        let wpack = unsafe { std::slice::from_raw_parts_mut(buf.as_mut_ptr() as *mut T, len) };
+        let wpack = typed_scratch::<T>(&mut buf, packed_b_len(kdim, co));
         pack_conv_weights(s, w, wpack);
         conv_relu_forward_packed(par, s, layout, src, wpack, bias, batch, rows, y);
     });
@@ -311,13 +306,7 @@ pub fn conv_input_grad_relu<T: Real>(par: Par, s: &ConvShape, w: &[T], dy: &[T],
     }
     WPACK.with(|cell| {
         let mut buf = cell.borrow_mut();
-        let len = packed_b_len(co, kdim);
-        let need = (len * std::mem::size_of::<T>()).div_ceil(8);
-        if buf.len() < need {
-            buf.resize(need, 0.0);
-        }
-        // SAFETY: the f64 buffer holds at least `len` values of T, and f64 alignment covers T's.
-        let wpack = unsafe { std::slice::from_raw_parts_mut(buf.as_mut_ptr() as *mut T, len) };
+        let wpack = typed_scratch::<T>(&mut buf, packed_b_len(co, kdim));
         pack_b_full(MatRef::rows(w, kdim), co, kdim, wpack);
         let wpack = &wpack[..];
         let out = SharedMut::new(dx);

@@ -14,6 +14,7 @@
 use std::cell::RefCell;
 use std::sync::OnceLock;
 
+use super::alloc::typed_scratch;
 use super::pool::{Par, SharedMut};
 use super::real::Real;
 
@@ -132,11 +133,7 @@ pub unsafe fn gemm_rows_sink<T: Real>(
     let ld = n.div_ceil(NR) * NR;
     ACC.with(|cell| {
         let mut buf = cell.borrow_mut();
-        let need = (MR * ld * std::mem::size_of::<T>()).div_ceil(8);
-        if buf.len() < need {
-            buf.resize(need, 0.0);
-        }
-        let strip = buf.as_mut_ptr() as *mut T;
+        let strip = typed_scratch::<T>(&mut buf, MR * ld).as_mut_ptr();
         let mut ir = rows.start;
         while ir < rows.end {
             let mr = MR.min(rows.end - ir);
@@ -166,13 +163,7 @@ unsafe fn gemm_strips<T: Real>(
 ) {
     let pack_a_block = a.cs != 1 && a.rs == 1;
     PACK.with(|cell| PACK_A.with(|cell_a| ACC.with(|cell_s| {
-        let grow = |v: &mut Vec<f64>, n: usize| {
-            let need = (n * std::mem::size_of::<T>()).div_ceil(8);
-            if v.len() < need {
-                v.resize(need, 0.0);
-            }
-            v.as_mut_ptr() as *mut T
-        };
+        let grow = |v: &mut Vec<f64>, n: usize| typed_scratch::<T>(v, n).as_mut_ptr();
         let packed = grow(&mut cell.borrow_mut(), KC * NC);
         let packed_a = grow(&mut cell_a.borrow_mut(), if pack_a_block { KC * MC } else { 0 });
         let strip = grow(&mut cell_s.borrow_mut(), MR * NC);
@@ -449,24 +440,10 @@ unsafe fn gemm_seq<T: Real>(
     PACK.with(|cell| {
         PACK_A.with(|cell_a| {
             ACC.with(|cell_s| {
-                let mut buf = cell.borrow_mut();
-                let need = (KC * NC * std::mem::size_of::<T>()).div_ceil(8);
-                if buf.len() < need {
-                    buf.resize(need, 0.0);
-                }
-                let mut buf_a = cell_a.borrow_mut();
-                let need_a = if pack_a_block { (KC * MC * std::mem::size_of::<T>()).div_ceil(8) } else { 0 };
-                if buf_a.len() < need_a {
-                    buf_a.resize(need_a, 0.0);
-                }
-                let mut buf_s = cell_s.borrow_mut();
-                let need_s = if in_scratch { (SCRATCH_ROWS * NC * std::mem::size_of::<T>()).div_ceil(8) } else { 0 };
-                if buf_s.len() < need_s {
-                    buf_s.resize(need_s, 0.0);
-                }
-                let packed = buf.as_mut_ptr() as *mut T;
-                let packed_a = buf_a.as_mut_ptr() as *mut T;
-                let scratch = buf_s.as_mut_ptr() as *mut T;
+                let (mut buf, mut buf_a, mut buf_s) = (cell.borrow_mut(), cell_a.borrow_mut(), cell_s.borrow_mut());
+                let packed = typed_scratch::<T>(&mut buf, KC * NC).as_mut_ptr();
+                let packed_a = typed_scratch::<T>(&mut buf_a, if pack_a_block { KC * MC } else { 0 }).as_mut_ptr();
+                let scratch = typed_scratch::<T>(&mut buf_s, if in_scratch { SCRATCH_ROWS * NC } else { 0 }).as_mut_ptr();
                 let mut tile = [T::ZERO; MR * NR];
                 let step = if in_scratch { SCRATCH_ROWS } else { rows.len() };
                 let mut r0 = rows.start;
