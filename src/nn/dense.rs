@@ -215,6 +215,9 @@ pub fn dense_backward_input<T: Real>(
     }
 }
 
+/// Receives runs of one row of a weight gradient: `(tensor, row, first column, values)`.
+pub type RowSink<'a, T> = &'a (dyn Fn(usize, usize, usize, &[T]) + Sync);
+
 /// Where [`dense_weight_grads`] puts `∂W` (μ for noisy layers) and `∂σ_w`.
 pub enum WeightGrads<'a, T> {
     /// Overwrites `[out, in]` buffers; `sigma` (noisy layers) is zeroed when there is no noise.
@@ -231,7 +234,7 @@ pub enum WeightGrads<'a, T> {
         /// The layer has σ_w (zero gradients when there is no noise).
         sigma: bool,
         /// The receiver, called from the pool's threads.
-        sink: &'a (dyn Fn(usize, usize, usize, &[T]) + Sync),
+        sink: RowSink<'a, T>,
     },
 }
 
