@@ -4,8 +4,11 @@
 //! gives it what it needs in two phases: [`Learner::bootstrap`] evaluates `s'` (double-DQN
 //! action choice by the online net, evaluation by the target net) and [`Learner::train`] takes
 //! the finished targets, does the loss, backward pass, Adam and soft update, and returns the
-//! per-sample losses for the priorities. Every buffer is allocated in `new` or on the first
-//! call with a larger batch; after that a step allocates nothing (`tests/nn_alloc.rs`).
+//! per-sample losses for the priorities. The agent uses the same two phases as
+//! [`Learner::bootstrap_pair`] (which also runs the online forward on `s`, in one pass with
+//! `s'`) and [`Learner::train_prepared`]; both pairs give the same bits. Every buffer is
+//! allocated in `new` or on the first call with a larger batch; after that a step allocates
+//! nothing (`tests/nn_alloc.rs`).
 
 use std::time::Instant;
 
