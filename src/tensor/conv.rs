@@ -130,7 +130,7 @@ fn copy_small<T: Copy>(d: &mut [T], s: &[T]) {
 thread_local! {
     /// im2row rows of forwards that do not keep them (inference): one cache-sized chunk.
     static CHUNK: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
-    /// A convolution's packed `Wᵀ`, on the thread that calls the forward.
+    /// A convolution's packed `W` for its input gradient, on the thread that calls the backward.
     static WPACK: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
 }
 
@@ -138,42 +138,18 @@ thread_local! {
 /// being written and being multiplied.
 const CHUNK_ROWS: usize = 8 * MR;
 
-/// Convolution + bias + ReLU in one parallel region: each thread builds the im2row rows of its
-/// share of the `B·P` output positions, a cache-sized chunk at a time, and multiplies them
-/// while they are hot. With `rows = Some(..)` the im2row matrix is kept there for the backward
-/// pass; with `None` (inference) it only ever lives in a per-thread chunk. `y [B·P, cout]`
-/// (NHWC) is overwritten.
-#[allow(clippy::too_many_arguments)]
-pub fn conv_relu_forward<T: Real>(
-    par: Par,
-    s: &ConvShape,
-    layout: Layout,
-    src: &[T],
-    w: &[T],
-    bias: &[T],
-    batch: usize,
-    rows: Option<&mut [T]>,
-    y: &mut [T],
-) {
-    let (kdim, co) = (s.window(), s.cout);
-    assert!(w.len() >= co * kdim, "conv forward: weights too short");
-    WPACK.with(|cell| {
-        // Wᵀ is packed for the kernel once here, not once per chunk.
-        let mut buf = cell.borrow_mut();
-        let wpack = typed_scratch::<T>(&mut buf, packed_b_len(kdim, co));
-        pack_conv_weights(s, w, wpack);
-        conv_relu_forward_packed(par, s, layout, src, wpack, bias, batch, rows, y);
-    });
-}
-
 /// Packs a convolution's `[cout, window]` weight (window order of the input layout) the way
 /// [`conv_relu_forward_packed`] reads it, into `out` (at least `packed_b_len(window, cout)`).
 pub fn pack_conv_weights<T: Real>(s: &ConvShape, w: &[T], out: &mut [T]) {
     pack_b_full(MatRef::trans(w, s.window()), s.window(), s.cout, out)
 }
 
-/// [`conv_relu_forward`] with the weight already packed by [`pack_conv_weights`] (so that a
-/// forward on unchanged weights, e.g. acting between learner steps, skips the packing).
+/// Convolution + bias + ReLU in one parallel region, the weight packed by
+/// [`pack_conv_weights`] (once per weight version: acting between learner steps reuses it).
+/// Each thread builds the im2row rows of its share of the `B·P` output positions, a
+/// cache-sized chunk at a time, and multiplies them while they are hot. With `rows = Some(..)`
+/// the im2row matrix is kept there for the backward pass; with `None` it only ever lives in a
+/// per-thread chunk. `y [B·P, cout]` (NHWC) is overwritten.
 #[allow(clippy::too_many_arguments)]
 pub fn conv_relu_forward_packed<T: Real>(
     par: Par,
@@ -195,30 +171,10 @@ pub fn conv_relu_forward_packed<T: Real>(
     });
     let yp = SharedMut::new(y);
     let ep = Epilogue { row_bias: None, col_bias: Some(bias), relu: true };
-    conv_chunks(par, s, layout, src, wpack, ep, m, keep, yp);
-}
-
-/// The parallel region of [`conv_relu_forward`], with `Wᵀ` already packed.
-#[allow(clippy::too_many_arguments)]
-fn conv_chunks<T: Real>(
-    par: Par,
-    s: &ConvShape,
-    layout: Layout,
-    src: &[T],
-    wpack: &[T],
-    ep: Epilogue<T>,
-    m: usize,
-    keep: Option<SharedMut<T>>,
-    yp: SharedMut<T>,
-) {
-    let (kdim, co) = (s.window(), s.cout);
     par.for_ranges(m, MR, &|r| {
         CHUNK.with(|cell| {
             let mut scratch = cell.borrow_mut();
-            let need = (CHUNK_ROWS * kdim * std::mem::size_of::<T>()).div_ceil(8);
-            if keep.is_none() && scratch.len() < need {
-                scratch.resize(need, 0.0);
-            }
+            let chunk = if keep.is_none() { typed_scratch::<T>(&mut scratch, CHUNK_ROWS * kdim).as_mut_ptr() } else { std::ptr::null_mut() };
             let mut q0 = r.start;
             while q0 < r.end {
                 let q1 = (q0 + CHUNK_ROWS).min(r.end);
@@ -228,7 +184,7 @@ fn conv_chunks<T: Real>(
                 unsafe {
                     let dst = match keep {
                         Some(k) => k.ptr().add(q0 * kdim),
-                        None => scratch.as_mut_ptr() as *mut T,
+                        None => chunk,
                     };
                     im2row_range(s, layout, src, q0..q1, dst);
                     let a = MatRef::rows(std::slice::from_raw_parts(dst as *const T, len * kdim), kdim);
