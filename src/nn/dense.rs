@@ -35,8 +35,8 @@ pub struct DenseGrads<'a, T> {
 
 /// `y[B, out] = x[B, in]·Wᵀ + b` (then ReLU if `relu`), with noise if `p.noise` is set.
 ///
-/// One parallel region over output features (plus one for `xe` when noisy). `xe [B, in]` and
-/// `t [B, out]` are scratch (noisy only); `xe` is kept for the backward.
+/// One parallel region over output features (plus those packing the input, and one for `xe`
+/// when noisy). `xe [B, in]` (left holding `x ⊙ ε_in`) and `t [B, out]` are scratch (noisy only).
 #[allow(clippy::too_many_arguments)]
 pub fn dense_forward<T: Real>(
     par: Par,
@@ -53,27 +53,15 @@ pub fn dense_forward<T: Real>(
     let x = &x[..batch * inp];
     assert!(y.len() >= batch * out && p.w.len() >= out * inp && p.b.len() >= out, "dense forward: buffers too short");
     let yp = SharedMut::new(&mut y[..batch * out]);
+    // yᵀ[out, B] = W[out, in] · xᵀ[in, B]; rows of yᵀ (features) split across threads.
     match p.noise {
-        None if batch > 2 => XPACK.with(|cell| {
-            // xᵀ is packed for the kernel once, by both threads, instead of once by each.
-            let mut buf = cell.borrow_mut();
-            let xt = typed_scratch(&mut buf, packed_b_len(inp, batch));
-            pack_b_full_par(par, MatRef::trans(x, inp), inp, batch, xt);
-            let (xt, ep) = (&xt[..], Epilogue { row_bias: Some(p.b), col_bias: None, relu });
-            // yᵀ[out, B] = W[out, in] · xᵀ[in, B]; rows of yᵀ (features) split across threads.
+        None => with_inputs(par, inp, batch, [x], |[xt]| {
+            let ep = Epilogue { row_bias: Some(p.b), col_bias: None, relu };
             par.for_ranges(out, MR, &|r| unsafe {
                 // SAFETY: each thread writes the features in `r` only.
-                gemm_raw_packed_b(r, batch, inp, MatRef::rows(p.w, inp), xt, yp.ptr(), 1, out, false, ep)
+                xt.product(r, batch, inp, p.w, yp.ptr(), out, ep)
             });
         }),
-        None => {
-            let ep = Epilogue { row_bias: Some(p.b), col_bias: None, relu };
-            // Batch 1–2 (acting): dot products of the weight rows with x.
-            par.for_ranges(out, MR, &|r| unsafe {
-                // SAFETY: each thread writes the features in `r` only.
-                gemm_raw(r, 0..batch, inp, MatRef::rows(p.w, inp), MatRef::trans(x, inp), yp.ptr(), 1, out, false, ep)
-            });
-        }
         Some((sw, sb, ein, eout)) => {
             assert!(xe.len() >= batch * inp && t.len() >= batch * out, "dense forward: scratch too short");
             let xp = SharedMut::new(&mut xe[..batch * inp]);
@@ -89,45 +77,65 @@ pub fn dense_forward<T: Real>(
             });
             let xe = &xe[..batch * inp];
             let tp = SharedMut::new(&mut t[..batch * out]);
-            let mut cell = XPACK.with(|c| c.take());
-            let len = packed_b_len(inp, batch);
-            let packed = if batch > 2 {
-                let buf = typed_scratch(&mut cell, 2 * len);
-                let (xt, xet) = buf.split_at_mut(len);
-                pack_b_full_par(par, MatRef::trans(x, inp), inp, batch, xt);
-                pack_b_full_par(par, MatRef::trans(xe, inp), inp, batch, xet);
-                Some((&xt[..], &xet[..]))
-            } else {
-                None
-            };
-            par.for_ranges(out, MR, &|r| unsafe {
-                // SAFETY: each thread reads and writes the features in `r` only.
-                let none = Epilogue::none();
-                let (w, s) = (MatRef::rows(p.w, inp), MatRef::rows(sw, inp));
-                match packed {
-                    Some((xt, xet)) => {
-                        gemm_raw_packed_b(r.clone(), batch, inp, w, xt, yp.ptr(), 1, out, false, none);
-                        gemm_raw_packed_b(r.clone(), batch, inp, s, xet, tp.ptr(), 1, out, false, none);
-                    }
-                    None => {
-                        gemm_raw(r.clone(), 0..batch, inp, w, MatRef::trans(x, inp), yp.ptr(), 1, out, false, none);
-                        gemm_raw(r.clone(), 0..batch, inp, s, MatRef::trans(xe, inp), tp.ptr(), 1, out, false, none);
-                    }
-                }
-                for b in 0..batch {
-                    for o in r.clone() {
-                        let yo = yp.ptr().add(b * out + o);
-                        let mut v = *yo + eout[o] * *tp.ptr().add(b * out + o) + p.b[o] + sb[o] * eout[o];
-                        if relu && v < T::ZERO {
-                            v = T::ZERO;
+            with_inputs(par, inp, batch, [x, xe], |[xt, xet]| {
+                par.for_ranges(out, MR, &|r| unsafe {
+                    // SAFETY: each thread reads and writes the features in `r` only.
+                    xt.product(r.clone(), batch, inp, p.w, yp.ptr(), out, Epilogue::none());
+                    xet.product(r.clone(), batch, inp, sw, tp.ptr(), out, Epilogue::none());
+                    for b in 0..batch {
+                        for o in r.clone() {
+                            let yo = yp.ptr().add(b * out + o);
+                            let mut v = *yo + eout[o] * *tp.ptr().add(b * out + o) + p.b[o] + sb[o] * eout[o];
+                            if relu && v < T::ZERO {
+                                v = T::ZERO;
+                            }
+                            *yo = v;
                         }
-                        *yo = v;
                     }
-                }
+                });
             });
-            XPACK.with(|c| c.replace(cell));
         }
     }
+}
+
+/// A dense layer's input as the kernel's B: `xᵀ` packed (batch > 2), or the plain view for
+/// batch 1–2 (acting), where the product runs as dot products of the weight rows with x.
+#[derive(Clone, Copy)]
+enum Input<'a, T> {
+    Packed(&'a [T]),
+    View(MatRef<'a, T>),
+}
+
+impl<T: Real> Input<'_, T> {
+    /// Features `r` of `yᵀ = W·xᵀ` (then `ep`), stored at `y[b·out + o]`.
+    ///
+    /// # Safety
+    /// As [`gemm_raw`]: no other thread writes features `r` of `y`.
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn product(self, r: std::ops::Range<usize>, batch: usize, inp: usize, w: &[T], y: *mut T, out: usize, ep: Epilogue<T>) {
+        match self {
+            Input::Packed(xt) => gemm_raw_packed_b(r, batch, inp, MatRef::rows(w, inp), xt, y, 1, out, false, ep),
+            Input::View(xv) => gemm_raw(r, 0..batch, inp, MatRef::rows(w, inp), xv, y, 1, out, false, ep),
+        }
+    }
+}
+
+/// Runs `f` with the `[batch, inp]` inputs `xs` as kernel inputs: for a batch of more than two,
+/// each `xᵀ` is packed once, both threads sharing the packing, instead of once by each thread.
+fn with_inputs<T: Real, const N: usize>(par: Par, inp: usize, batch: usize, xs: [&[T]; N], f: impl FnOnce([Input<T>; N])) {
+    if batch <= 2 {
+        return f(xs.map(|x| Input::View(MatRef::trans(x, inp))));
+    }
+    XPACK.with(|cell| {
+        let mut buf = cell.borrow_mut();
+        let len = packed_b_len(inp, batch);
+        let packed = typed_scratch::<T>(&mut buf, N * len);
+        for (x, dst) in xs.iter().zip(packed.chunks_exact_mut(len)) {
+            pack_b_full_par(par, MatRef::trans(x, inp), inp, batch, dst);
+        }
+        let packed = &*packed;
+        f(std::array::from_fn(|i| Input::Packed(&packed[i * len..(i + 1) * len])))
+    })
 }
 
 thread_local! {
