@@ -305,7 +305,7 @@ impl QNet {
             _ => &goals_in[0][b * g..(b + 1) * g],
         };
         acts.ensure(self, total);
-        let batch = total;
+        let (per_input, batch) = (batch, total);
         let keep = acts.keep_rows;
         let a = acts;
         let [c1, c2, c3] = &self.convs;
@@ -337,11 +337,9 @@ impl QNet {
                 conv_relu_forward_packed(par, t, Layout::Nhwc, s2d, &a.wpack[0], b1, batch, None, &mut a.y[0]);
             }
             (Some(t), _) => {
-                let half = obs_in.len().max(1);
-                for (i, o) in obs_in.iter().enumerate() {
-                    let n = batch / half;
-                    let dst = &mut a.s2d[i * n * t.in_len()..(i + 1) * n * t.in_len()];
-                    space_to_depth(par, c1.cin, c1.h, c1.w, c1.stride, o, n, dst);
+                // One or two inputs of B samples each, one after the other.
+                for (o, dst) in obs_in.iter().zip(a.s2d.chunks_exact_mut(per_input * t.in_len())) {
+                    space_to_depth(par, c1.cin, c1.h, c1.w, c1.stride, o, per_input, dst);
                 }
                 // NHWC layers keep no im2row matrix: their backward reads the input itself.
                 conv_relu_forward_packed(par, t, Layout::Nhwc, &a.s2d, &a.wpack[0], b1, batch, None, &mut a.y[0]);
@@ -608,7 +606,6 @@ pub struct Acts<T> {
     pub out: Vec<T>,
 }
 
-
 impl<T: Real> Acts<T> {
     /// Empty buffers (they grow on first use).
     pub fn new() -> Self {
@@ -620,8 +617,8 @@ impl<T: Real> Acts<T> {
         Acts { keep_rows: false, ..Acts::new() }
     }
 
-    /// The space-to-depth input of samples `samples` of the last forward (empty when conv1
-    /// runs on NCHW input, or when the forward took a [`NetInput::SpaceToDepth`]).
+    /// The space-to-depth input of samples `samples` of the last forward that built one (empty
+    /// when conv1 runs on NCHW input; a forward on a [`NetInput::SpaceToDepth`] writes none).
     pub fn space_to_depth(&self, net: &QNet, samples: std::ops::Range<usize>) -> &[T] {
         match &net.conv1_s2d {
             Some(t) => &self.s2d[samples.start * t.in_len()..samples.end * t.in_len()],
