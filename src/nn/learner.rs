@@ -339,10 +339,15 @@ impl Learner {
         }
         self.reserve(batch);
         let t0 = Instant::now();
+        self.forward_train(obs, goals, batch);
+        self.train_from(t0, actions, targets, weights)
+    }
+
+    /// The online forward on `s` into `acts_train`, for [`Learner::train_from`].
+    fn forward_train(&mut self, obs: &[f32], goals: &[f32], batch: usize) {
         let noise = (self.net.cfg.algo == Algo::Rainbow).then_some(&self.noise_online[..]);
         self.net.forward(Par::Pool(&self.pool), &self.online, noise, obs, goals, batch, &mut self.acts_train);
         self.prepared = Some(batch);
-        self.train_from(t0, actions, targets, weights)
     }
 
     /// [`Learner::bootstrap`] on `next_obs` and the online forward of [`Learner::train`] on
@@ -356,11 +361,8 @@ impl Learner {
         if !self.net.has_space_to_depth() {
             // Odd input sizes (conv1 on NCHW): the two passes, one after the other.
             self.reserve(batch);
-            let noise = rainbow.then_some(&self.noise_online[..]);
-            self.net.forward(Par::Pool(&self.pool), &self.online, noise, obs, goals, batch, &mut self.acts_train);
-            self.bootstrap(next_obs, next_goals, batch);
-            self.prepared = Some(batch);
-            return &self.boot[..batch * self.net.cfg.atoms_out()];
+            self.forward_train(obs, goals, batch);
+            return self.bootstrap(next_obs, next_goals, batch);
         }
         self.reserve(batch);
         self.acts_train.ensure(&self.net, 2 * batch);

@@ -4,7 +4,8 @@
 //! `bootstrap_pair` (the online forward on s and s' as one batch of 2B, the target forward on
 //! s'), the targets (Rainbow: the C51 projection of `crate::agent::projection`; D3QN:
 //! `r + γ Q`), then `train_prepared` (loss, backward, Adam, soft update; the big layers' weight
-//! gradients are computed inside the Adam phase). Inputs are synthetic (uniform depth in [0, 1]); timings are medians.
+//! gradients are computed inside the Adam phase). Inputs are synthetic (uniform depth in
+//! [0, 1]); timings are medians.
 
 use std::time::Instant;
 
