@@ -800,14 +800,17 @@ unsafe fn gemv_rows<T: Real>(
     #[cfg(target_arch = "x86_64")]
     if b.rs == 1 && f32_dot_fast::<T>().is_some() {
         // Four rows per pass: acting at batch 1 is a read of the linear weights, and four
-        // streams in flight draw about twice the memory bandwidth of one. Same bits as `dot`.
+        // streams in flight draw about twice the memory bandwidth of one. Pieces of the weight
+        // rows that meet only zeros of x are not read. Same bits as `dot`.
         for j in cols {
             let bcol = std::slice::from_raw_parts(b.data.as_ptr().add(j * b.cs) as *const f32, k);
+            let mut blocks = GEMV_BLOCKS.take();
+            avx512::nonzero_blocks(bcol, &mut blocks);
             let mut i = rows.start;
             while i < rows.end {
                 let n = (rows.end - i).min(4);
                 let row = |r: usize| std::slice::from_raw_parts(a.data.as_ptr().add((i + r.min(n - 1)) * a.rs) as *const f32, k);
-                let s4 = avx512::dot4([row(0), row(1), row(2), row(3)], bcol);
+                let s4 = avx512::dot4_skipping_zeros([row(0), row(1), row(2), row(3)], bcol, &blocks);
                 for (r, &s) in s4.iter().enumerate().take(n) {
                     let s = T::from_f32(s);
                     let o = c.add((i + r) * crs + j * ccs);
@@ -815,6 +818,7 @@ unsafe fn gemv_rows<T: Real>(
                 }
                 i += n;
             }
+            GEMV_BLOCKS.set(blocks);
         }
         return;
     }
@@ -827,6 +831,11 @@ unsafe fn gemv_rows<T: Real>(
             *o = finish(if accumulate { *o + s } else { s }, i, j, &ep);
         }
     }
+}
+
+thread_local! {
+    /// The non-zero 32-value blocks of the vector of the gemv running on this thread.
+    static GEMV_BLOCKS: std::cell::Cell<Vec<u32>> = const { std::cell::Cell::new(Vec::new()) };
 }
 
 /// Dot product with 16 independent partial sums (vectorisable, fixed order).
@@ -957,27 +966,55 @@ mod avx512 {
         }
     }
 
-    /// [`dot`] of four rows with one vector, each with exactly `dot`'s operation order.
+    /// The 32-value blocks of `b` (whole blocks only) holding a non-zero, as `index << 2 | halves`
+    /// with bit 0 (bit 1) set when the first (second) 16 values hold one. NaN counts as non-zero.
     #[target_feature(enable = "avx512f")]
-    pub unsafe fn dot4(a: [&[f32]; 4], b: &[f32]) -> [f32; 4] {
+    pub unsafe fn nonzero_blocks(b: &[f32], out: &mut Vec<u32>) {
+        out.clear();
+        let (pb, zero) = (b.as_ptr(), _mm512_setzero_ps());
+        for q in 0..b.len() / 32 {
+            let lo = _mm512_cmp_ps_mask::<_CMP_NEQ_UQ>(_mm512_loadu_ps(pb.add(q * 32)), zero) != 0;
+            let hi = _mm512_cmp_ps_mask::<_CMP_NEQ_UQ>(_mm512_loadu_ps(pb.add(q * 32 + 16)), zero) != 0;
+            let halves = lo as u32 | (hi as u32) << 1;
+            if halves != 0 {
+                out.push((q as u32) << 2 | halves);
+            }
+        }
+    }
+
+    /// [`dot`] of four rows with one vector, each with exactly `dot`'s operation order, reading
+    /// only the 16-value pieces of the rows where `b` holds a non-zero (`blocks` from
+    /// [`nonzero_blocks`] of `b`). A skipped piece would add `a·0 = ±0` to partial sums that
+    /// start at +0, which leaves them unchanged (a sum turns −0 only by underflow), so the bits
+    /// are `dot`'s for finite `a`.
+    /// Acting reads the weights of the layers after a ReLU, where a quarter of those pieces
+    /// (at random initialisation) multiply zeros only.
+    #[target_feature(enable = "avx512f")]
+    pub unsafe fn dot4_skipping_zeros(a: [&[f32]; 4], b: &[f32], blocks: &[u32]) -> [f32; 4] {
         let n = b.len();
         let pb = b.as_ptr();
         let pa = a.map(|r| r.as_ptr());
         let mut s0 = [_mm512_setzero_ps(); 4];
         let mut s1 = [_mm512_setzero_ps(); 4];
-        let mut i = 0;
-        while i + 32 <= n {
-            let (b0, b1) = (_mm512_loadu_ps(pb.add(i)), _mm512_loadu_ps(pb.add(i + 16)));
-            for r in 0..4 {
-                s0[r] = _mm512_fmadd_ps(_mm512_loadu_ps(pa[r].add(i)), b0, s0[r]);
-                s1[r] = _mm512_fmadd_ps(_mm512_loadu_ps(pa[r].add(i + 16)), b1, s1[r]);
+        for &e in blocks {
+            let i = (e >> 2) as usize * 32;
+            if e & 1 != 0 {
+                let b0 = _mm512_loadu_ps(pb.add(i));
+                for r in 0..4 {
+                    s0[r] = _mm512_fmadd_ps(_mm512_loadu_ps(pa[r].add(i)), b0, s0[r]);
+                }
             }
-            i += 32;
+            if e & 2 != 0 {
+                let b1 = _mm512_loadu_ps(pb.add(i + 16));
+                for r in 0..4 {
+                    s1[r] = _mm512_fmadd_ps(_mm512_loadu_ps(pa[r].add(i + 16)), b1, s1[r]);
+                }
+            }
         }
         let mut out = [0f32; 4];
         for r in 0..4 {
             let mut s = _mm512_reduce_add_ps(_mm512_add_ps(s0[r], s1[r]));
-            for t in i..n {
+            for t in n / 32 * 32..n {
                 s += a[r][t] * b[t];
             }
             out[r] = s;
@@ -1127,6 +1164,39 @@ mod tests {
         gemm(Par::Seq, m, 1, k, MatRef::rows(&af, k), MatRef::rows(&xf, 1), MatMut::rows(&mut y, 1), false);
         for i in 0..m {
             assert_eq!(y[i].to_bits(), dot(&af[i * k..(i + 1) * k], &xf).to_bits(), "row {i}");
+        }
+    }
+
+    #[test]
+    fn gemv_skipping_zero_blocks_keeps_dot_bits() {
+        // After a ReLU whole 16-value pieces of x are zero and the batch-1/2 path skips their
+        // weights; every row must still equal the full `dot` bit for bit, for ±0 alike.
+        let (m, k) = (9, 32 * 12 + 7);
+        let af: Vec<f32> = fill(m * k, 7).iter().map(|&x| x as f32).collect();
+        let mut xs: Vec<f32> = fill(2 * k, 8).iter().map(|&x| x as f32).collect();
+        for (q, piece) in xs[..k].chunks_mut(16).enumerate() {
+            match q % 5 {
+                0 => piece.fill(0.0),  // 16-value pieces zero on either half of a 32-block
+                1 => piece.fill(-0.0), // negative zeros count as zeros
+                2 if q % 3 == 0 => piece[3] = 0.0, // a lone zero: the piece is still read
+                _ => {}
+            }
+        }
+        xs[k + 32..k + 96].fill(0.0); // the second column: two whole 32-blocks zero
+        xs[k - 3] = 0.0; // a zero in the tail
+        let mut blocks = Vec::new();
+        if has_avx512() {
+            unsafe { avx512::nonzero_blocks(&xs[k..2 * k], &mut blocks) };
+            assert_eq!(blocks.len(), k / 32 - 2, "two zero blocks dropped");
+            assert!(blocks.iter().all(|&e| e & 3 == 3 && e >> 2 != 1 && e >> 2 != 2));
+        }
+        let mut y = vec![0f32; m * 2];
+        gemm(Par::Seq, m, 2, k, MatRef::rows(&af, k), MatRef::trans(&xs, k), MatMut::rows(&mut y, 2), false);
+        for i in 0..m {
+            for j in 0..2 {
+                let want = dot(&af[i * k..(i + 1) * k], &xs[j * k..(j + 1) * k]);
+                assert_eq!(y[i * 2 + j].to_bits(), want.to_bits(), "row {i}, column {j}");
+            }
         }
     }
 
