@@ -6,7 +6,8 @@
 Each round runs `navrl bench learner --json` and `benches/pytorch_bench.py --json` one after the
 other for every config, so both see the same machine state; a round's ratio is navrl / PyTorch.
 The report gives, per config, the median over rounds of each side's median step and act times
-and the median of the per-round ratios (the issue's targets: step <= 0.7, act <= 0.5).
+and the median of the per-round ratios (the issue's targets: step <= 0.7, act <= 0.5). Acting
+is timed in a loop (evaluation) and as the first act after a learner step (training).
 Needs `pip install torch safetensors`; the product itself never needs Python.
 """
 import argparse
@@ -52,22 +53,25 @@ def main():
             t = run([sys.executable, os.path.join(HERE, "pytorch_bench.py"), *common])
             rows[(algo, size)]["navrl"].append(n)
             rows[(algo, size)]["torch"].append(t)
-            print(f"round {r + 1}/{a.rounds} {algo} {size}: navrl step {n['step_ms']:.1f} ms act {n['act_ms']:.3f} ms | "
-                  f"torch step {t['step_ms']:.1f} ms act {t['act_ms']:.3f} ms", file=sys.stderr)
+            print(f"round {r + 1}/{a.rounds} {algo} {size}: navrl step {n['step_ms']:.1f} ms act {n['act_ms']:.3f} ms "
+                  f"after step {n['act_after_step_ms']:.3f} ms | torch step {t['step_ms']:.1f} ms act {t['act_ms']:.3f} ms "
+                  f"after step {t['act_after_step_ms']:.3f} ms", file=sys.stderr)
     med = statistics.median
     report = []
     print(f"\n{'net':8} {'input':8} | {'navrl step':>10} {'torch step':>10} {'ratio':>6} | "
-          f"{'navrl act':>9} {'torch act':>9} {'ratio':>6}   (ms, medians of {a.rounds} rounds, {a.threads} threads)")
+          f"{'navrl act':>9} {'torch act':>9} {'ratio':>6} | {'navrl 1st':>9} {'torch 1st':>9} {'ratio':>6}"
+          f"   (ms, medians of {a.rounds} rounds, {a.threads} threads)")
     for (algo, size), v in rows.items():
-        ns, ts = [x["step_ms"] for x in v["navrl"]], [x["step_ms"] for x in v["torch"]]
-        na, ta = [x["act_ms"] for x in v["navrl"]], [x["act_ms"] for x in v["torch"]]
-        step_ratio = med([x / y for x, y in zip(ns, ts)])
-        act_ratio = med([x / y for x, y in zip(na, ta)])
-        print(f"{algo:8} {size:8} | {med(ns):10.2f} {med(ts):10.2f} {step_ratio:6.2f} | "
-              f"{med(na):9.3f} {med(ta):9.3f} {act_ratio:6.2f}")
-        report.append({"algo": algo, "size": size, "threads": a.threads, "rounds": a.rounds,
-                       "navrl_step_ms": med(ns), "torch_step_ms": med(ts), "step_ratio": step_ratio,
-                       "navrl_act_ms": med(na), "torch_act_ms": med(ta), "act_ratio": act_ratio})
+        cell = {}
+        for key in ("step_ms", "act_ms", "act_after_step_ms"):
+            nv, tv = [x[key] for x in v["navrl"]], [x[key] for x in v["torch"]]
+            cell[key] = (med(nv), med(tv), med([x / y for x, y in zip(nv, tv)]))
+        print(f"{algo:8} {size:8} | {'{:10.2f} {:10.2f} {:6.2f}'.format(*cell['step_ms'])} | "
+              f"{'{:9.3f} {:9.3f} {:6.2f}'.format(*cell['act_ms'])} | {'{:9.3f} {:9.3f} {:6.2f}'.format(*cell['act_after_step_ms'])}")
+        row = {"algo": algo, "size": size, "threads": a.threads, "rounds": a.rounds}
+        for key, name in (("step_ms", "step"), ("act_ms", "act"), ("act_after_step_ms", "act_after_step")):
+            row[f"navrl_{name}_ms"], row[f"torch_{name}_ms"], row[f"{name}_ratio"] = cell[key]
+        report.append(row)
     if a.json:
         print(json.dumps({"bench": "compare_pytorch", "torch": rows[tuple(configs[0])]["torch"][0]["torch"], "results": report}))
 

@@ -5,7 +5,9 @@
 Step = reset_noise, double-DQN bootstrap on s' (online + target forwards, no grad), targets
 (Rainbow: a vectorised C51 projection), forward on s, loss, backward, Adam, soft update
 (torch._foreach_lerp_). Act = the online net's forward at batch 1 under no_grad
-(noisy for Rainbow, as when acting during training). Medians, milliseconds.
+(noisy for Rainbow, as when acting during training), timed twice: in a loop after 30
+untimed acts (`act_ms`), and once right after each timed step (`act_after_step_ms`, acting
+as in training, with the weights pushed out of the caches by the step). Medians, milliseconds.
 """
 import argparse
 import json
@@ -79,28 +81,44 @@ def main():
         with torch.no_grad():
             torch._foreach_lerp_(tp, op, tau)
 
+    def median(ts):
+        return sorted(ts)[len(ts) // 2]
+
     def timed(reps, f):
         ts = []
         for _ in range(reps):
             t = time.perf_counter()
             f()
             ts.append((time.perf_counter() - t) * 1e3)
-        ts.sort()
-        return ts[len(ts) // 2]
+        return median(ts)
 
     for _ in range(2):
         step()
-    step_ms = timed(a.steps, step)
     o1 = obs[:1]
+
+    def act():
+        with torch.no_grad():
+            online(o1, noisy=rainbow)
+
+    # As navrl bench learner: one act timed right after each timed step (acting in training,
+    # weights out of the caches), then acting in a loop after 30 untimed acts.
+    step_ts, act_after_ts = [], []
+    for _ in range(a.steps):
+        step_ts.append(timed(1, step))
+        act_after_ts.append(timed(1, act))
+    step_ms, act_after_step_ms = median(step_ts), median(act_after_ts)
+    for _ in range(30):
+        act()
+    act_ms = timed(30, act)
     with torch.no_grad():
-        act_ms = timed(30, lambda: online(o1, noisy=rainbow))
         fwd_ms = timed(10, lambda: online(obs, noisy=rainbow))
     print(f"pytorch {torch.__version__} {a.algo} {w}x{h} batch {b} threads {a.threads}: "
-          f"step {step_ms:.2f} ms, forward b={b} {fwd_ms:.2f} ms, act b=1 {act_ms:.3f} ms")
+          f"step {step_ms:.2f} ms, forward b={b} {fwd_ms:.2f} ms, act b=1 {act_ms:.3f} ms "
+          f"(first after a step {act_after_step_ms:.3f} ms)")
     if a.json:
         print(json.dumps({"bench": "pytorch_learner", "torch": torch.__version__, "algo": a.algo, "width": w,
                           "height": h, "batch": b, "threads": a.threads, "step_ms": step_ms,
-                          "forward_batch_ms": fwd_ms, "act_ms": act_ms}))
+                          "forward_batch_ms": fwd_ms, "act_ms": act_ms, "act_after_step_ms": act_after_step_ms}))
 
 
 if __name__ == "__main__":

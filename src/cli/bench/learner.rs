@@ -58,6 +58,9 @@ fn time_ms(reps: usize, mut f: impl FnMut()) -> f64 {
     )
 }
 
+/// Untimed acts before acting is timed in a loop.
+const ACT_WARMUP: usize = 30;
+
 /// Runs `navrl bench learner`.
 pub fn run(args: BenchLearnerArgs) -> anyhow::Result<()> {
     let (w, h) = args
@@ -117,19 +120,30 @@ pub fn run(args: BenchLearnerArgs) -> anyhow::Result<()> {
         step(&mut l, &mut phase)?;
     }
     phase = Default::default();
-    let mut totals = Vec::new();
+    let noisy = args.algo == Algo::Rainbow;
+    let o1 = obs[..ol].to_vec();
+    let g1 = goals[..g].to_vec();
+    let (mut totals, mut acts_after_step) = (Vec::new(), Vec::new());
     for _ in 0..args.steps {
         let t = Instant::now();
         step(&mut l, &mut phase)?;
         totals.push(t.elapsed().as_secs_f64() * 1e3);
+        // Acting as in training: the first act after a learner step finds the weights out of
+        // the caches (the step streamed its gradients, Adam moments and target through them).
+        let t = Instant::now();
+        l.q_values(&o1, &g1, 1, noisy);
+        acts_after_step.push(t.elapsed().as_secs_f64() * 1e3);
     }
+    let act_after_step_ms = median(acts_after_step);
     let step_ms = median(totals);
     let [boot_v, train_v, fwd_v, bwd_v, adam_v] = phase;
     let (boot_ms, train_ms) = (median(boot_v), median(train_v));
     let (train_fwd_ms, train_bwd_ms, adam_ms) = (median(fwd_v), median(bwd_v), median(adam_v));
-    let noisy = args.algo == Algo::Rainbow;
-    let o1 = obs[..ol].to_vec();
-    let g1 = goals[..g].to_vec();
+    // Acting in a loop (evaluation): after a warm-up, since the first ~20 acts after a learner
+    // step still find part of the weights out of the caches.
+    for _ in 0..ACT_WARMUP {
+        l.q_values(&o1, &g1, 1, noisy);
+    }
     let act_ms = time_ms(30, || {
         l.q_values(&o1, &g1, 1, noisy);
     });
@@ -151,14 +165,14 @@ pub fn run(args: BenchLearnerArgs) -> anyhow::Result<()> {
     println!("  learner step  {step_ms:8.2} ms  (forwards+targets {boot_ms:.2} ms, train {train_ms:.2} ms)  ~{step_gflops:.1} GFLOP/s");
     println!("    train = loss {train_fwd_ms:.2} ms, backward {train_bwd_ms:.2} ms, Adam+soft update (with value.0/advantage.0 dW) {adam_ms:.2} ms");
     println!("  forward b={b:<3} {fwd_ms:8.2} ms  {fwd_gflops:.1} GFLOP/s");
-    println!("  act     b=1   {act_ms:8.3} ms  {act_gflops:.1} GFLOP/s");
+    println!("  act     b=1   {act_ms:8.3} ms  {act_gflops:.1} GFLOP/s  (in a loop; {act_after_step_ms:.3} ms as the first act after a learner step)");
     if args.json {
         let j = serde_json::json!({
             "bench": "learner", "algo": args.algo, "width": w, "height": h, "batch": b, "threads": args.threads,
             "params": l.net().num_params(), "mflop_per_sample": flops / 1e6,
             "step_ms": step_ms, "forwards_ms": boot_ms, "train_ms": train_ms,
             "loss_ms": train_fwd_ms, "backward_ms": train_bwd_ms, "adam_ms": adam_ms,
-            "forward_batch_ms": fwd_ms, "act_ms": act_ms,
+            "forward_batch_ms": fwd_ms, "act_ms": act_ms, "act_after_step_ms": act_after_step_ms,
             "step_gflops": step_gflops, "forward_gflops": fwd_gflops,
         });
         println!("{j}");
