@@ -14,6 +14,7 @@ use clap::Args;
 
 use crate::agent::projection::project_batch;
 use crate::nn::{Algo, Learner, LearnerConfig, QNetConfig};
+use crate::tensor::pool::{Par, ThreadPool};
 
 /// Arguments of `navrl bench learner`.
 #[derive(Debug, Args)]
@@ -56,6 +57,31 @@ fn time_ms(reps: usize, mut f: impl FnMut()) -> f64 {
             })
             .collect(),
     )
+}
+
+/// Milliseconds to read `ranges` of `params` once, split across `threads` threads, in a loop:
+/// the memory-bandwidth floor of an act, which reads the big linear layers' weights.
+fn weights_read_ms(params: &[f32], ranges: &[std::ops::Range<usize>], threads: usize) -> f64 {
+    let pool = ThreadPool::new(threads);
+    let par = Par::Pool(&pool);
+    let read = || {
+        for r in ranges {
+            let w = &params[r.clone()];
+            par.for_ranges(w.len(), 64, &|part| {
+                let mut acc = [0f32; 16];
+                for c in w[part].chunks_exact(16) {
+                    for (a, &x) in acc.iter_mut().zip(c) {
+                        *a += x;
+                    }
+                }
+                std::hint::black_box(acc);
+            });
+        }
+    };
+    for _ in 0..ACT_WARMUP {
+        read();
+    }
+    time_ms(30, read)
 }
 
 /// Untimed acts before acting is timed in a loop.
@@ -147,6 +173,9 @@ pub fn run(args: BenchLearnerArgs) -> anyhow::Result<()> {
     let act_ms = time_ms(30, || {
         l.q_values(&o1, &g1, 1, noisy);
     });
+    let fc1 = l.net().fc1_weight_ranges();
+    let fc1_mb = fc1.iter().map(|r| r.len() * 4).sum::<usize>() as f64 / 1e6;
+    let read_ms = weights_read_ms(l.online_params(), &fc1, args.threads);
     let fwd_ms = time_ms(10, || {
         l.q_values(&obs, &goals, b, noisy);
     });
@@ -166,6 +195,10 @@ pub fn run(args: BenchLearnerArgs) -> anyhow::Result<()> {
     println!("    train = loss {train_fwd_ms:.2} ms, backward {train_bwd_ms:.2} ms, Adam+soft update (with value.0/advantage.0 dW) {adam_ms:.2} ms");
     println!("  forward b={b:<3} {fwd_ms:8.2} ms  {fwd_gflops:.1} GFLOP/s");
     println!("  act     b=1   {act_ms:8.3} ms  {act_gflops:.1} GFLOP/s  (in a loop; {act_after_step_ms:.3} ms as the first act after a learner step)");
+    println!(
+        "    an act reads the {fc1_mb:.1} MB of value.0/advantage.0 weights; reading them alone takes {read_ms:.3} ms ({:.0} GB/s)",
+        fc1_mb / read_ms
+    );
     if args.json {
         let j = serde_json::json!({
             "bench": "learner", "algo": args.algo, "width": w, "height": h, "batch": b, "threads": args.threads,
@@ -173,6 +206,7 @@ pub fn run(args: BenchLearnerArgs) -> anyhow::Result<()> {
             "step_ms": step_ms, "forwards_ms": boot_ms, "train_ms": train_ms,
             "loss_ms": train_fwd_ms, "backward_ms": train_bwd_ms, "adam_ms": adam_ms,
             "forward_batch_ms": fwd_ms, "act_ms": act_ms, "act_after_step_ms": act_after_step_ms,
+            "act_weights_mb": fc1_mb, "weights_read_ms": read_ms,
             "step_gflops": step_gflops, "forward_gflops": fwd_gflops,
         });
         println!("{j}");
