@@ -9,6 +9,8 @@
 //! activations are separate buffers so the online and target nets share one `QNet` and the
 //! learner allocates everything once.
 
+use std::sync::Mutex;
+
 use serde::{Deserialize, Serialize};
 
 use super::dense::{dense_backward, dense_backward_input, dense_forward, dense_weight_grads, relu_backward, DenseGrads, DenseParams, WeightGrads};
@@ -317,17 +319,29 @@ impl QNet {
         // The convolution weights in their input layout's window order, packed for the kernel.
         let (w1, b1) = cw(0);
         if weights_key.is_none() || a.weights_key != weights_key {
-            match &self.conv1_s2d {
-                Some(t) => {
-                    weight_to_s2d(c1, w1, &mut a.w1s);
-                    pack_conv_weights(t, &a.w1s, &mut a.wpack[0]);
+            // conv3 on one thread, conv2 and conv1 on the other (~37 k and ~41 k weights): the
+            // first act after every learner step waits for this.
+            let [p1, p2, p3] = &mut a.wpack;
+            let [m2, m3] = &mut a.wperm;
+            let jobs = [Mutex::new((m3, p3)), Mutex::new((m2, p2)), Mutex::new((&mut a.w1s, p1))];
+            par.for_ranges(3, 1, &|r| {
+                for job in r {
+                    let mut bufs = jobs[job].lock().unwrap_or_else(|e| e.into_inner());
+                    let (perm, pack) = &mut *bufs;
+                    match (job, &self.conv1_s2d) {
+                        (2, Some(t)) => {
+                            weight_to_s2d(c1, w1, perm);
+                            pack_conv_weights(t, perm, pack);
+                        }
+                        (2, None) => pack_conv_weights(c1, w1, pack),
+                        _ => {
+                            let (i, s) = if job == 0 { (2, c3) } else { (1, c2) };
+                            weight_to_ohwi(s, cw(i).0, perm);
+                            pack_conv_weights(s, perm, pack);
+                        }
+                    }
                 }
-                None => pack_conv_weights(c1, w1, &mut a.wpack[0]),
-            }
-            for (i, s) in [(1, c2), (2, c3)] {
-                weight_to_ohwi(s, cw(i).0, &mut a.wperm[i - 1]);
-                pack_conv_weights(s, &a.wperm[i - 1], &mut a.wpack[i]);
-            }
+            });
         }
         a.weights_key = weights_key;
         // conv1: NCHW input, OIHW weights in (c, ky, kx) window order. y0 [B, P1, 32] NHWC

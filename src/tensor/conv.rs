@@ -500,17 +500,24 @@ pub fn weight_from_s2d<T: Real>(sh: &ConvShape, w: &[T], out: &mut [T]) {
 fn s2d_permute<T: Real>(sh: &ConvShape, w: &[T], out: &mut [T], inverse: bool) {
     let (s, k, cin) = (sh.stride, sh.k, sh.cin);
     let kk = k / s;
+    debug_assert_eq!(kk * s, k, "space-to-depth needs the stride to divide the kernel");
+    // ky = ky2·s + dy, kx = kx2·s + dx, looped without divisions (this runs at every act after
+    // a learner step).
     for o in 0..sh.cout {
         for c in 0..cin {
-            for ky in 0..k {
-                for kx in 0..k {
-                    let oihw = ((o * cin + c) * k + ky) * k + kx;
-                    let (ky2, dy, kx2, dx) = (ky / s, ky % s, kx / s, kx % s);
-                    let s2d = (((o * kk + ky2) * kk + kx2) * cin + c) * s * s + dy * s + dx;
-                    if inverse {
-                        out[oihw] = w[s2d];
-                    } else {
-                        out[s2d] = w[oihw];
+            for ky2 in 0..kk {
+                for dy in 0..s {
+                    let row = ((o * cin + c) * k + ky2 * s + dy) * k;
+                    for kx2 in 0..kk {
+                        let s2d = (((o * kk + ky2) * kk + kx2) * cin + c) * s * s + dy * s;
+                        let oihw = row + kx2 * s;
+                        for dx in 0..s {
+                            if inverse {
+                                out[oihw + dx] = w[s2d + dx];
+                            } else {
+                                out[s2d + dx] = w[oihw + dx];
+                            }
+                        }
                     }
                 }
             }
