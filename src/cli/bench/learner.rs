@@ -14,7 +14,7 @@ use clap::Args;
 
 use crate::agent::projection::project_batch;
 use crate::nn::{Algo, Learner, LearnerConfig, QNetConfig};
-use crate::tensor::pool::{Par, ThreadPool};
+use crate::tensor::{gemm, MatMut, MatRef, Par, ThreadPool};
 
 /// Arguments of `navrl bench learner`.
 #[derive(Debug, Args)]
@@ -59,29 +59,25 @@ fn time_ms(reps: usize, mut f: impl FnMut()) -> f64 {
     )
 }
 
-/// Milliseconds to read `ranges` of `params` once, split across `threads` threads, in a loop:
-/// the memory-bandwidth floor of an act, which reads the big linear layers' weights.
-fn weights_read_ms(params: &[f32], ranges: &[std::ops::Range<usize>], threads: usize) -> f64 {
+/// Milliseconds for the act's two big products alone, `W·x` over `ranges` of `params` (each
+/// `[rows, inp]`: value.0 and advantage.0, with σ below μ for noisy layers), on a dense x so
+/// that no weight is skipped, on `threads` threads in a loop: the weight-streaming part of an act.
+fn weight_products_ms(params: &[f32], ranges: &[std::ops::Range<usize>], inp: usize, threads: usize) -> f64 {
     let pool = ThreadPool::new(threads);
     let par = Par::Pool(&pool);
-    let read = || {
+    let x = vec![1.0f32; inp];
+    let mut y = vec![0f32; ranges.iter().map(|r| r.len() / inp).max().unwrap_or(0)];
+    let mut run = || {
         for r in ranges {
-            let w = &params[r.clone()];
-            par.for_ranges(w.len(), 64, &|part| {
-                let mut acc = [0f32; 16];
-                for c in w[part].chunks_exact(16) {
-                    for (a, &x) in acc.iter_mut().zip(c) {
-                        *a += x;
-                    }
-                }
-                std::hint::black_box(acc);
-            });
+            let rows = r.len() / inp;
+            gemm(par, rows, 1, inp, MatRef::rows(&params[r.clone()], inp), MatRef::rows(&x, 1), MatMut::rows(&mut y[..rows], 1), false);
         }
+        std::hint::black_box(&y);
     };
     for _ in 0..ACT_WARMUP {
-        read();
+        run();
     }
-    time_ms(30, read)
+    time_ms(30, run)
 }
 
 /// Untimed acts before acting is timed in a loop.
@@ -175,7 +171,7 @@ pub fn run(args: BenchLearnerArgs) -> anyhow::Result<()> {
     });
     let fc1 = l.net().fc1_weight_ranges();
     let fc1_mb = fc1.iter().map(|r| r.len() * 4).sum::<usize>() as f64 / 1e6;
-    let read_ms = weights_read_ms(l.online_params(), &fc1, args.threads);
+    let read_ms = weight_products_ms(l.online_params(), &fc1, l.net().fc_in, args.threads);
     let fwd_ms = time_ms(10, || {
         l.q_values(&obs, &goals, b, noisy);
     });
@@ -196,7 +192,7 @@ pub fn run(args: BenchLearnerArgs) -> anyhow::Result<()> {
     println!("  forward b={b:<3} {fwd_ms:8.2} ms  {fwd_gflops:.1} GFLOP/s");
     println!("  act     b=1   {act_ms:8.3} ms  {act_gflops:.1} GFLOP/s  (in a loop; {act_after_step_ms:.3} ms as the first act after a learner step)");
     println!(
-        "    an act reads the {fc1_mb:.1} MB of value.0/advantage.0 weights; reading them alone takes {read_ms:.3} ms ({:.0} GB/s)",
+        "    an act reads the {fc1_mb:.1} MB of value.0/advantage.0 weights: those two products alone, on a dense input, take {read_ms:.3} ms ({:.0} GB/s)",
         fc1_mb / read_ms
     );
     if args.json {
@@ -206,7 +202,7 @@ pub fn run(args: BenchLearnerArgs) -> anyhow::Result<()> {
             "step_ms": step_ms, "forwards_ms": boot_ms, "train_ms": train_ms,
             "loss_ms": train_fwd_ms, "backward_ms": train_bwd_ms, "adam_ms": adam_ms,
             "forward_batch_ms": fwd_ms, "act_ms": act_ms, "act_after_step_ms": act_after_step_ms,
-            "act_weights_mb": fc1_mb, "weights_read_ms": read_ms,
+            "act_weights_mb": fc1_mb, "weight_products_ms": read_ms,
             "step_gflops": step_gflops, "forward_gflops": fwd_gflops,
         });
         println!("{j}");
