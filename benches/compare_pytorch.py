@@ -62,15 +62,14 @@ def main():
           f"{'navrl act':>9} {'torch act':>9} {'ratio':>6} | {'navrl 1st':>9} {'torch 1st':>9} {'ratio':>6}"
           f"   (ms, medians of {a.rounds} rounds, {a.threads} threads)")
     for (algo, size), v in rows.items():
-        cell = {}
-        for key in ("step_ms", "act_ms", "act_after_step_ms"):
-            nv, tv = [x[key] for x in v["navrl"]], [x[key] for x in v["torch"]]
-            cell[key] = (med(nv), med(tv), med([x / y for x, y in zip(nv, tv)]))
-        print(f"{algo:8} {size:8} | {'{:10.2f} {:10.2f} {:6.2f}'.format(*cell['step_ms'])} | "
-              f"{'{:9.3f} {:9.3f} {:6.2f}'.format(*cell['act_ms'])} | {'{:9.3f} {:9.3f} {:6.2f}'.format(*cell['act_after_step_ms'])}")
-        row = {"algo": algo, "size": size, "threads": a.threads, "rounds": a.rounds}
-        for key, name in (("step_ms", "step"), ("act_ms", "act"), ("act_after_step_ms", "act_after_step")):
-            row[f"navrl_{name}_ms"], row[f"torch_{name}_ms"], row[f"{name}_ratio"] = cell[key]
+        row, cols = {"algo": algo, "size": size, "threads": a.threads, "rounds": a.rounds}, []
+        for name, fmt in (("step", "{:10.2f} {:10.2f} {:6.2f}"), ("act", "{:9.3f} {:9.3f} {:6.2f}"),
+                          ("act_after_step", "{:9.3f} {:9.3f} {:6.2f}")):
+            nv, tv = [x[f"{name}_ms"] for x in v["navrl"]], [x[f"{name}_ms"] for x in v["torch"]]
+            cell = (med(nv), med(tv), med([x / y for x, y in zip(nv, tv)]))
+            row[f"navrl_{name}_ms"], row[f"torch_{name}_ms"], row[f"{name}_ratio"] = cell
+            cols.append(fmt.format(*cell))
+        print(f"{algo:8} {size:8} | " + " | ".join(cols))
         report.append(row)
     if a.json:
         print(json.dumps({"bench": "compare_pytorch", "torch": rows[tuple(configs[0])]["torch"][0]["torch"], "results": report}))

@@ -323,19 +323,20 @@ impl QNet {
             // first act after every learner step waits for this.
             let [p1, p2, p3] = &mut a.wpack;
             let [m2, m3] = &mut a.wperm;
-            let jobs = [Mutex::new((m3, p3)), Mutex::new((m2, p2)), Mutex::new((&mut a.w1s, p1))];
-            par.for_ranges(3, 1, &|r| {
-                for job in r {
-                    let mut bufs = jobs[job].lock().unwrap_or_else(|e| e.into_inner());
-                    let (perm, pack) = &mut *bufs;
-                    match (job, &self.conv1_s2d) {
-                        (2, Some(t)) => {
+            // (conv, its permuted weights, its packed weights)
+            let jobs = [Mutex::new((2, m3, p3)), Mutex::new((1, m2, p2)), Mutex::new((0, &mut a.w1s, p1))];
+            par.for_ranges(jobs.len(), 1, &|r| {
+                for job in &jobs[r] {
+                    let mut bufs = job.lock().unwrap_or_else(|e| e.into_inner());
+                    let (i, perm, pack) = &mut *bufs;
+                    match (*i, &self.conv1_s2d) {
+                        (0, Some(t)) => {
                             weight_to_s2d(c1, w1, perm);
                             pack_conv_weights(t, perm, pack);
                         }
-                        (2, None) => pack_conv_weights(c1, w1, pack),
-                        _ => {
-                            let (i, s) = if job == 0 { (2, c3) } else { (1, c2) };
+                        (0, None) => pack_conv_weights(c1, w1, pack),
+                        (i, _) => {
+                            let s = &self.convs[i];
                             weight_to_ohwi(s, cw(i).0, perm);
                             pack_conv_weights(s, perm, pack);
                         }
