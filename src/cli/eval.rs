@@ -16,6 +16,9 @@ pub enum PolicyArg {
     Baseline,
     /// Uniformly random discrete actions (seeded per episode): the floor to beat.
     Random,
+    /// A privileged reactive search over the discrete actions with the full laser ring and
+    /// the map (docs/EVALUATION.md): the ceiling to read beside the floor.
+    Oracle,
 }
 
 /// Arguments of `navrl eval`.
@@ -36,9 +39,13 @@ pub struct EvalArgs {
     /// The policy to evaluate.
     #[arg(long, value_enum, default_value_t = PolicyArg::Agent)]
     pub policy: PolicyArg,
-    /// Agent config whose [env] the baseline or the random policy uses (default:
-    /// configs/simple_rainbow.toml; for the random policy on a world with goals,
-    /// configs/negative_rainbow.toml).
+    /// How the agent acts: greedy (mean weights only), noisy (Rainbow's noisy layers
+    /// sampled every step) or epsilon=E (random with probability E, e.g. epsilon=0.01).
+    #[arg(long, value_name = "MODE", default_value = "greedy")]
+    pub act: crate::eval::ActMode,
+    /// Agent config whose [env] the baseline, the random policy or the oracle uses (default:
+    /// configs/simple_rainbow.toml; for the random policy and the oracle on a world with
+    /// goals, configs/negative_rainbow.toml).
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// Parallel envs (each plays a fixed share of the episode list).
@@ -76,24 +83,29 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             };
             let loaded = eval::load_checkpoint(&target, &args.world)?;
             let out = args.out.clone().unwrap_or_else(|| loaded.run_dir.join(format!("eval-{}", world_stem(&args.world))));
-            let opts = EvalOptions { world: args.world.clone(), episodes: args.episodes, seed: args.seed, envs, out_dir: out.clone() };
+            let opts = EvalOptions { world: args.world.clone(), episodes: args.episodes, seed: args.seed, envs, out_dir: out.clone(), act: args.act };
             let mut learner = loaded.learner;
             let report = eval::evaluate_agent(&loaded.config, &mut learner, &loaded.checkpoint, &opts)?;
             eprintln!("wrote {}", out.join("eval.json").display());
             report
         }
-        PolicyArg::Baseline | PolicyArg::Random => {
+        PolicyArg::Baseline | PolicyArg::Random | PolicyArg::Oracle => {
             // The random policy's default config has a goal reward on goal worlds, so that
             // reaching the goal ends its episodes as it does for the navigation agents.
-            let goal_world = args.policy == PolicyArg::Random && !crate::sim::World::load(&args.world)?.goals.is_empty();
+            let goal_world = args.policy != PolicyArg::Baseline && !crate::sim::World::load(&args.world)?.goals.is_empty();
             let default_cfg = if goal_world { "configs/negative_rainbow.toml" } else { "configs/simple_rainbow.toml" };
             let cfg_path = args.config.clone().unwrap_or_else(|| PathBuf::from(default_cfg));
             let env_cfg = eval::baseline_env_config(&cfg_path)?;
-            let name = if args.policy == PolicyArg::Baseline { "baseline" } else { "random" };
+            let name = match args.policy {
+                PolicyArg::Baseline => "baseline",
+                PolicyArg::Random => "random",
+                _ => "oracle",
+            };
             let out = args.out.clone().unwrap_or_else(|| args.runs.join(name).join(format!("eval-{}", world_stem(&args.world))));
-            let opts = EvalOptions { world: args.world.clone(), episodes: args.episodes, seed: args.seed, envs, out_dir: out.clone() };
+            let opts = EvalOptions { world: args.world.clone(), episodes: args.episodes, seed: args.seed, envs, out_dir: out.clone(), act: args.act };
             let report = match args.policy {
                 PolicyArg::Baseline => eval::evaluate_baseline(&env_cfg, &opts)?,
+                PolicyArg::Oracle => eval::evaluate_oracle(&env_cfg, &opts)?,
                 _ => eval::evaluate_random(&env_cfg, &opts)?,
             };
             eprintln!("wrote {}", out.join("eval.json").display());

@@ -80,7 +80,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
             world.goals.len()
         );
     }
-    let spec = EpisodeSpec { start: args.start, goal: Some(args.goal), seed: args.seed };
+    let spec = EpisodeSpec { start: args.start, goal: Some(args.goal), seed: args.seed, jitter: [0.0; 3] };
     let eval = evaluate_with(driver.as_mut(), &driver_name, &world, &[spec], &options(&args))?;
     let rec = &eval.records[0];
     let plan = &rec.plan;

@@ -80,10 +80,13 @@ impl EnvCore {
         (start, goal)
     }
 
-    /// Puts the robot at rest on start `start` (a fresh rapier world, so no
+    pub fn drive(&self) -> (f32, f32) {
+        self.physics.drive()
+    }
+
+    /// Puts the robot at rest at `pose` (a fresh rapier world, so no
     /// contact state carries over between episodes) and scans.
-    pub fn begin_reset(&mut self, start: usize, goal: Option<usize>, seed: u64) {
-        let pose = self.world.starts[start.min(self.world.starts.len() - 1)];
+    pub fn begin_reset(&mut self, pose: Pose2, goal: Option<usize>, seed: u64) {
         self.physics = Physics::new(&self.world.scene, pose, self.cfg.physics);
         self.goal = goal.and_then(|g| self.world.goals.get(g).copied());
         self.steps = 0;

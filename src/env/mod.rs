@@ -170,7 +170,17 @@ impl Env {
                 self.core.world.goals.len()
             )));
         }
-        self.core.begin_reset(start, goal, seed);
+        let pose = self.core.world.starts[start];
+        self.reset_at(pose, goal, seed)
+    }
+
+    /// Starts an episode at `pose` (a listed start moved by the evaluation jitter,
+    /// [`crate::sim::StartJitter`]) with goal index `goal`; `seed` drives the depth noise.
+    pub fn reset_at(&mut self, pose: Pose2, goal: Option<usize>, seed: u64) -> Result<Observation> {
+        if goal.is_some_and(|g| g >= self.core.world.goals.len()) || !(pose.x.is_finite() && pose.y.is_finite() && pose.yaw.is_finite()) {
+            return Err(Error::Argument(format!("reset_at: pose {pose:?} / goal {goal:?} invalid for world `{}`", self.core.world.name)));
+        }
+        self.core.begin_reset(pose, goal, seed);
         self.renderer.render(&self.camera, &[self.core.pose()], &mut self.raw)?;
         self.core.finish_reset(&mut self.raw);
         Ok(Observation { frames: self.core.frames.clone(), goal: self.core.goal_features() })
@@ -217,6 +227,10 @@ impl Env {
     /// The robot's pose.
     pub fn pose(&self) -> Pose2 {
         self.core.pose()
+    }
+    /// The velocity smoother's state (v m/s, ω rad/s): what the wheels drive now.
+    pub fn drive(&self) -> (f32, f32) {
+        self.core.drive()
     }
     /// The goal position of this episode, m.
     pub fn goal(&self) -> Option<[f32; 2]> {

@@ -69,7 +69,8 @@ impl VecEnv {
         }
         for (c, &s) in self.cores.iter_mut().zip(seeds) {
             let (start, goal) = c.draw(s);
-            c.begin_reset(start, goal, s);
+            let pose = c.world.starts[start];
+            c.begin_reset(pose, goal, s);
         }
         self.render_all()?;
         let p = self.camera.pixels();
@@ -93,7 +94,8 @@ impl VecEnv {
         if start >= c.world.starts.len() || goal.is_some_and(|g| g >= c.world.goals.len()) {
             return Err(Error::Argument(format!("reset_to: start {start} / goal {goal:?} out of range for world `{}`", c.world.name)));
         }
-        c.begin_reset(start, goal, seed);
+        let pose = c.world.starts[start];
+        c.begin_reset(pose, goal, seed);
         let raw = &mut self.raw[i * p..(i + 1) * p];
         self.renderer.render(&self.camera, &[c.pose()], raw)?;
         c.finish_reset(raw);

@@ -7,15 +7,20 @@
 //! plays exactly episodes `j, j + k, j + 2k, ...` — a fixed share decided
 //! before anything runs, so short episodes cannot crowd out long ones
 //! (RL_TRAPS 23) and the results do not depend on the number of envs.
+//!
+//! Each episode also carries its start jitter: three uniform draws in [−1, 1]
+//! from its own sub-seed, which the world's `start_jitter_*` half-widths scale
+//! ([`crate::sim::StartJitter`]). A rerun with the same eval seed replays the
+//! same jittered starts, bit for bit.
 
 use rand::seq::SliceRandom;
-use rand::SeedableRng;
+use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 
 use crate::agent::{derive_seed, streams};
 
 /// One episode of an evaluation.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EpisodeSpec {
     /// 0-based index in the list.
     pub index: usize,
@@ -25,6 +30,17 @@ pub struct EpisodeSpec {
     pub goal: Option<usize>,
     /// Seed of the env reset (sensor noise and anything else random).
     pub seed: u64,
+    /// Unit start offsets (x, y, yaw) in [−1, 1]: the jitter before the world's half-widths scale it.
+    pub jitter: [f32; 3],
+}
+
+/// Sub-stream of an episode's seed that its start jitter is drawn from.
+const JITTER_SUBSTREAM: u64 = u64::MAX - 2;
+
+/// The unit jitter of the episode whose reset seed is `seed`.
+pub fn unit_jitter(seed: u64) -> [f32; 3] {
+    let mut rng = Pcg64::seed_from_u64(derive_seed(seed, streams::EVAL_ENV, JITTER_SUBSTREAM));
+    [rng.random_range(-1.0..=1.0), rng.random_range(-1.0..=1.0), rng.random_range(-1.0..=1.0)]
 }
 
 /// `episodes` episodes over `starts` start poses and `goals` goals (0: none), from `seed`.
@@ -38,7 +54,8 @@ pub fn episode_list(starts: usize, goals: usize, episodes: usize, seed: u64) -> 
     (0..episodes)
         .map(|i| {
             let (start, goal) = pairs[i % pairs.len().max(1)];
-            EpisodeSpec { index: i, start, goal, seed: derive_seed(seed, streams::EVAL_ENV, i as u64) }
+            let seed = derive_seed(seed, streams::EVAL_ENV, i as u64);
+            EpisodeSpec { index: i, start, goal, seed, jitter: unit_jitter(seed) }
         })
         .collect()
 }
@@ -66,6 +83,41 @@ mod tests {
         let none = episode_list(12, 0, 600, 1);
         assert!(none.iter().all(|e| e.goal.is_none()));
         assert_eq!(none.iter().filter(|e| e.start == 3).count(), 50);
+    }
+
+    #[test]
+    fn jitter_is_reproducible_bounded_and_spread() {
+        let list = episode_list(12, 0, 600, 1_000_000);
+        assert_eq!(list, episode_list(12, 0, 600, 1_000_000));
+        let other = episode_list(12, 0, 600, 7);
+        assert!(list.iter().zip(&other).all(|(a, b)| a.jitter != b.jitter), "the seed decides the jitter");
+        for k in 0..3 {
+            let u: Vec<f32> = list.iter().map(|e| e.jitter[k]).collect();
+            assert!(u.iter().all(|v| (-1.0..=1.0).contains(v)));
+            // Uniform on [−1, 1]: mean ≈ 0, and both ends reached closely over 600 draws.
+            let mean = u.iter().sum::<f32>() / u.len() as f32;
+            assert!(mean.abs() < 0.1, "axis {k}: mean {mean}");
+            assert!(u.iter().cloned().fold(f32::MAX, f32::min) < -0.95 && u.iter().cloned().fold(f32::MIN, f32::max) > 0.95);
+        }
+        // Episodes of one start differ from each other: the 600 episodes are 600 distinct starts.
+        let mut seen: Vec<[u32; 3]> = list.iter().map(|e| e.jitter.map(f32::to_bits)).collect();
+        seen.sort();
+        seen.dedup();
+        assert_eq!(seen.len(), 600);
+    }
+
+    #[test]
+    fn jitter_scales_and_wraps() {
+        use crate::sim::{Pose2, StartJitter};
+        let j = StartJitter { position_m: 0.05, yaw_rad: 10f32.to_radians() };
+        let p = j.apply(Pose2 { x: 1.0, y: -1.0, yaw: 3.1 }, [1.0, -1.0, 1.0]);
+        assert!((p.x - 1.05).abs() < 1e-6 && (p.y + 1.05).abs() < 1e-6);
+        // 3.1 rad + 10° passes π and wraps to the negative side.
+        let want = 3.1 + 10f32.to_radians() - std::f32::consts::TAU;
+        assert!((p.yaw - want).abs() < 1e-5 && p.yaw > -std::f32::consts::PI, "{}", p.yaw);
+        let none = StartJitter::default();
+        let q = Pose2 { x: 0.3, y: 0.2, yaw: -1.0 };
+        assert_eq!(none.apply(q, [0.7, -0.2, 1.0]), q);
     }
 
     #[test]

@@ -1,13 +1,18 @@
-//! Evaluation: a world's protocol (SPEC §5/§8) played by the greedy agent or
-//! the classical baseline on a fixed episode list.
+//! Evaluation: a world's protocol (SPEC §5/§8) played by an agent, the random
+//! policy, the oracle or the classical baseline on a fixed episode list.
 //!
-//! The agent plays `envs` environments in lock-step: each step, one batched
-//! greedy forward pass (mean weights only, no noise) for every env still
-//! running, then the envs step in parallel. Env `j` plays a fixed share of the
-//! list ([`episodes::share`]), and outcomes are stored by episode index, so
-//! the result is the same for any number of envs.
+//! Every episode starts from its listed pose moved by a seeded jitter (the
+//! world's `start_jitter_*`, [`episodes`]). An agent acts in one of three
+//! modes ([`ActMode`]): greedy (mean weights only), noisy (the noisy layers
+//! sampled afresh for every episode step from the episode's seed) or
+//! ε-greedy. The agent plays `envs` environments in lock-step: each step, one
+//! batched forward pass for every env still running (noisy mode: one per env,
+//! each with its own noise), then the envs step in parallel. Env `j` plays a
+//! fixed share of the list ([`episodes::share`]), and outcomes are stored by
+//! episode index, so the result is the same for any number of envs.
 
 pub mod episodes;
+pub mod oracle;
 pub mod output;
 
 use std::path::{Path, PathBuf};
@@ -17,25 +22,68 @@ use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 use rayon::prelude::*;
 
-use crate::agent::greedy_actions;
 use crate::config::Config;
 use crate::env::{Env, EnvConfig};
 use crate::error::{Error, Result};
 use crate::nn::Learner;
 use crate::sim::World;
 use episodes::{episode_list, share, EpisodeSpec};
-pub use output::{EpisodeOutcome, EvalReport, TrajPoint};
+pub use oracle::Oracle;
+pub use output::{wilson_pct, Calibration, EpisodeOutcome, EvalReport, StartResult, TrajPoint};
 
 /// Default eval seed (disjoint from training: evaluation resets draw from
 /// their own seed stream, see [`crate::agent::streams`]).
 pub const DEFAULT_EVAL_SEED: u64 = 1_000_000;
 
-/// Sub-stream of an episode's seed that the random policy draws its actions from.
+/// Sub-stream of an episode's seed that the random policy and ε-greedy draw from.
 const RANDOM_POLICY_SUBSTREAM: u64 = u64::MAX - 1;
+/// Sub-stream of an episode's seed that noisy acting draws its noise from (index: the step).
+const NOISE_SUBSTREAM: u64 = u64::MAX - 3;
 
 /// Parallel envs used by default: one per core, at most 4.
 pub fn default_envs() -> usize {
     std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1).clamp(1, 4)
+}
+
+/// How an agent chooses its actions in evaluation.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum ActMode {
+    /// argmax of Q with the mean weights only (μ, no noise): the policy one would deploy.
+    #[default]
+    Greedy,
+    /// Rainbow's noisy layers sampled as in training, a fresh sample every episode step.
+    Noisy,
+    /// A uniform random action with probability ε, else greedy (D3QN's exploration at ε_min).
+    Epsilon(f32),
+}
+
+impl std::str::FromStr for ActMode {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<ActMode> {
+        match s {
+            "greedy" => Ok(ActMode::Greedy),
+            "noisy" => Ok(ActMode::Noisy),
+            _ => {
+                let bad = || Error::Argument(format!("act mode `{s}`: expected greedy, noisy or epsilon=E with 0 ≤ E ≤ 1 (e.g. epsilon=0.01)"));
+                let e: f32 = s.strip_prefix("epsilon=").ok_or_else(bad)?.parse().map_err(|_| bad())?;
+                if (0.0..=1.0).contains(&e) {
+                    Ok(ActMode::Epsilon(e))
+                } else {
+                    Err(bad())
+                }
+            }
+        }
+    }
+}
+
+impl std::fmt::Display for ActMode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ActMode::Greedy => f.write_str("greedy"),
+            ActMode::Noisy => f.write_str("noisy"),
+            ActMode::Epsilon(e) => write!(f, "epsilon={e}"),
+        }
+    }
 }
 
 /// What to evaluate on, and where to write.
@@ -45,12 +93,14 @@ pub struct EvalOptions {
     pub world: String,
     /// Episodes (default: the world's `eval_episodes`).
     pub episodes: Option<usize>,
-    /// Seed of the episode list.
+    /// Seed of the episode list and of every episode's jitter and noise.
     pub seed: u64,
     /// Parallel envs, ≥ 1.
     pub envs: usize,
     /// Directory for `eval.json` and `trajectories.csv`.
     pub out_dir: PathBuf,
+    /// How an agent acts (ignored by the other policies).
+    pub act: ActMode,
 }
 
 /// An env config with the evaluation world swapped in.
@@ -65,8 +115,10 @@ struct Slot {
     current: Option<(EpisodeSpec, EpisodeOutcome)>,
     obs: Vec<f32>,
     goal: Vec<f32>,
-    /// The random policy's actions, reseeded from each episode's seed.
+    /// The random policy's and ε-greedy's draws, reseeded from each episode's seed.
     rng: Pcg64,
+    /// γ^t of the next reward (the realised discounted return of the calibration).
+    discount: f64,
 }
 
 impl Slot {
@@ -76,8 +128,10 @@ impl Slot {
             self.current = None;
             return Ok(false);
         };
-        let o = self.env.reset_to(spec.start, spec.goal, spec.seed)?;
+        let start_pose = world.rules.start_jitter.apply(world.starts[spec.start], spec.jitter);
+        let o = self.env.reset_at(start_pose, spec.goal, spec.seed)?;
         self.rng = Pcg64::seed_from_u64(crate::agent::derive_seed(spec.seed, crate::agent::streams::EVAL_ENV, RANDOM_POLICY_SUBSTREAM));
+        self.discount = 1.0;
         self.obs.clear();
         self.obs.extend_from_slice(&o.frames);
         set_goal(&mut self.goal, o.goal);
@@ -87,6 +141,8 @@ impl Slot {
         let first = TrajPoint { pose: start, action: None, collided: false, goal_reached: false };
         let outcome = EpisodeOutcome {
             index: spec.index,
+            start: spec.start,
+            start_pose,
             collided: false,
             goal_reached: false,
             truncated: false,
@@ -94,6 +150,8 @@ impl Slot {
             path_length: 0.0,
             shortest,
             goal,
+            start_value: None,
+            discounted_return: 0.0,
             trajectory: vec![first],
         };
         self.current = Some((spec, outcome));
@@ -101,11 +159,8 @@ impl Slot {
     }
 
     /// Applies one step's result; returns true when the episode ended.
-    fn step(&mut self, action: Option<usize>, command: (f32, f32)) -> Result<bool> {
-        let step = match action {
-            Some(a) => self.env.step(a)?,
-            None => self.env.step_velocity(command.0, command.1)?,
-        };
+    fn step(&mut self, action: usize, gamma: f64) -> Result<bool> {
+        let step = self.env.step(action)?;
         let (_, out) = self.current.as_mut().expect("step on a running episode");
         let prev = out.trajectory.last().map(|p| p.pose).unwrap_or(step.info.pose);
         out.path_length += ((step.info.pose.x - prev.x).hypot(step.info.pose.y - prev.y)) as f64;
@@ -113,9 +168,11 @@ impl Slot {
         out.collided |= step.info.collided;
         out.goal_reached |= step.info.goal_reached;
         out.truncated = step.truncated && !step.terminated;
+        out.discounted_return += self.discount * step.reward as f64;
+        self.discount *= gamma;
         out.trajectory.push(TrajPoint {
             pose: step.info.pose,
-            action,
+            action: Some(action),
             collided: step.info.collided,
             goal_reached: step.info.goal_reached,
         });
@@ -143,6 +200,7 @@ fn make_slots(env_cfg: &EnvConfig, list: &[EpisodeSpec], envs: usize, goal_featu
                 obs: Vec::new(),
                 goal: vec![0.0; goal_features],
                 rng: Pcg64::seed_from_u64(0),
+                discount: 1.0,
             })
         })
         .collect()
@@ -196,37 +254,96 @@ pub fn baseline_env_config(path: &Path) -> Result<EnvConfig> {
     Ok(Config::load(path)?.env)
 }
 
-/// Evaluates `learner` (greedy, μ only) for the agent `config` on `opts.world`,
+/// Who picks the actions of [`evaluate_discrete`].
+enum Driver<'a> {
+    /// A trained agent in a mode, with its γ for the calibration.
+    Agent { learner: &'a mut Learner, act: ActMode, gamma: f64 },
+    /// Uniform random actions.
+    Random,
+    /// The privileged reactive policy.
+    Oracle(Box<Oracle>),
+}
+
+/// Evaluates `learner` for the agent `config` on `opts.world` in mode `opts.act`,
 /// writes `eval.json` + `trajectories.csv` into `opts.out_dir`, and returns the report.
 pub fn evaluate_agent(config: &Config, learner: &mut Learner, checkpoint: &Path, opts: &EvalOptions) -> Result<EvalReport> {
+    if opts.act == ActMode::Noisy && config.agent.algo == crate::config::AlgoKind::D3qn {
+        return Err(Error::Argument(format!(
+            "--act noisy: agent {} is a D3QN, which has no noisy layers; use --act greedy or --act epsilon=E",
+            config.name
+        )));
+    }
     let env_cfg = with_world(&config.env, &opts.world);
     let policy = config.agent.algo.name();
-    evaluate_discrete(&env_cfg, &config.name, policy, &checkpoint.display().to_string(), Some(learner), opts)
+    let driver = Driver::Agent { learner, act: opts.act, gamma: config.agent.gamma as f64 };
+    evaluate_discrete(&env_cfg, &config.name, policy, &checkpoint.display().to_string(), driver, opts)
 }
 
 /// Evaluates a uniformly random choice among the discrete actions of `env_cfg` (each episode
 /// draws from its own sub-seed, so the result does not depend on `opts.envs`): the floor any
 /// learned policy has to beat, on the same episode list as the agents.
 pub fn evaluate_random(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<EvalReport> {
-    evaluate_discrete(&with_world(env_cfg, &opts.world), "random", "random", "", None, opts)
+    evaluate_discrete(&with_world(env_cfg, &opts.world), "random", "random", "", Driver::Random, opts)
 }
 
-/// The agent (`learner`, greedy) or, without one, the random policy on `opts.world`.
-fn evaluate_discrete(
-    env_cfg: &EnvConfig,
-    agent: &str,
-    policy: &str,
-    checkpoint: &str,
-    mut learner: Option<&mut Learner>,
-    opts: &EvalOptions,
-) -> Result<EvalReport> {
+/// Evaluates the oracle ([`oracle`]) with the discrete actions of `env_cfg`: the ceiling
+/// read beside the random floor, on the same episode list as the agents.
+pub fn evaluate_oracle(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<EvalReport> {
+    let world = World::load(&opts.world)?;
+    let oracle = Oracle::new(&world, &env_cfg.actions, env_cfg.physics.substeps)?;
+    evaluate_discrete(&with_world(env_cfg, &opts.world), "oracle", "oracle", "", Driver::Oracle(Box::new(oracle)), opts)
+}
+
+/// Index and value of the largest of `q` (the first on ties).
+fn best_action(q: &[f32]) -> (usize, f32) {
+    let a = crate::agent::d3qn::greedy(q);
+    (a, q[a])
+}
+
+/// An agent's actions for the live slots `live` (observations `obs`, goals `goals`), and
+/// each one's greedy value V(s) = max_a Q(s, a) under the mode's weights.
+fn agent_actions(learner: &mut Learner, act: ActMode, slots: &mut [Slot], live: &[usize], obs: &[f32], goals: &[f32], out: &mut [(usize, f32)]) {
+    let n = live.len();
+    match act {
+        ActMode::Greedy | ActMode::Epsilon(_) => {
+            let q = learner.q_values(obs, goals, n, false);
+            let a = q.len() / n.max(1);
+            for (k, o) in out.iter_mut().enumerate().take(n) {
+                *o = best_action(&q[k * a..(k + 1) * a]);
+            }
+        }
+        ActMode::Noisy => {
+            // One forward per env, each under the noise of its own (episode, step).
+            let (ol, gl) = (obs.len() / n.max(1), goals.len() / n.max(1));
+            for (k, &j) in live.iter().enumerate() {
+                let (spec, out_k) = slots[j].current.as_ref().expect("live slot");
+                let seed = crate::agent::derive_seed(spec.seed, NOISE_SUBSTREAM, out_k.steps as u64);
+                learner.sample_online_noise_from(seed);
+                out[k] = best_action(learner.q_values(&obs[k * ol..(k + 1) * ol], &goals[k * gl..(k + 1) * gl], 1, true));
+            }
+        }
+    }
+    if let ActMode::Epsilon(eps) = act {
+        let na = learner.net().cfg.actions;
+        for (k, &j) in live.iter().enumerate() {
+            let rng = &mut slots[j].rng;
+            if rng.random::<f32>() < eps {
+                out[k].0 = rng.random_range(0..na);
+            }
+        }
+    }
+}
+
+/// The agent, the random policy or the oracle on `opts.world`.
+fn evaluate_discrete(env_cfg: &EnvConfig, agent: &str, policy: &str, checkpoint: &str, mut driver: Driver<'_>, opts: &EvalOptions) -> Result<EvalReport> {
     let clock = Instant::now();
     let world = World::load(&opts.world)?;
     let n = episode_count(&world, opts)?;
+    let is_agent = matches!(driver, Driver::Agent { .. });
     // Goals only for agents that see them (an obstacle agent on a world with goals drives
-    // without one); the random policy plays the world's goals, as the baseline does.
+    // without one); the random policy and the oracle play the world's goals, as the baseline does.
     let gf = crate::train::goal_features(env_cfg);
-    let goal_count = if gf > 0 || learner.is_none() { world.goals.len() } else { 0 };
+    let goal_count = if gf > 0 || !is_agent { world.goals.len() } else { 0 };
     if gf > 0 && goal_count == 0 {
         return Err(Error::Argument(format!("agent {agent} needs goals; world {} has none", world.name)));
     }
@@ -234,11 +351,16 @@ fn evaluate_discrete(
     let list = episode_list(world.starts.len(), goal_count, n, opts.seed);
     let mut slots = make_slots(env_cfg, &list, opts.envs, gf)?;
     let renderer = slots[0].env.renderer_name();
+    let gamma = match &driver {
+        Driver::Agent { gamma, .. } => *gamma,
+        _ => 1.0,
+    };
     let mut done: Vec<Option<EpisodeOutcome>> = vec![None; n];
     for s in &mut slots {
         s.begin(&world)?;
     }
-    let (mut obs, mut goals, mut actions, mut live) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut obs, mut goals, mut live) = (Vec::new(), Vec::new(), Vec::new());
+    let mut picked: Vec<(usize, f32)> = Vec::new();
     loop {
         live.clear();
         obs.clear();
@@ -253,25 +375,35 @@ fn evaluate_discrete(
         if live.is_empty() {
             break;
         }
-        actions.resize(live.len(), 0);
-        match learner.as_deref_mut() {
-            Some(l) => greedy_actions(l, &obs, &goals, live.len(), &mut actions),
-            None => {
-                for (k, &j) in live.iter().enumerate() {
-                    actions[k] = slots[j].rng.random_range(0..na);
+        // The network acts for every live env at once; the other policies act per env, in parallel below.
+        let mut chosen: Vec<Option<usize>> = vec![None; slots.len()];
+        if let Driver::Agent { learner, act, .. } = &mut driver {
+            picked.resize(live.len(), (0, 0.0));
+            agent_actions(learner, *act, &mut slots, &live, &obs, &goals, &mut picked);
+            for (k, &j) in live.iter().enumerate() {
+                chosen[j] = Some(picked[k].0);
+                let (_, out) = slots[j].current.as_mut().expect("live slot");
+                if out.steps == 0 {
+                    out.start_value = Some(picked[k].1 as f64);
                 }
             }
         }
-        let mut chosen = vec![None; slots.len()];
-        for (k, &j) in live.iter().enumerate() {
-            chosen[j] = Some(actions[k]);
-        }
+        let oracle = match &driver {
+            Driver::Oracle(o) => Some(&**o),
+            _ => None,
+        };
         let ended: Vec<Result<Option<EpisodeOutcome>>> = slots
             .par_iter_mut()
             .zip(chosen.par_iter())
             .map(|(s, a)| {
-                let Some(a) = *a else { return Ok(None) };
-                if s.step(Some(a), (0.0, 0.0))? {
+                let Some((spec, _)) = &s.current else { return Ok(None) };
+                let goal = spec.goal;
+                let a = match (*a, oracle) {
+                    (Some(a), _) => a,
+                    (None, Some(o)) => o.act(s.env.pose(), s.env.drive(), goal),
+                    (None, None) => s.rng.random_range(0..na),
+                };
+                if s.step(a, gamma)? {
                     let out = s.current.take().map(|c| c.1);
                     s.begin(&world)?;
                     Ok(out)
@@ -288,12 +420,16 @@ fn evaluate_discrete(
     let mut outcomes: Vec<EpisodeOutcome> = done.into_iter().map(|o| o.expect("every episode played")).collect();
     if goal_count > 0 {
         // SPL's ℓ: the shortest collision-free path on the baseline's grid (as for the baseline).
-        let lengths = shortest_lengths(&world, &list)?;
+        let lengths = shortest_lengths(&world, &outcomes)?;
         for (o, l) in outcomes.iter_mut().zip(lengths) {
             o.shortest = Some(l);
         }
     }
-    let mut report = output::aggregate(agent, policy, checkpoint, &world.name, opts.seed, &outcomes, &env_cfg.actions, true);
+    let mut report = output::aggregate(agent, policy, checkpoint, &world, opts.seed, &outcomes, &env_cfg.actions, true);
+    if let Driver::Agent { act, .. } = &driver {
+        report.act = act.to_string();
+        report.calibration = output::calibration(gamma, &outcomes);
+    }
     report.envs = slots.len();
     report.wall_time_s = clock.elapsed().as_secs_f64();
     report.renderer = renderer;
@@ -322,7 +458,7 @@ pub fn evaluate_baseline(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<Eval
     let results: Vec<Result<(Vec<EpisodeSpec>, pe::BaselineEval)>> = shares
         .into_par_iter()
         .map(|mine| {
-            let specs: Vec<pe::EpisodeSpec> = mine.iter().map(|e| pe::EpisodeSpec { start: e.start, goal: e.goal, seed: e.seed }).collect();
+            let specs: Vec<pe::EpisodeSpec> = mine.iter().map(|e| pe::EpisodeSpec { start: e.start, goal: e.goal, seed: e.seed, jitter: e.jitter }).collect();
             Ok((mine, pe::evaluate_baseline(&world, &specs, &popts)?))
         })
         .collect();
@@ -339,6 +475,10 @@ pub fn evaluate_baseline(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<Eval
             }
             done[spec.index] = Some(EpisodeOutcome {
                 index: spec.index,
+                start: spec.start,
+                start_pose: world.rules.start_jitter.apply(world.starts[spec.start], spec.jitter),
+                start_value: None,
+                discounted_return: 0.0,
                 collided: rec.any_collision(),
                 goal_reached: rec.goal_reached,
                 truncated: rec.timed_out(world.rules.collision_ends_episode),
@@ -351,7 +491,7 @@ pub fn evaluate_baseline(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<Eval
         }
     }
     let outcomes: Vec<EpisodeOutcome> = done.into_iter().map(|o| o.expect("every episode played")).collect();
-    let mut report = output::aggregate("baseline", "baseline", "", &world.name, opts.seed, &outcomes, &env_cfg.actions, true);
+    let mut report = output::aggregate("baseline", "baseline", "", &world, opts.seed, &outcomes, &env_cfg.actions, true);
     report.envs = envs;
     report.wall_time_s = clock.elapsed().as_secs_f64();
     report.renderer = "none (the baseline is given the map)".into();
@@ -359,27 +499,24 @@ pub fn evaluate_baseline(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<Eval
     Ok(report)
 }
 
-/// SPL's ℓ per episode: the planner's grid shortest path from start to within the
-/// goal radius, or the straight line when the grid has none.
-fn shortest_lengths(world: &World, list: &[EpisodeSpec]) -> Result<Vec<f64>> {
+/// SPL's ℓ per episode: the planner's grid shortest path from the (jittered) start to within
+/// the goal radius, or the straight line when the grid has none.
+fn shortest_lengths(world: &World, outcomes: &[EpisodeOutcome]) -> Result<Vec<f64>> {
     use crate::planner::grid::{CostGrid, GridConfig};
     let grid = CostGrid::from_scene(&world.scene, GridConfig::default())?;
-    let mut cache = std::collections::HashMap::new();
-    Ok(list
+    Ok(outcomes
         .iter()
-        .map(|e| {
-            *cache.entry((e.start, e.goal)).or_insert_with(|| {
-                let s = world.starts[e.start];
-                let g = e.goal.map(|g| world.goals[g]).unwrap_or([s.x, s.y]);
-                crate::planner::evaluate::shortest_path_length(&grid, [s.x, s.y], g, world.rules.goal_radius)
-                    .map_or_else(|| straight_line(world, e), |l| l as f64)
-            })
+        .map(|o| {
+            let s = o.start_pose;
+            let Some(g) = o.goal else { return 0.0 };
+            let straight = ((g[0] - s.x).hypot(g[1] - s.y)) as f64;
+            crate::planner::evaluate::shortest_path_length(&grid, [s.x, s.y], g, world.rules.goal_radius).map_or(straight, |l| l as f64)
         })
         .collect())
 }
 
-/// Straight-line start→goal distance (SPL's ℓ when the grid has no path).
+/// Straight-line start→goal distance of `spec` (SPL's ℓ when the grid has no path).
 fn straight_line(world: &World, spec: &EpisodeSpec) -> f64 {
-    let s = world.starts[spec.start];
+    let s = world.rules.start_jitter.apply(world.starts[spec.start], spec.jitter);
     spec.goal.map_or(0.0, |g| ((world.goals[g][0] - s.x).hypot(world.goals[g][1] - s.y)) as f64)
 }

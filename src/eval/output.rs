@@ -7,7 +7,7 @@ use std::path::Path;
 use serde::Serialize;
 
 use crate::error::{Error, Result};
-use crate::sim::Pose2;
+use crate::sim::{Pose2, World};
 
 /// Header of the trajectories CSV (docs/FORMATS.md).
 pub const TRAJECTORIES_HEADER: &str = "episode,step,x,y,yaw,action,collided,goal_reached,goal_x,goal_y";
@@ -30,6 +30,14 @@ pub struct TrajPoint {
 pub struct EpisodeOutcome {
     /// Episode index in the list.
     pub index: usize,
+    /// Index of the world's start pose it began from.
+    pub start: usize,
+    /// The pose it began from: the listed start moved by the episode's jitter.
+    pub start_pose: Pose2,
+    /// An agent's predicted value of the start state, max_a Q(s₀, a) (`None` for other policies).
+    pub start_value: Option<f64>,
+    /// Σ γᵗ r_{t+1} over the episode, with the agent's γ (0 for policies without one).
+    pub discounted_return: f64,
     /// At least one collision happened.
     pub collided: bool,
     /// The goal was reached.
@@ -69,13 +77,129 @@ pub struct ActionCount {
     pub count: u64,
 }
 
+/// The results of the episodes that began from one start pose.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StartResult {
+    /// Index into the world's starts.
+    pub start: usize,
+    /// The listed pose (before jitter): x, y m, yaw °.
+    pub x: f32,
+    /// See `x`.
+    pub y: f32,
+    /// See `x`.
+    pub yaw_deg: f32,
+    /// Episodes from this start.
+    pub episodes: usize,
+    /// % of them with a collision, and its 95 % Wilson interval.
+    pub collision_pct: f64,
+    /// See `collision_pct`.
+    pub collision_ci95: [f64; 2],
+    /// % that reached the goal, and its 95 % Wilson interval.
+    pub goal_pct: f64,
+    /// See `goal_pct`.
+    pub goal_ci95: [f64; 2],
+    /// % ended by the step limit.
+    pub timeout_pct: f64,
+    /// Mean steps per episode.
+    pub avg_steps: f64,
+}
+
+/// Predicted start values against realised discounted returns (agents only).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Calibration {
+    /// The agent's discount.
+    pub gamma: f64,
+    /// Mean of max_a Q(s₀, a).
+    pub mean_predicted: f64,
+    /// Mean of Σ γᵗ r_{t+1}.
+    pub mean_realised: f64,
+    /// mean_predicted − mean_realised: positive means the agent overestimates.
+    pub mean_difference: f64,
+    /// Per episode.
+    pub episodes: Vec<CalibrationPoint>,
+}
+
+/// One episode of the [`Calibration`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CalibrationPoint {
+    /// Episode index.
+    pub episode: usize,
+    /// Start index.
+    pub start: usize,
+    /// max_a Q(s₀, a).
+    pub predicted: f64,
+    /// Σ γᵗ r_{t+1}.
+    pub realised: f64,
+}
+
+/// 95 % Wilson score interval, in percent, of `k` successes in `n` trials ([0, 0] for n = 0).
+///
+/// Unlike the normal approximation it stays inside [0, 100] and is not empty at k = 0 or k = n.
+pub fn wilson_pct(k: usize, n: usize) -> [f64; 2] {
+    if n == 0 {
+        return [0.0, 0.0];
+    }
+    const Z: f64 = 1.959_963_984_540_054;
+    let (k, n) = (k as f64, n as f64);
+    let p = k / n;
+    let z2 = Z * Z;
+    let centre = (p + z2 / (2.0 * n)) / (1.0 + z2 / n);
+    let half = Z / (1.0 + z2 / n) * (p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt();
+    [100.0 * (centre - half).max(0.0), 100.0 * (centre + half).min(1.0)]
+}
+
+/// The calibration of `outcomes`, when they carry predicted values.
+pub fn calibration(gamma: f64, outcomes: &[EpisodeOutcome]) -> Option<Calibration> {
+    let episodes: Vec<CalibrationPoint> = outcomes
+        .iter()
+        .filter_map(|o| o.start_value.map(|v| CalibrationPoint { episode: o.index, start: o.start, predicted: v, realised: o.discounted_return }))
+        .collect();
+    if episodes.is_empty() {
+        return None;
+    }
+    let n = episodes.len() as f64;
+    let mean_predicted = episodes.iter().map(|e| e.predicted).sum::<f64>() / n;
+    let mean_realised = episodes.iter().map(|e| e.realised).sum::<f64>() / n;
+    Some(Calibration { gamma, mean_predicted, mean_realised, mean_difference: mean_predicted - mean_realised, episodes })
+}
+
+/// Per-start results of `outcomes` over the world's `starts`.
+fn per_start(starts: &[Pose2], outcomes: &[EpisodeOutcome]) -> Vec<StartResult> {
+    starts
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let mine: Vec<&EpisodeOutcome> = outcomes.iter().filter(|o| o.start == i).collect();
+            let n = mine.len();
+            let count = |f: &dyn Fn(&EpisodeOutcome) -> bool| mine.iter().filter(|o| f(o)).count();
+            let pct = |k: usize| if n == 0 { 0.0 } else { 100.0 * k as f64 / n as f64 };
+            let (c, g, t) = (count(&|o| o.collided), count(&|o| o.goal_reached), count(&|o| o.timed_out()));
+            StartResult {
+                start: i,
+                x: p.x,
+                y: p.y,
+                yaw_deg: p.yaw.to_degrees(),
+                episodes: n,
+                collision_pct: pct(c),
+                collision_ci95: wilson_pct(c, n),
+                goal_pct: pct(g),
+                goal_ci95: wilson_pct(g, n),
+                timeout_pct: pct(t),
+                avg_steps: if n == 0 { 0.0 } else { mine.iter().map(|o| o.steps as f64).sum::<f64>() / n as f64 },
+            }
+        })
+        .collect()
+}
+
 /// The evaluation JSON (docs/FORMATS.md) plus run facts.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct EvalReport {
     /// Config name of the agent, or `baseline`.
     pub agent: String,
-    /// `d3qn`, `rainbow` or `baseline`.
+    /// `d3qn`, `rainbow`, `random`, `oracle` or `baseline`.
     pub policy: String,
+    /// How an agent acted: `greedy`, `noisy` or `epsilon=E` (`-` for the other policies).
+    pub act: String,
     /// Checkpoint evaluated (empty for the baseline).
     pub checkpoint: String,
     /// World evaluated.
@@ -84,12 +208,22 @@ pub struct EvalReport {
     pub episodes: usize,
     /// Eval seed.
     pub seed: u64,
+    /// The world's start jitter half-widths: position per axis, m.
+    pub start_jitter_m: f32,
+    /// Yaw half-width, °.
+    pub start_jitter_yaw_deg: f32,
     /// % of episodes with at least one collision.
     pub collision_pct: f64,
+    /// 95 % Wilson score interval of `collision_pct` over the episodes.
+    pub collision_ci95: [f64; 2],
     /// % of episodes that reached the goal.
     pub goal_pct: f64,
+    /// 95 % Wilson score interval of `goal_pct`.
+    pub goal_ci95: [f64; 2],
     /// % of episodes ended by the step limit without collision or goal.
     pub timeout_pct: f64,
+    /// 95 % Wilson score interval of `timeout_pct`.
+    pub timeout_ci95: [f64; 2],
     /// Mean steps per episode.
     pub avg_steps: f64,
     /// Mean distance driven per episode, metres.
@@ -98,6 +232,10 @@ pub struct EvalReport {
     pub spl: Option<f64>,
     /// Action distribution (empty for a continuous policy).
     pub actions: Vec<ActionCount>,
+    /// Results per start pose, in the world's order.
+    pub per_start: Vec<StartResult>,
+    /// Predicted start values against realised returns (agents only, else `null`).
+    pub calibration: Option<Calibration>,
     /// Trajectories CSV, relative to the JSON file.
     pub trajectories_csv: String,
     /// Parallel envs used.
@@ -114,14 +252,16 @@ pub fn aggregate(
     agent: &str,
     policy: &str,
     checkpoint: &str,
-    world: &str,
+    world: &World,
     seed: u64,
     outcomes: &[EpisodeOutcome],
     actions: &[(f32, f32)],
     discrete: bool,
 ) -> EvalReport {
     let n = outcomes.len().max(1) as f64;
-    let pct = |f: &dyn Fn(&EpisodeOutcome) -> bool| 100.0 * outcomes.iter().filter(|o| f(o)).count() as f64 / n;
+    let count = |f: &dyn Fn(&EpisodeOutcome) -> bool| outcomes.iter().filter(|o| f(o)).count();
+    let pct = |k: usize| 100.0 * k as f64 / n;
+    let (collisions, goals, timeouts) = (count(&|o| o.collided), count(&|o| o.goal_reached), count(&|o| o.timed_out()));
     let mut counts = vec![0u64; actions.len()];
     for o in outcomes {
         for p in &o.trajectory {
@@ -145,12 +285,18 @@ pub fn aggregate(
         agent: agent.into(),
         policy: policy.into(),
         checkpoint: checkpoint.into(),
-        world: world.into(),
+        act: "-".into(),
+        world: world.name.clone(),
         episodes: outcomes.len(),
         seed,
-        collision_pct: pct(&|o| o.collided),
-        goal_pct: pct(&|o| o.goal_reached),
-        timeout_pct: pct(&|o| o.timed_out()),
+        start_jitter_m: world.rules.start_jitter.position_m,
+        start_jitter_yaw_deg: world.rules.start_jitter.yaw_rad.to_degrees(),
+        collision_pct: pct(collisions),
+        collision_ci95: wilson_pct(collisions, outcomes.len()),
+        goal_pct: pct(goals),
+        goal_ci95: wilson_pct(goals, outcomes.len()),
+        timeout_pct: pct(timeouts),
+        timeout_ci95: wilson_pct(timeouts, outcomes.len()),
         avg_steps: outcomes.iter().map(|o| o.steps as f64).sum::<f64>() / n,
         avg_path_length_m: outcomes.iter().map(|o| o.path_length).sum::<f64>() / n,
         spl,
@@ -159,6 +305,8 @@ pub fn aggregate(
         } else {
             Vec::new()
         },
+        per_start: per_start(&world.starts, outcomes),
+        calibration: None,
         trajectories_csv: "trajectories.csv".into(),
         envs: 0,
         wall_time_s: 0.0,
@@ -193,25 +341,38 @@ pub fn write(dir: &Path, report: &EvalReport, outcomes: &[EpisodeOutcome]) -> Re
 }
 
 impl EvalReport {
-    /// One line: collision, goal, timeout %, average steps.
+    /// One line: collision, goal, timeout % (with 95 % Wilson intervals), average steps.
     pub fn one_line(&self) -> String {
         let spl = self.spl.map(|s| format!(", SPL {s:.3}")).unwrap_or_default();
+        let ci = |c: [f64; 2]| format!("[{:.1}, {:.1}]", c[0], c[1]);
+        let act = if self.act == "-" { String::new() } else { format!(" ({})", self.act) };
         format!(
-            "{} episodes: collision {:.1}%, goal {:.1}%, timeout {:.1}%, {:.1} steps, {:.2} m{spl}",
-            self.episodes, self.collision_pct, self.goal_pct, self.timeout_pct, self.avg_steps, self.avg_path_length_m
+            "{} episodes{act}: collision {:.1}% {}, goal {:.1}% {}, timeout {:.1}%, {:.1} steps, {:.2} m{spl}",
+            self.episodes,
+            self.collision_pct,
+            ci(self.collision_ci95),
+            self.goal_pct,
+            ci(self.goal_ci95),
+            self.timeout_pct,
+            self.avg_steps,
+            self.avg_path_length_m
         )
     }
 
     /// The printed table.
     pub fn table(&self) -> String {
         let mut s = String::new();
-        let _ = writeln!(s, "{} ({}) on {}, {} episodes, seed {}", self.agent, self.policy, self.world, self.episodes, self.seed);
+        let act = if self.act == "-" { String::new() } else { format!(", act {}", self.act) };
+        let _ = writeln!(s, "{} ({}{act}) on {}, {} episodes, seed {}", self.agent, self.policy, self.world, self.episodes, self.seed);
+        let _ = writeln!(s, "start jitter ±{} m, ±{:.1}°", self.start_jitter_m, self.start_jitter_yaw_deg);
         if !self.checkpoint.is_empty() {
             let _ = writeln!(s, "checkpoint   {}", self.checkpoint);
         }
-        let _ = writeln!(s, "collision    {:6.1} %", self.collision_pct);
-        let _ = writeln!(s, "goal         {:6.1} %", self.goal_pct);
-        let _ = writeln!(s, "timeout      {:6.1} %", self.timeout_pct);
+        let ci = |c: [f64; 2]| format!("[{:5.1}, {:5.1}]", c[0], c[1]);
+        let _ = writeln!(s, "             rate     95 % Wilson interval over episodes");
+        let _ = writeln!(s, "collision    {:6.1} %  {}", self.collision_pct, ci(self.collision_ci95));
+        let _ = writeln!(s, "goal         {:6.1} %  {}", self.goal_pct, ci(self.goal_ci95));
+        let _ = writeln!(s, "timeout      {:6.1} %  {}", self.timeout_pct, ci(self.timeout_ci95));
         let _ = writeln!(s, "avg steps    {:6.1}", self.avg_steps);
         let _ = writeln!(s, "avg path     {:6.2} m", self.avg_path_length_m);
         if let Some(spl) = self.spl {
@@ -223,6 +384,23 @@ impl EvalReport {
             for a in &self.actions {
                 let _ = writeln!(s, "  {:2} ({:.2}, {:+.3}): {:7} ({:4.1} %)", a.index, a.v, a.omega, a.count, 100.0 * a.count as f64 / total as f64);
             }
+        }
+        if self.per_start.len() > 1 {
+            let _ = writeln!(s, "per start    (x m, y m, yaw °): episodes, collision % [95 %], goal %, avg steps");
+            for p in &self.per_start {
+                let _ = writeln!(
+                    s,
+                    "  {:2} ({:5.2}, {:5.2}, {:6.1}): {:4}, {:5.1} {}, {:5.1}, {:5.1}",
+                    p.start, p.x, p.y, p.yaw_deg, p.episodes, p.collision_pct, ci(p.collision_ci95), p.goal_pct, p.avg_steps
+                );
+            }
+        }
+        if let Some(c) = &self.calibration {
+            let _ = writeln!(
+                s,
+                "calibration  mean max Q(s0) {:.3}, mean discounted return {:.3} (γ {}): difference {:+.3}",
+                c.mean_predicted, c.mean_realised, c.gamma, c.mean_difference
+            );
         }
         let _ = write!(s, "wall time    {:.1} s ({} envs, renderer {})", self.wall_time_s, self.envs, self.renderer);
         s
@@ -237,6 +415,10 @@ mod tests {
         let p = |x: f32, a: Option<usize>| TrajPoint { pose: Pose2 { x, y: 0.0, yaw: 0.0 }, action: a, collided: false, goal_reached: false };
         EpisodeOutcome {
             index,
+            start: index % 2,
+            start_pose: Pose2::default(),
+            start_value: Some(index as f64),
+            discounted_return: 1.0,
             collided,
             goal_reached: goal,
             // A world whose collisions end the episode: the step limit ends the rest.
@@ -249,22 +431,58 @@ mod tests {
         }
     }
 
+    fn test_world() -> World {
+        let text = "starts = [[-1, 0, 0], [1, 0, 90]]\n[arena]\nsize = [4, 4]\n[rules]\nmax_steps = 10\ncollision_distance = 0.2\ncollision_ends_episode = true\neval_episodes = 4\n";
+        World::parse(Path::new("w.toml"), text).unwrap()
+    }
+
+    #[test]
+    fn wilson_matches_hand_computed_intervals() {
+        // k = 0, n = 10: centre = (z²/2n)/(1 + z²/n), half-width the same, so [0, z²/(n + z²)].
+        let z2 = 1.959_963_984_540_054f64.powi(2);
+        let w = wilson_pct(0, 10);
+        assert_eq!(w[0], 0.0);
+        assert!((w[1] - 100.0 * z2 / (10.0 + z2)).abs() < 1e-9, "{w:?}");
+        // k = 5, n = 10: symmetric about 50 %, half-width z·sqrt(0.025 + z²/400)/(1 + z²/10).
+        let w = wilson_pct(5, 10);
+        let half = 100.0 * 1.959_963_984_540_054 * (0.025 + z2 / 400.0).sqrt() / (1.0 + z2 / 10.0);
+        assert!((w[0] - (50.0 - half)).abs() < 1e-9 && (w[1] - (50.0 + half)).abs() < 1e-9, "{w:?}");
+        // The textbook value for 5/10: [23.66 %, 76.34 %].
+        assert!((w[0] - 23.659).abs() < 0.01 && (w[1] - 76.341).abs() < 0.01, "{w:?}");
+        // 251/600 (the paper's 41.83 %): [37.9 %, 45.9 %].
+        let w = wilson_pct(251, 600);
+        assert!((w[0] - 37.95).abs() < 0.05 && (w[1] - 45.85).abs() < 0.05, "{w:?}");
+        // k = n mirrors k = 0.
+        let (a, b) = (wilson_pct(10, 10), wilson_pct(0, 10));
+        assert!((a[0] - (100.0 - b[1])).abs() < 1e-9 && a[1] == 100.0);
+        assert_eq!(wilson_pct(0, 0), [0.0, 0.0]);
+    }
+
     #[test]
     fn aggregate_counts_and_spl() {
         let outs = [outcome(0, false, true, 4.0), outcome(1, true, false, 1.0), outcome(2, false, false, 2.0), outcome(3, false, true, 2.0)];
-        let r = aggregate("a", "rainbow", "", "w", 1, &outs, &[(0.2, 0.5), (0.4, 0.0)], true);
+        let w = test_world();
+        let r = aggregate("a", "rainbow", "", &w, 1, &outs, &[(0.2, 0.5), (0.4, 0.0)], true);
         assert_eq!((r.collision_pct, r.goal_pct, r.timeout_pct), (25.0, 50.0, 25.0));
         // Non-terminating collisions (navigation_eval): a collided episode that ran out of
         // steps is a collision and a timeout, as in the baseline's JSON.
         let mut bumped = outs.clone();
         bumped[1].truncated = true;
-        let rb = aggregate("a", "rainbow", "", "w", 1, &bumped, &[(0.2, 0.5), (0.4, 0.0)], true);
+        let rb = aggregate("a", "rainbow", "", &w, 1, &bumped, &[(0.2, 0.5), (0.4, 0.0)], true);
         assert_eq!((rb.collision_pct, rb.goal_pct, rb.timeout_pct), (25.0, 50.0, 50.0));
         assert_eq!(r.avg_steps, 2.0);
         // SPL = (2/4 + 0 + 0 + 2/2) / 4
         assert!((r.spl.unwrap() - 0.375).abs() < 1e-12);
         assert_eq!(r.actions[1].count, 8);
         assert_eq!(r.actions[0].count, 0);
+        // Per start: episodes 0 and 2 began from start 0 (no collision), 1 and 3 from start 1.
+        assert_eq!(r.per_start.len(), 2);
+        assert_eq!((r.per_start[0].episodes, r.per_start[0].collision_pct, r.per_start[0].goal_pct), (2, 0.0, 50.0));
+        assert_eq!((r.per_start[1].episodes, r.per_start[1].collision_pct, r.per_start[1].goal_pct), (2, 50.0, 50.0));
+        assert_eq!(r.collision_ci95, wilson_pct(1, 4));
+        let c = calibration(0.99, &outs).unwrap();
+        // Predicted 0, 1, 2, 3 (the index), realised 1 each: mean difference 1.5 − 1.
+        assert!((c.mean_predicted - 1.5).abs() < 1e-12 && (c.mean_difference - 0.5).abs() < 1e-12);
         let csv = trajectories_csv(&outs[..1]);
         assert_eq!(csv.lines().count(), 4);
         assert_eq!(csv.lines().nth(1).unwrap(), "0,0,0.0000,0.0000,0.0000,,0,0,2,0");

@@ -246,6 +246,14 @@ impl Learner {
         sample_noise(&mut self.rng, &mut self.noise_online);
     }
 
+    /// Draws the online net's noise from a generator seeded with `seed`, leaving the learner's
+    /// own stream untouched: noisy evaluation gives every (episode, step) its own sample, so
+    /// the result does not depend on how episodes are batched.
+    pub fn sample_online_noise_from(&mut self, seed: u64) {
+        self.prepared = None;
+        sample_noise(&mut Pcg64::seed_from_u64(seed), &mut self.noise_online);
+    }
+
     fn resample_target_noise(&mut self) {
         sample_noise(&mut self.rng, &mut self.noise_target);
     }

@@ -22,7 +22,7 @@ use crate::sim::{Pose2, World};
 use crate::Result;
 
 /// One episode of an evaluation: indices into the world's starts and goals, and a seed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct EpisodeSpec {
     /// Index into `world.starts`.
     pub start: usize,
@@ -30,6 +30,8 @@ pub struct EpisodeSpec {
     pub goal: Option<usize>,
     /// Seed of the episode (the env's reset seed).
     pub seed: u64,
+    /// Unit start jitter in [−1, 1]³ that the world's `start_jitter_*` scale (zeros: the listed pose).
+    pub jitter: [f32; 3],
 }
 
 /// The `episodes` episodes `navrl eval` plays on this world with this seed (the same
@@ -38,7 +40,7 @@ pub struct EpisodeSpec {
 pub fn episode_list(world: &World, episodes: usize, seed: u64) -> Vec<EpisodeSpec> {
     crate::eval::episodes::episode_list(world.starts.len(), world.goals.len(), episodes, seed)
         .into_iter()
-        .map(|e| EpisodeSpec { start: e.start, goal: e.goal, seed: e.seed })
+        .map(|e| EpisodeSpec { start: e.start, goal: e.goal, seed: e.seed, jitter: e.jitter })
         .collect()
 }
 
@@ -146,9 +148,12 @@ impl KinematicDriver {
 
 impl Driver for KinematicDriver {
     fn reset(&mut self, world: &World, spec: &EpisodeSpec) -> Result<Pose2> {
-        let start = *world.starts.get(spec.start).ok_or_else(|| {
-            crate::Error::Argument(format!("episode start {} out of range ({} starts)", spec.start, world.starts.len()))
-        })?;
+        let start = world.rules.start_jitter.apply(
+            *world.starts.get(spec.start).ok_or_else(|| {
+                crate::Error::Argument(format!("episode start {} out of range ({} starts)", spec.start, world.starts.len()))
+            })?,
+            spec.jitter,
+        );
         self.goal = spec.goal.and_then(|g| world.goals.get(g).copied());
         self.robot = super::kinematic::Unicycle::new(start);
         self.steps = 0;
@@ -203,9 +208,12 @@ impl RapierDriver {
 
 impl Driver for RapierDriver {
     fn reset(&mut self, world: &World, spec: &EpisodeSpec) -> Result<Pose2> {
-        let start = *world.starts.get(spec.start).ok_or_else(|| {
-            crate::Error::Argument(format!("episode start {} out of range ({} starts)", spec.start, world.starts.len()))
-        })?;
+        let start = world.rules.start_jitter.apply(
+            *world.starts.get(spec.start).ok_or_else(|| {
+                crate::Error::Argument(format!("episode start {} out of range ({} starts)", spec.start, world.starts.len()))
+            })?,
+            spec.jitter,
+        );
         self.goal = spec.goal.and_then(|g| world.goals.get(g).copied());
         self.physics = Some(crate::sim::physics::Physics::new(&self.scene, start, Default::default()));
         self.steps = 0;

@@ -12,4 +12,4 @@ pub use scene::{Pose2, Scene, Shape, Solid};
 pub use laser::Laser;
 pub use physics::{Physics, PhysicsConfig};
 pub use section::Section;
-pub use world::{EpisodeRules, World};
+pub use world::{EpisodeRules, StartJitter, World};

@@ -12,6 +12,8 @@ use crate::error::{Error, Result};
 /// How episodes in a world run and end.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EpisodeRules {
+    /// Evaluation start jitter: each evaluation episode moves its start by a seeded offset.
+    pub start_jitter: StartJitter,
     /// Step limit; reaching it truncates the episode (never terminates it).
     pub max_steps: usize,
     /// A collision is a minimum laser range below this, m (from the robot centre).
@@ -22,6 +24,32 @@ pub struct EpisodeRules {
     pub collision_ends_episode: bool,
     /// Number of episodes of the world's evaluation protocol.
     pub eval_episodes: usize,
+}
+
+/// Half-widths of the uniform offset an evaluation episode adds to its start pose:
+/// x and y each in ±`position_m`, yaw in ±`yaw_rad` (zero: the listed pose exactly).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StartJitter {
+    /// Position half-width per axis, m.
+    pub position_m: f32,
+    /// Yaw half-width, rad.
+    pub yaw_rad: f32,
+}
+
+impl StartJitter {
+    /// `pose` moved by the unit offsets `u` ∈ [−1, 1]³ (x, y, yaw) scaled by the half-widths.
+    pub fn apply(&self, pose: Pose2, u: [f32; 3]) -> Pose2 {
+        use std::f32::consts::{PI, TAU};
+        // |offset| ≤ π and yaw ∈ (−π, π], so one wrap lands in (−π, π].
+        let yaw = pose.yaw + u[2] * self.yaw_rad;
+        let yaw = if yaw > PI { yaw - TAU } else if yaw <= -PI { yaw + TAU } else { yaw };
+        Pose2 { x: pose.x + u[0] * self.position_m, y: pose.y + u[1] * self.position_m, yaw }
+    }
+
+    /// Whether the jitter moves anything.
+    pub fn is_zero(&self) -> bool {
+        self.position_m == 0.0 && self.yaw_rad == 0.0
+    }
 }
 
 /// A loaded, validated world.

@@ -15,7 +15,7 @@ use toml::Spanned;
 
 use super::robot::{ROBOT_HEIGHT, ROBOT_RADIUS};
 use super::scene::{Pose2, Scene, Shape, Solid};
-use super::world::{EpisodeRules, World};
+use super::world::{EpisodeRules, StartJitter, World};
 use crate::config::line_column;
 use crate::error::{Error, Result};
 
@@ -53,6 +53,8 @@ struct RawRules {
     goal_radius: Option<f32>,
     collision_ends_episode: bool,
     eval_episodes: usize,
+    start_jitter_m: Option<f32>,
+    start_jitter_yaw_deg: Option<f32>,
 }
 
 /// One `[[obstacle]]`: a flat record whose meaningful keys depend on `kind`
@@ -182,7 +184,16 @@ pub(super) fn resolve(raw: RawWorld, path: &Path, text: &str) -> Result<World> {
         (None, true) => 0.0,
         (None, false) => return Err(cx.top("rules.goal_radius", "is required when the world has goals (m)")),
     };
+    let jitter_m = r.start_jitter_m.unwrap_or(0.0);
+    if !(jitter_m.is_finite() && (0.0..=0.5).contains(&jitter_m)) {
+        return Err(cx.top("rules.start_jitter_m", format!("must lie in 0..=0.5 m, got {jitter_m}")));
+    }
+    let jitter_yaw = r.start_jitter_yaw_deg.unwrap_or(0.0);
+    if !(jitter_yaw.is_finite() && (0.0..=180.0).contains(&jitter_yaw)) {
+        return Err(cx.top("rules.start_jitter_yaw_deg", format!("must lie in 0..=180 °, got {jitter_yaw}")));
+    }
     let rules = EpisodeRules {
+        start_jitter: StartJitter { position_m: jitter_m, yaw_rad: jitter_yaw.to_radians() },
         max_steps: r.max_steps,
         collision_distance: r.collision_distance,
         goal_radius,
@@ -242,7 +253,9 @@ pub(super) fn resolve(raw: RawWorld, path: &Path, text: &str) -> Result<World> {
     if raw.starts.get_ref().is_empty() {
         return Err(cx.err(Some(cx.line(raw.starts.span().start)), "starts", "the start list is empty; expected at least one [x, y, yaw_deg]"));
     }
-    let need = ROBOT_RADIUS + rules.collision_distance;
+    // A jittered start may sit anywhere in its ±start_jitter_m square: the corners are √2·j away.
+    let jitter_reach = rules.start_jitter.position_m * std::f32::consts::SQRT_2;
+    let need = ROBOT_RADIUS + rules.collision_distance + jitter_reach;
     let mut starts = Vec::new();
     for (i, s) in raw.starts.get_ref().iter().enumerate() {
         let line = Some(cx.line(s.span().start));
@@ -259,7 +272,7 @@ pub(super) fn resolve(raw: RawWorld, path: &Path, text: &str) -> Result<World> {
                     field,
                     format!(
                         "start ({x}, {y}) is {d:.3} m from {who}; expected at least {need:.3} m \
-                         (robot radius {ROBOT_RADIUS} m + collision distance {} m)",
+                         (robot radius {ROBOT_RADIUS} m + collision distance {} m + start jitter reach {jitter_reach:.3} m)",
                         rules.collision_distance
                     ),
                 ));

@@ -331,6 +331,7 @@ impl Session {
                 seed: crate::eval::DEFAULT_EVAL_SEED,
                 envs: crate::eval::default_envs(),
                 out_dir: self.run.join(format!("eval-{}", sanitize(&world))),
+                act: crate::eval::ActMode::Greedy,
             };
             let checkpoint = self.last_checkpoint.clone().unwrap_or_default();
             let result = crate::eval::evaluate_agent(&self.config, self.agent.learner_mut(), &checkpoint, &opts)?;
