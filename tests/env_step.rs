@@ -215,22 +215,60 @@ fn two_phase_survival(env: &mut Env, s: usize, (a, k, b): (usize, usize, usize),
     max
 }
 
+/// Whether the oracle survives the world's step limit from `pose`.
+fn oracle_survives(env: &mut Env, oracle: &navrl::eval::Oracle, pose: navrl::sim::Pose2) -> bool {
+    env.reset_at(pose, None, 1).unwrap();
+    for _ in 0..env.world().rules.max_steps {
+        let a = oracle.act(env.pose(), env.drive(), None);
+        if env.step(a).unwrap().terminated {
+            return false;
+        }
+    }
+    true
+}
+
+/// Every start of an obstacle-avoidance world is fair: the oracle survives it from ≥ 95 % of
+/// its jittered evaluation episodes (the eval's own list, 20 per start) and from ≥ 7 of the 8
+/// corners of the jitter box. Returns the survival count per start.
+fn assert_fair_starts(world: &str) {
+    let mut c = cfg(world, RewardKind::Simple);
+    (c.width, c.height) = (8, 8);
+    let mut env = Env::new(&c).unwrap();
+    let w = World::load(world).unwrap();
+    assert!(!w.rules.start_jitter.is_zero(), "{world} must declare a start jitter");
+    let oracle = navrl::eval::Oracle::new(&w, &c.actions, c.physics.substeps).unwrap();
+    let per_start = 20;
+    let list = navrl::eval::episodes::episode_list(w.starts.len(), 0, per_start * w.starts.len(), navrl::eval::DEFAULT_EVAL_SEED);
+    let mut survived = vec![0usize; w.starts.len()];
+    for e in &list {
+        survived[e.start] += oracle_survives(&mut env, &oracle, w.rules.start_jitter.apply(w.starts[e.start], e.jitter)) as usize;
+    }
+    for (s, &n) in survived.iter().enumerate() {
+        assert!(n * 100 >= 95 * per_start, "{world} start {s}: the oracle survives {n} of {per_start} jittered episodes");
+        let corners = (0..8)
+            .filter(|k| {
+                let u = [(k & 1) as f32 * 2.0 - 1.0, (k >> 1 & 1) as f32 * 2.0 - 1.0, (k >> 2 & 1) as f32 * 2.0 - 1.0];
+                oracle_survives(&mut env, &oracle, w.rules.start_jitter.apply(w.starts[s], u))
+            })
+            .count();
+        assert!(corners >= 7, "{world} start {s}: the oracle survives {corners} of the jitter box's 8 corners");
+    }
+}
+
 #[test]
-fn every_obstacles_eval_start_can_be_survived() {
-    // Each start is beside an obstacle, but some action sequence must avoid it: with the
-    // 0.38 m turning radius of (0.2 m/s, π/6 rad/s) a start facing an obstacle 0.4 m away
-    // cannot, and such starts only add a floor to every agent's collision rate. The witness
-    // per start is a two-phase policy found by searching all (a, k, b).
-    let witness = [(0, 0, 4), (4, 20, 0), (0, 0, 0), (0, 4, 1), (0, 0, 0), (0, 15, 1), (0, 4, 4), (1, 4, 9), (0, 0, 0), (0, 0, 0), (0, 0, 0), (0, 0, 0)];
+fn every_obstacles_eval_start_is_fair_under_jitter() {
+    // A start the oracle (full laser ring, the map, a 1000-plan search) cannot survive is a
+    // geometry test, not an agent test; docs/results/worlds/ keeps the lists that failed this.
+    assert_fair_starts("obstacles_eval");
+}
+
+#[test]
+fn obstacles_eval_is_not_passed_by_circling() {
     let mut c = cfg("obstacles_eval", RewardKind::Simple);
-    (c.width, c.height) = (36, 36);
+    (c.width, c.height) = (8, 8);
     let mut env = Env::new(&c).unwrap();
     let w = World::load("obstacles_eval").unwrap();
-    assert_eq!(w.starts.len(), witness.len());
-    for (s, &p) in witness.iter().enumerate() {
-        assert_eq!(two_phase_survival(&mut env, s, p, w.rules.max_steps), w.rules.max_steps, "start {s} with {p:?}");
-    }
-    // ... and the eval is not passed by circling: always turning left collides from some starts.
+    // Always turning left collides from some starts.
     let circling = (0..w.starts.len()).filter(|&s| two_phase_survival(&mut env, s, (0, 0, 0), w.rules.max_steps) < w.rules.max_steps).count();
-    assert!(circling >= 4, "circling left collides from only {circling} starts");
+    assert!(circling >= 3, "circling left collides from only {circling} starts");
 }

@@ -180,6 +180,9 @@ impl Oracle {
                 best = Some((score, first));
             }
         }
+        if std::env::var_os("NAVRL_ORACLE_DEBUG").is_some() {
+            eprintln!("pose ({:.3},{:.3},{:.3}) drive ({:.2},{:.2}) clear {:.3} best {:?}", pose.x, pose.y, pose.yaw, drive.0, drive.1, self.clearance([pose.x, pose.y]), best);
+        }
         best.map_or(0, |(_, a)| a)
     }
 
