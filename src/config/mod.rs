@@ -170,6 +170,8 @@ fn env_table(e: &EnvConfig) -> toml::Table {
     t.insert("renderer".into(), lower(format!("{:?}", e.renderer)));
     t.insert("depth_profile".into(), lower(format!("{:?}", e.depth_profile)));
     t.insert("depth_noise".into(), Value::Boolean(e.depth_noise));
+    t.insert("depth_far_m".into(), Value::Float(e.depth_far_m as f64));
+    t.insert("no_return_far".into(), Value::Boolean(e.no_return_far));
     t.insert("frame_stack".into(), Value::Integer(e.frame_stack as i64));
     let actions = e.actions.iter().map(|&(v, w)| Value::Array(vec![Value::Float(v as f64), Value::Float(w as f64)])).collect();
     t.insert("actions".into(), Value::Array(actions));

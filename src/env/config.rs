@@ -7,7 +7,7 @@ use serde::Deserialize;
 
 use super::reward::RewardKind;
 use crate::config::invalid;
-use crate::render::{DepthProfile, RendererKind};
+use crate::render::{DepthEncoding, DepthProfile, RendererKind};
 use crate::sim::robot::{MAX_ANGULAR_SPEED, MAX_LINEAR_SPEED};
 use crate::sim::{PhysicsConfig, World};
 use crate::Result;
@@ -30,6 +30,10 @@ pub struct RawEnvConfig {
     pub depth_profile: Option<DepthProfile>,
     /// Seeded axial depth noise (false).
     pub depth_noise: Option<bool>,
+    /// Far clip and divisor of the depth input, m (the profile's: 8 for gazebo, 3.5 for xtion).
+    pub depth_far_m: Option<f32>,
+    /// Beyond the far clip and no return read 1 (far) instead of 0 (false: the paper's camera).
+    pub no_return_far: Option<bool>,
     /// Frames per observation (4).
     pub frame_stack: Option<usize>,
     /// Discrete actions as [v m/s, ω rad/s] (SPEC §3's ten).
@@ -59,6 +63,10 @@ pub struct EnvConfig {
     pub depth_profile: DepthProfile,
     /// Add seeded axial noise to the depth (default false).
     pub depth_noise: bool,
+    /// Far clip of the network's depth input, m (default: the profile's far).
+    pub depth_far_m: f32,
+    /// No return and beyond-far read 1 instead of 0 (default false, as the paper's camera).
+    pub no_return_far: bool,
     /// Frames per observation (default 4).
     pub frame_stack: usize,
     /// Discrete actions (v m/s, ω rad/s); default SPEC §3's 2 × 5 product.
@@ -86,11 +94,18 @@ impl EnvConfig {
             renderer: RendererKind::Auto,
             depth_profile: DepthProfile::Gazebo,
             depth_noise: false,
+            depth_far_m: DepthProfile::Gazebo.far(),
+            no_return_far: false,
             frame_stack: 4,
             actions: default_actions(),
             turn_penalty: 0.3,
             physics: PhysicsConfig::default(),
         }
+    }
+
+    /// How frames are encoded for the network.
+    pub fn depth_encoding(&self) -> DepthEncoding {
+        DepthEncoding { near: self.depth_profile.near(), far: self.depth_far_m, no_return_far: self.no_return_far }
     }
 
     /// v_max of eq. 3: the largest action speed, m/s.
@@ -121,6 +136,11 @@ impl EnvConfig {
         cfg.renderer = raw.renderer.unwrap_or(cfg.renderer);
         cfg.depth_profile = raw.depth_profile.unwrap_or(cfg.depth_profile);
         cfg.depth_noise = raw.depth_noise.unwrap_or(cfg.depth_noise);
+        cfg.depth_far_m = raw.depth_far_m.unwrap_or(cfg.depth_profile.far());
+        if !(cfg.depth_far_m.is_finite() && cfg.depth_far_m > cfg.depth_profile.near() && cfg.depth_far_m <= 100.0) {
+            return Err(err("depth_far_m", format!("must lie in ({}, 100] m for the {} profile, got {}", cfg.depth_profile.near(), cfg.depth_profile, cfg.depth_far_m)));
+        }
+        cfg.no_return_far = raw.no_return_far.unwrap_or(cfg.no_return_far);
         cfg.frame_stack = raw.frame_stack.unwrap_or(cfg.frame_stack);
         if !(1..=16).contains(&cfg.frame_stack) {
             return Err(err("frame_stack", format!("must lie in 1..=16, got {}", cfg.frame_stack)));

@@ -11,7 +11,7 @@ use rand_pcg::Pcg64Mcg;
 use super::config::EnvConfig;
 use super::reward::{reward, terminates, StepEvent};
 use super::{StageTimes, StepInfo, StepOutcome};
-use crate::render::{normalise_depth, DepthNoise};
+use crate::render::{encode_depth, DepthNoise};
 use crate::sim::{Laser, Physics, Pose2, World};
 
 /// `a` wrapped into (−π, π].
@@ -101,7 +101,7 @@ impl EnvCore {
             n.apply(raw);
         }
         let p = self.pixels;
-        normalise_depth(self.cfg.depth_profile, raw, &mut self.frames[..p]);
+        encode_depth(self.cfg.depth_encoding(), raw, &mut self.frames[..p]);
         for k in 1..self.cfg.frame_stack {
             self.frames.copy_within(0..p, k * p);
         }
@@ -145,7 +145,7 @@ impl EnvCore {
         let p = self.pixels;
         let len = self.frames.len();
         self.frames.copy_within(p..len, 0);
-        normalise_depth(self.cfg.depth_profile, raw, &mut self.frames[len - p..]);
+        encode_depth(self.cfg.depth_encoding(), raw, &mut self.frames[len - p..]);
     }
 
     pub fn newest_frame(&self) -> &[f32] {

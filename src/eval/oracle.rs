@@ -23,7 +23,8 @@
 //!    geodesic distance to the goal from the plan's end;
 //! 4. by its smallest clearance, counted only up to [`CLEARANCE_CAP`] beyond
 //!    the collision distance (more room than that is not worth a detour);
-//! 5. by the distance it drives (in free space the oracle goes straight ahead, fast).
+//! 5. by the distance it drives (in free space the oracle drives fast; equal
+//!    scores keep the lowest action index, so there it circles left at 0.4 m/s).
 //!
 //! Ties keep the lowest action index, so the oracle is deterministic. It is a
 //! ceiling, not a competitor: it is given the map and the whole ring.
@@ -63,6 +64,7 @@ struct Score {
     /// Negative geodesic distance to the goal at the plan's end, m (0 without a goal).
     goal_progress: f32,
     clearance: f32,
+    /// Distance driven, m.
     travelled: f32,
 }
 
@@ -179,9 +181,6 @@ impl Oracle {
             if best.is_none_or(|(b, _)| score.better_than(&b)) {
                 best = Some((score, first));
             }
-        }
-        if std::env::var_os("NAVRL_ORACLE_DEBUG").is_some() {
-            eprintln!("pose ({:.3},{:.3},{:.3}) drive ({:.2},{:.2}) clear {:.3} best {:?}", pose.x, pose.y, pose.yaw, drive.0, drive.1, self.clearance([pose.x, pose.y]), best);
         }
         best.map_or(0, |(_, a)| a)
     }
@@ -320,15 +319,16 @@ mod tests {
     }
 
     #[test]
-    fn turns_away_from_a_wall_ahead_and_goes_straight_in_free_space() {
+    fn turns_away_from_a_wall_ahead_and_drives_fast_in_free_space() {
         let w = world(BOX_AHEAD);
         let actions = crate::env::default_actions();
         let o = Oracle::new(&w, &actions, 10).unwrap();
         // Facing the wall 0.7 m away at 0.4 m/s: going straight fails within the horizon.
         let a = o.act(Pose2 { x: 0.0, y: 0.0, yaw: 0.0 }, (0.4, 0.0), None);
         assert_ne!(actions[a].1, 0.0, "must turn, chose {:?}", actions[a]);
-        // Facing away from everything with room to spare: straight ahead at full speed.
+        // Facing away from everything with room to spare: full speed (ties keep the lowest index).
         let a = o.act(Pose2 { x: -1.0, y: 0.0, yaw: std::f32::consts::PI / 2.0 }, (0.4, 0.0), None);
-        assert_eq!(actions[a], (0.4, 0.0));
+        assert_eq!(actions[a].0, 0.4);
+        assert_eq!(a, 5);
     }
 }

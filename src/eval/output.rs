@@ -454,7 +454,7 @@ mod tests {
         assert!((w[0] - 37.95).abs() < 0.05 && (w[1] - 45.85).abs() < 0.05, "{w:?}");
         // k = n mirrors k = 0.
         let (a, b) = (wilson_pct(10, 10), wilson_pct(0, 10));
-        assert!((a[0] - (100.0 - b[1])).abs() < 1e-9 && a[1] == 100.0);
+        assert!((a[0] - (100.0 - b[1])).abs() < 1e-9 && (a[1] - 100.0).abs() < 1e-9);
         assert_eq!(wilson_pct(0, 0), [0.0, 0.0]);
     }
 

@@ -31,7 +31,7 @@ pub mod wgpu;
 
 pub use camera::{CameraFrame, CameraModel};
 pub use cpu::CpuRenderer;
-pub use preprocess::{normalise_depth, DepthNoise, DepthProfile};
+pub use preprocess::{encode_depth, normalise_depth, DepthEncoding, DepthNoise, DepthProfile};
 pub use reference::RefRenderer;
 pub use wgpu::WgpuRenderer;
 

@@ -80,6 +80,52 @@ pub fn normalise_depth(profile: DepthProfile, raw: &[f32], out: &mut [f32]) {
     }
 }
 
+/// How metric depth becomes the network's input: a depth range and what a pixel
+/// outside it reads. [`DepthEncoding::paper`] is [`normalise_depth`]'s.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DepthEncoding {
+    /// Nearest valid z-depth, m: nearer reads 0.
+    pub near: f32,
+    /// Farthest valid z-depth, m, and the divisor.
+    pub far: f32,
+    /// Farther than `far`, and no return at all (sky, or NaN), read 1 instead of 0.
+    pub no_return_far: bool,
+}
+
+impl DepthEncoding {
+    /// The profile's range with "no return" read as 0, as the paper's Gazebo camera gave it.
+    pub fn paper(profile: DepthProfile) -> Self {
+        DepthEncoding { near: profile.near(), far: profile.far(), no_return_far: false }
+    }
+}
+
+/// Metric z-depth → [0, 1] under `enc`: `z / far` inside `[near, far]`; nearer (a return
+/// closer than the sensor's minimum) reads 0; farther or no return reads 0, or 1 with
+/// `no_return_far` (so that open space and a point-blank obstacle stop looking alike).
+///
+/// ```
+/// use navrl::render::{encode_depth, DepthEncoding};
+/// let enc = DepthEncoding { near: 0.05, far: 4.0, no_return_far: true };
+/// let mut out = [9.0f32; 4];
+/// encode_depth(enc, &[0.0, 0.01, 2.0, 6.0], &mut out);
+/// assert_eq!(out, [1.0, 0.0, 0.5, 1.0]);
+/// ```
+pub fn encode_depth(enc: DepthEncoding, raw: &[f32], out: &mut [f32]) {
+    assert_eq!(raw.len(), out.len(), "encode_depth: raw and out lengths differ");
+    let inv = 1.0 / enc.far;
+    let beyond = if enc.no_return_far { 1.0 } else { 0.0 };
+    for (o, &z) in out.iter_mut().zip(raw) {
+        *o = if z >= enc.near && z <= enc.far {
+            z * inv
+        } else if z > 0.0 && z < enc.near {
+            0.0
+        } else {
+            // No return (0), beyond the far clip, or not finite.
+            beyond
+        };
+    }
+}
+
 /// Seeded axial noise for the `xtion` profile.
 ///
 /// Model (assumed; the paper's simulator had none): Gaussian with standard
@@ -115,6 +161,19 @@ impl DepthNoise {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn paper_encoding_is_normalise_depth_and_far_encoding_differs_only_off_range() {
+        let raw = [0.0, 0.01, 0.05, 1.0, 7.9, 8.0, 8.5, f32::NAN, f32::INFINITY];
+        let (mut a, mut b) = ([0.0f32; 9], [0.0f32; 9]);
+        normalise_depth(DepthProfile::Gazebo, &raw, &mut a);
+        encode_depth(DepthEncoding::paper(DepthProfile::Gazebo), &raw, &mut b);
+        assert_eq!(a.map(f32::to_bits), b.map(f32::to_bits));
+        let far = DepthEncoding { near: 0.05, far: 4.0, no_return_far: true };
+        encode_depth(far, &raw, &mut b);
+        // No return, beyond 4 m, NaN and ∞ read 1; nearer than 5 cm reads 0; inside, z / 4.
+        assert_eq!(b, [1.0, 0.0, 0.0125, 0.25, 1.0, 1.0, 1.0, 1.0, 1.0]);
+    }
 
     #[test]
     fn gazebo_clips_and_normalises() {
