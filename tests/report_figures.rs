@@ -128,7 +128,20 @@ fn write_eval(dir: &Path, agent: &str, policy: &str, world: &str, seed: u64, col
             .collect()
     };
     let goal_world = world.starts_with("navigation");
+    // Per start: start i collides (i·10 + the overall rate) % of its 50 episodes, capped at 100.
+    let per_start: Vec<serde_json::Value> = w
+        .starts
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let c = (collision_pct + 10.0 * i as f64).min(100.0);
+            serde_json::json!({"start": i, "x": p.x, "y": p.y, "yaw_deg": p.yaw.to_degrees(), "episodes": 50,
+                               "collision_pct": c, "collision_ci95": [c * 0.8, (c * 1.2).min(100.0)],
+                               "goal_pct": 100.0 - c, "goal_ci95": [0.0, 100.0], "timeout_pct": 0.0, "avg_steps": 50.0})
+        })
+        .collect();
     let eval = serde_json::json!({
+        "per_start": per_start,
         "agent": agent, "policy": policy, "checkpoint": "runs/x/checkpoints/latest", "world": world,
         "episodes": 600, "seed": 1_000_000 + seed, "collision_pct": collision_pct,
         "goal_pct": if goal_world { 100.0 - collision_pct } else { 0.0 }, "timeout_pct": if goal_world { 0.0 } else { 100.0 - collision_pct },
@@ -270,10 +283,20 @@ fn report_md_embeds_existing_files_and_the_paper_numbers() {
     let (lo, hi) = ci[..ci.find(']').unwrap()].split_once(", ").unwrap();
     let (lo, hi): (f64, f64) = (lo.parse().unwrap(), hi.parse().unwrap());
     assert!((40.0..=45.0).contains(&lo) && (45.0..=50.0).contains(&hi) && lo < hi, "{row}");
-    // One seed: a plain value, no interval. Goal worlds show goal %.
-    assert!(md.contains("| simple_d3qn | 1 | 70.00 | 70.0 |"), "{md}");
+    assert!(row.contains("95 % bootstrap of the IQM, over seeds"), "{row}");
+    // One seed from an old eval.json without Wilson intervals: a plain value, no interval.
+    // Goal worlds show goal %.
+    assert!(md.contains("| simple_d3qn | 1 | 70.00 | – | 70.0 |"), "{md}");
     assert!(md.contains("navrl goal reached %"));
     assert!(md.contains("baseline (Dijkstra/A* + DWA)"));
+    // Per-start results: a chart and a table per world, one column per evaluation.
+    assert!(s.figures.iter().any(|f| f.png.ends_with("starts_obstacles_eval.png")), "per-start chart missing");
+    let w = synthetic_world("obstacles_eval").unwrap();
+    let p = w.starts[1];
+    // simple_rainbow's three seeds pool to (50 + 60 + 55) / 3 = 55 % of 150 episodes, 82.5 collisions
+    // counted as 83: Wilson [47.3, 63.1].
+    let row = format!("| 1 ({:.2}, {:.2}, {:.0}) | 55.0 [47.3, 63.1] | 80.0 [", p.x, p.y, p.yaw.to_degrees());
+    assert!(md.contains(&row), "per-start row {row} missing:\n{md}");
 }
 
 #[test]

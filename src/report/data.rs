@@ -178,6 +178,29 @@ pub struct ActionCount {
     pub count: u64,
 }
 
+/// One start's row of an evaluation's `per_start`.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+pub struct StartRow {
+    /// Index into the world's starts.
+    pub start: usize,
+    /// Listed pose, m and °.
+    pub x: f64,
+    /// See `x`.
+    pub y: f64,
+    /// See `x`.
+    pub yaw_deg: f64,
+    /// Episodes from this start.
+    pub episodes: usize,
+    /// Collision %, and its 95 % Wilson interval.
+    pub collision_pct: f64,
+    /// See `collision_pct`.
+    pub collision_ci95: [f64; 2],
+    /// Goal %, and its 95 % Wilson interval.
+    pub goal_pct: f64,
+    /// See `goal_pct`.
+    pub goal_ci95: [f64; 2],
+}
+
 /// An evaluation JSON (`navrl eval --json` / `eval.json`).
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 pub struct Eval {
@@ -213,6 +236,18 @@ pub struct Eval {
     /// Trajectories file, relative to the JSON.
     #[serde(default)]
     pub trajectories_csv: Option<String>,
+    /// How an agent acted (`greedy`, `noisy`, `epsilon=E`; `-` or absent for other policies).
+    #[serde(default)]
+    pub act: Option<String>,
+    /// 95 % Wilson interval of `collision_pct` over the episodes (absent in older files).
+    #[serde(default)]
+    pub collision_ci95: Option<[f64; 2]>,
+    /// 95 % Wilson interval of `goal_pct`.
+    #[serde(default)]
+    pub goal_ci95: Option<[f64; 2]>,
+    /// Results per start pose (absent in older files).
+    #[serde(default)]
+    pub per_start: Vec<StartRow>,
     /// The JSON file this was read from (not in the file).
     #[serde(skip)]
     pub path: PathBuf,
@@ -234,6 +269,14 @@ impl Eval {
             }
         }
         Ok(eval)
+    }
+
+    /// The name a table row and a chart show: the agent, with its act mode when not greedy.
+    pub fn label(&self) -> String {
+        match self.act.as_deref() {
+            None | Some("-") | Some("greedy") => self.agent.clone(),
+            Some(mode) => format!("{} ({mode})", self.agent),
+        }
     }
 
     /// Whether this is the classical baseline rather than a learned agent.

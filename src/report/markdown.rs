@@ -67,15 +67,23 @@ pub(super) fn build(runs: &[Run], evals: &[Eval], out: &Path, opts: &ReportOptio
         md += "## Evaluations\n\n";
         let _ = writeln!(
             md,
-            "Greedy evaluation results, one table per world, in the paper's form (agent, rate, average steps) with \
-             the paper's own numbers beside navrl's. Where an agent has several evaluations (one per training seed) \
+            "Evaluation results, one table per world, in the paper's form (agent, rate, average steps) with \
+             the paper's own numbers beside navrl's; an agent evaluated in another act mode than greedy \
+             (noisy, epsilon) has a row of its own. Where an agent has several evaluations (one per training seed) \
              a cell shows their interquartile mean (mean of the middle 50 %) and, in brackets, a 95 % \
-             percentile-bootstrap interval ({} resamples, seed {}).\n",
+             percentile-bootstrap interval over the seeds ({} resamples, seed {}); a single evaluation shows, in \
+             brackets, the 95 % Wilson score interval over its episodes. The `interval` column says which.\n",
             opts.bootstrap_resamples, opts.bootstrap_seed
         );
         for table in build_tables(evals, opts.bootstrap_resamples, opts.bootstrap_seed) {
             let _ = writeln!(md, "### World `{}`\n\n{}", table.world, table.markdown());
             let here: Vec<&Eval> = evals.iter().filter(|e| e.world == table.world).collect();
+            if let Some(fig) = super::starts::StartsFigure::of(&table.world, table.rate, &here, |e| colours.index(&e.label())) {
+                let f = save(&fig, out, &format!("starts_{}", slug(&table.world)))?;
+                let _ = writeln!(md, "Per start ({} per start, seeds pooled, 95 % Wilson interval over the pooled episodes in brackets):\n\n{}", table.rate.heading(), fig.markdown(&here));
+                img(&mut md, &format!("per-start results in {}", table.world), &f);
+                figures.push(f);
+            }
             if let Some(f) = map_figure(&table.world, &here, out, opts, &mut colours, &mut notes)? {
                 img(&mut md, &format!("trajectories in {}", table.world), &f);
                 figures.push(f);

@@ -21,6 +21,7 @@ pub mod data;
 pub mod figure;
 pub mod maps;
 mod markdown;
+pub mod starts;
 pub mod stats;
 pub mod tables;
 

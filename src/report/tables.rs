@@ -80,6 +80,22 @@ impl Rate {
             Rate::Goal => e.goal_pct,
         }
     }
+
+    /// The 95 % Wilson interval of the rate over an evaluation's episodes, if recorded.
+    pub fn ci_of(self, e: &Eval) -> Option<[f64; 2]> {
+        match self {
+            Rate::Collision => e.collision_ci95,
+            Rate::Goal => e.goal_ci95,
+        }
+    }
+
+    /// The rate of a per-start row.
+    pub fn of_start(self, r: &super::data::StartRow) -> f64 {
+        match self {
+            Rate::Collision => r.collision_pct,
+            Rate::Goal => r.goal_pct,
+        }
+    }
 }
 
 /// The rate a world's table shows: the paper's choice for its worlds, else
@@ -180,22 +196,29 @@ pub fn build_tables(evals: &[Eval], resamples: usize, seed: u64) -> Vec<WorldTab
         .map(|world| {
             let here: Vec<&Eval> = evals.iter().filter(|e| e.world == world).collect();
             let rate = rate_for(world, &here);
-            let mut agents: Vec<&str> = Vec::new();
+            // A row per agent and act mode: greedy and noisy evaluations of one agent are different policies.
+            let mut labels: Vec<String> = Vec::new();
             for e in &here {
-                if !agents.contains(&e.agent.as_str()) {
-                    agents.push(&e.agent);
+                if !labels.contains(&e.label()) {
+                    labels.push(e.label());
                 }
             }
-            let rows = agents
+            let rows = labels
                 .into_iter()
-                .map(|agent| {
-                    let mine: Vec<&Eval> = here.iter().copied().filter(|e| e.agent == agent).collect();
+                .map(|label| {
+                    let mine: Vec<&Eval> = here.iter().copied().filter(|e| e.label() == label).collect();
+                    let agent = mine[0].agent.as_str();
                     let rates: Vec<f64> = mine.iter().map(|e| rate.of(e)).collect();
                     let steps: Vec<f64> = mine.iter().map(|e| e.avg_steps).collect();
+                    let mut rate_agg = Aggregate::of(&rates, resamples, seed).expect("at least one evaluation per agent");
+                    if mine.len() == 1 {
+                        // One evaluation: the interval is Wilson's over its episodes.
+                        rate_agg.ci = rate.ci_of(mine[0]).map(|c| (c[0], c[1]));
+                    }
                     TableRow {
-                        agent: agent.to_string(),
+                        agent: label.clone(),
                         baseline: mine.iter().any(|e| e.is_baseline()),
-                        rate: Aggregate::of(&rates, resamples, seed).expect("at least one evaluation per agent"),
+                        rate: rate_agg,
                         steps: Aggregate::of(&steps, resamples, seed).expect("at least one evaluation per agent"),
                         extra: Extra {
                             collision_pct: iqm_of(&mine, |e| Some(e.collision_pct)),
@@ -222,7 +245,7 @@ impl WorldTable {
     pub fn markdown(&self) -> String {
         let h = self.rate.heading();
         let mut s = format!(
-            "| agent | evaluations | navrl {h} | navrl average steps | paper {h} | paper average steps |\n|---|---:|---:|---:|---:|---:|\n"
+            "| agent | evaluations | navrl {h} | interval | navrl average steps | paper {h} | paper average steps |\n|---|---:|---:|---|---:|---:|---:|\n"
         );
         for r in &self.rows {
             let name = if r.baseline { format!("{} (Dijkstra/A* + DWA)", r.agent) } else { r.agent.clone() };
@@ -230,7 +253,12 @@ impl WorldTable {
                 Some(p) => (format!("{:.2} ({})", p.pct, p.paper_name), format!("{:.0}", p.avg_steps)),
                 None => ("–".into(), "–".into()),
             };
-            s += &format!("| {name} | {} | {} | {} | {pp} | {ps} |\n", r.rate.n, r.rate.cell(2), r.steps.cell(1));
+            let interval = match (r.rate.n, r.rate.ci) {
+                (_, None) => "–",
+                (1, Some(_)) => "95 % Wilson, over episodes",
+                _ => "95 % bootstrap of the IQM, over seeds",
+            };
+            s += &format!("| {name} | {} | {} | {interval} | {} | {pp} | {ps} |\n", r.rate.n, r.rate.cell(2), r.steps.cell(1));
         }
         s += "\n| agent | collision % | goal % | timeout % | path length (m) | SPL |\n|---|---:|---:|---:|---:|---:|\n";
         for r in &self.rows {
@@ -264,6 +292,29 @@ mod tests {
         assert_eq!(name("obstacles_eval", "simple_d3qn"), None); // the paper evaluated Rainbow agents only
         assert_eq!(name("circuit", "simple_rainbow_l").map(|_| paper_result("circuit", "simple_rainbow_l").unwrap().pct), Some(48.0));
         assert_eq!(paper_result("navigation_eval", "negative_rainbow").unwrap().avg_steps, 200.0);
+    }
+
+    #[test]
+    fn one_evaluation_shows_wilson_and_several_the_bootstrap() {
+        let mut a: Eval = serde_json::from_str(
+            r#"{"agent":"simple_rainbow","policy":"rainbow","world":"obstacles_eval","episodes":600,"collision_pct":41.83,"goal_pct":0,"avg_steps":70,"collision_ci95":[37.95,45.85],"goal_ci95":[0,0.6],"act":"greedy"}"#,
+        )
+        .unwrap();
+        let t = &build_tables(std::slice::from_ref(&a), 200, 0)[0];
+        assert_eq!(t.rows[0].rate.ci, Some((37.95, 45.85)));
+        assert!(t.markdown().contains("41.83 [37.95, 45.85] | 95 % Wilson, over episodes"), "{}", t.markdown());
+        let mut b = a.clone();
+        b.collision_pct = 50.0;
+        let t = &build_tables(&[a.clone(), b], 200, 0)[0];
+        assert!(t.markdown().contains("95 % bootstrap of the IQM, over seeds"));
+        // A noisy evaluation of the same agent is its own row.
+        a.act = Some("noisy".into());
+        let g = a.clone();
+        a.act = Some("greedy".into());
+        let t = &build_tables(&[a, g], 200, 0)[0];
+        assert_eq!(t.rows.len(), 2);
+        assert_eq!(t.rows[1].agent, "simple_rainbow (noisy)");
+        assert_eq!(t.rows[1].paper.map(|p| p.paper_name), Some("SimpleRainbow"));
     }
 
     #[test]
