@@ -145,7 +145,10 @@ pub fn wilson_pct(k: usize, n: usize) -> [f64; 2] {
     let z2 = Z * Z;
     let centre = (p + z2 / (2.0 * n)) / (1.0 + z2 / n);
     let half = Z / (1.0 + z2 / n) * (p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt();
-    [100.0 * (centre - half).max(0.0), 100.0 * (centre + half).min(1.0)]
+    // At k = 0 and k = n one end is exactly 0 or 100 %; the formula only reaches it up to rounding.
+    let lo = if k == 0.0 { 0.0 } else { 100.0 * (centre - half).max(0.0) };
+    let hi = if k == n { 100.0 } else { 100.0 * (centre + half).min(1.0) };
+    [lo, hi]
 }
 
 /// The calibration of `outcomes`, when they carry predicted values.
@@ -454,7 +457,7 @@ mod tests {
         assert!((w[0] - 37.95).abs() < 0.05 && (w[1] - 45.85).abs() < 0.05, "{w:?}");
         // k = n mirrors k = 0.
         let (a, b) = (wilson_pct(10, 10), wilson_pct(0, 10));
-        assert!((a[0] - (100.0 - b[1])).abs() < 1e-9 && (a[1] - 100.0).abs() < 1e-9);
+        assert!((a[0] - (100.0 - b[1])).abs() < 1e-9 && a[1] == 100.0);
         assert_eq!(wilson_pct(0, 0), [0.0, 0.0]);
     }
 
