@@ -263,6 +263,23 @@ fn every_obstacles_eval_start_is_fair_under_jitter() {
 }
 
 #[test]
+fn every_circuit_start_is_fair_and_circling_fails_everywhere() {
+    assert_fair_starts("circuit");
+    let mut c = cfg("circuit", RewardKind::Simple);
+    (c.width, c.height) = (8, 8);
+    let mut env = Env::new(&c).unwrap();
+    let w = World::load("circuit").unwrap();
+    // The 1.2 m circuit let "circle left", "circle right" and "12 steps of action 6, then
+    // action 4" survive; the 1.0 m corridors must not.
+    for policy in [(0, 0, 0), (4, 0, 4), (6, 12, 4), (5, 0, 5), (9, 0, 9)] {
+        for s in 0..w.starts.len() {
+            let t = two_phase_survival(&mut env, s, policy, w.rules.max_steps);
+            assert!(t < w.rules.max_steps, "{policy:?} survives circuit start {s}");
+        }
+    }
+}
+
+#[test]
 fn obstacles_eval_is_not_passed_by_circling() {
     let mut c = cfg("obstacles_eval", RewardKind::Simple);
     (c.width, c.height) = (8, 8);
