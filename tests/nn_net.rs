@@ -199,9 +199,14 @@ fn run_steps(algo: Algo, threads: usize, steps: usize) -> (Vec<u32>, Vec<u32>) {
 }
 
 fn run_steps_fused(algo: Algo, threads: usize, steps: usize, fused: bool) -> (Vec<u32>, Vec<u32>) {
+    run_steps_with(algo, threads, steps, fused, None)
+}
+
+fn run_steps_with(algo: Algo, threads: usize, steps: usize, fused: bool, clip: Option<f32>) -> (Vec<u32>, Vec<u32>) {
     let cfg = QNetConfig::new(algo, 80, 64, 2, 10);
     let mut l = Learner::new(cfg, LearnerConfig { batch: 8, threads, seed: 42, ..Default::default() }).unwrap();
     l.set_fused_fc1_adam(fused);
+    l.set_grad_clip_norm(clip).unwrap();
     let (obs, goals) = batch_inputs(l.net(), 8, 21);
     let n = l.net().cfg.atoms_out();
     let mut losses = Vec::new();
@@ -326,4 +331,88 @@ fn acting_reuses_prepared_weights_only_while_the_online_weights_stay_unchanged()
     let q2 = bits(l.q_values(o1, &[], 1, false));
     assert_ne!(q2, q1, "acting after weight surgery sees it");
     assert_eq!(q2, fresh(&l));
+}
+
+/// One learner step on the tiny net from the same start, returning the learner.
+fn one_step(algo: Algo, fused: bool, clip: Option<f32>) -> Learner {
+    let mut l = Learner::new(tiny(algo, 2), LearnerConfig { batch: 3, tau: 0.5, ..Default::default() }).unwrap();
+    l.set_fused_fc1_adam(fused);
+    l.set_grad_clip_norm(clip).unwrap();
+    let (obs, goals) = batch_inputs(l.net(), 3, 11);
+    let n = l.net().cfg.atoms_out();
+    let targets: Vec<f32> = if n == 1 { vec![2.0, -1.0, 0.5] } else { (0..3 * n).map(|i| if i % n == 1 { 1.0 } else { 0.0 }).collect() };
+    l.train(&obs, &goals, &[0, 2, 1], &targets, &[1.0, 0.6, 0.3]).unwrap();
+    l
+}
+
+#[test]
+fn gradient_norm_is_the_l2_norm_of_all_gradients_fused_or_not() {
+    for algo in [Algo::D3qn, Algo::Rainbow] {
+        // Unfused, every gradient is in last_grads: the norm by hand.
+        let l = one_step(algo, false, None);
+        let hand = l.last_grads().iter().map(|&g| g as f64 * g as f64).sum::<f64>().sqrt();
+        assert!(hand > 0.0 && (l.last_grad_norm() - hand).abs() <= 1e-12 * hand, "{algo:?}: {} vs {hand}", l.last_grad_norm());
+        // Fused, the big layers' gradients are summed inside Adam's sink: the same norm up to rounding.
+        let f = one_step(algo, true, None);
+        assert!((f.last_grad_norm() - hand).abs() <= 1e-9 * hand, "{algo:?}: fused {} vs {hand}", f.last_grad_norm());
+        // ... on the full-size net and both thread counts too.
+        for threads in [1, 2] {
+            let mut norms = Vec::new();
+            for fused in [true, false] {
+                let cfg = QNetConfig::new(algo, 80, 64, 2, 10);
+                let mut l = Learner::new(cfg, LearnerConfig { batch: 4, threads, ..Default::default() }).unwrap();
+                l.set_fused_fc1_adam(fused);
+                let (obs, goals) = batch_inputs(l.net(), 4, 13);
+                let n = l.net().cfg.atoms_out();
+                l.train(&obs, &goals, &[0, 3, 5, 9], &vec![1.0 / n as f32; 4 * n], &[1.0; 4]).unwrap();
+                norms.push(l.last_grad_norm());
+            }
+            assert!((norms[0] - norms[1]).abs() <= 1e-9 * norms[1], "{algo:?}, {threads} threads: {norms:?}");
+        }
+    }
+}
+
+#[test]
+fn a_clip_above_the_norm_gives_the_bits_of_no_clipping() {
+    for algo in [Algo::D3qn, Algo::Rainbow] {
+        let plain = run_steps(algo, 2, 3);
+        assert!(plain == run_steps_with(algo, 2, 3, true, Some(1e30)), "{algo:?}: a huge clip changed the bits");
+    }
+}
+
+#[test]
+fn clipping_scales_the_gradient_before_adam_exactly() {
+    use navrl::nn::adam::{adam_step, AdamConfig, AdamState};
+    for algo in [Algo::D3qn, Algo::Rainbow] {
+        let fresh = Learner::new(tiny(algo, 2), LearnerConfig { batch: 3, tau: 0.5, ..Default::default() }).unwrap();
+        let plain = one_step(algo, false, None);
+        let norm = plain.last_grad_norm();
+        let clip = (norm / 4.0) as f32;
+        let clipped = one_step(algo, true, Some(clip));
+        assert_eq!(clipped.last_grad_norm(), norm, "{algo:?}: the norm is measured before clipping");
+        // The gradient Adam saw is the unclipped one times clip / norm ...
+        let scale = (clip as f64 / norm) as f32;
+        let want: Vec<f32> = plain.last_grads().iter().map(|&g| g * scale).collect();
+        assert_eq!(clipped.last_grads(), &want[..], "{algo:?}");
+        let scaled_norm = want.iter().map(|&g| g as f64 * g as f64).sum::<f64>().sqrt();
+        assert!((scaled_norm - clip as f64).abs() <= 1e-5 * clip as f64, "{algo:?}: {scaled_norm} vs clip {clip}");
+        // ... and the step is Adam's (with the soft update) on exactly that gradient.
+        let (mut p, mut t) = (fresh.online_params().to_vec(), fresh.target_params().to_vec());
+        let (mut m, mut v) = (vec![0f32; p.len()], vec![0f32; p.len()]);
+        let cfg = AdamConfig::new(fresh.config().lr as f64, fresh.config().adam_eps as f64);
+        adam_step(Par::Seq, &cfg, 1, 0.5, AdamState { params: &mut p, grads: &want, m: &mut m, v: &mut v, target: Some(&mut t) });
+        assert!(clipped.online_params() == &p[..] && clipped.target_params() == &t[..], "{algo:?}: the clipped step is not Adam on the scaled gradient");
+        assert_ne!(clipped.online_params(), plain.online_params(), "{algo:?}: clipping changed nothing");
+    }
+}
+
+#[test]
+fn the_clip_norm_must_be_finite_and_positive() {
+    let mut l = Learner::new(tiny(Algo::D3qn, 0), LearnerConfig { batch: 2, ..Default::default() }).unwrap();
+    for bad in [0.0, -1.0, f32::NAN, f32::INFINITY] {
+        assert!(l.set_grad_clip_norm(Some(bad)).is_err(), "{bad}");
+    }
+    assert_eq!(l.grad_clip_norm(), None);
+    l.set_grad_clip_norm(Some(5.0)).unwrap();
+    assert_eq!(l.grad_clip_norm(), Some(5.0));
 }

@@ -51,6 +51,13 @@ pub fn adam_step<T: Real>(par: Par, cfg: &AdamConfig, step: u64, tau: f64, s: Ad
 
 /// [`adam_step`] with its constants already derived (to update a buffer in several parts).
 pub(crate) fn adam_step_with<T: Real>(par: Par, k: &AdamConsts<T>, s: AdamState<T>) {
+    adam_step_observed(par, k, s, &|_, _| {})
+}
+
+/// [`adam_step_with`] that also hands each chunk of gradients it has just used to
+/// `observe(offset, g)` while the chunk is in cache (offsets are multiples of [`ADAM_CHUNK`]
+/// from the buffer's start, whatever the thread count). Reading g changes nothing of the update.
+pub(crate) fn adam_step_observed<T: Real>(par: Par, k: &AdamConsts<T>, s: AdamState<T>, observe: &(dyn Fn(usize, &[T]) + Sync)) {
     let n = s.params.len();
     assert!(s.grads.len() == n && s.m.len() == n && s.v.len() == n, "adam: buffer lengths differ");
     let (p, m, v) = (SharedMut::new(s.params), SharedMut::new(s.m), SharedMut::new(s.v));
@@ -68,6 +75,7 @@ pub(crate) fn adam_step_with<T: Real>(par: Par, k: &AdamConsts<T>, s: AdamState<
             let (p, m, v) = unsafe { (p.slice(c.clone()), m.slice(c.clone()), v.slice(c.clone())) };
             let t = t.as_ref().map(|t| unsafe { t.slice(c.clone()) });
             adam_chunk_fast(k, &grads[c.clone()], p, m, v, t);
+            observe(c.start, &grads[c.clone()]);
             c0 = c.end;
         }
     });
@@ -85,7 +93,7 @@ pub(crate) fn adam_chunk_fast<T: Real>(k: &AdamConsts<T>, g: &[T], p: &mut [T], 
 }
 
 /// Elements per fused Adam + soft-update chunk.
-const ADAM_CHUNK: usize = 2048;
+pub(crate) const ADAM_CHUNK: usize = 2048;
 
 /// The per-step constants of Adam step `step` and the soft update with `tau`.
 pub(crate) struct AdamConsts<T> {
@@ -143,6 +151,16 @@ fn adam_chunk<T: Real>(k: &AdamConsts<T>, g: &[T], p: &mut [T], m: &mut [T], v: 
     }
 }
 
+/// The factor `min(1, max_norm / norm)` that scales a gradient of global L2 norm `norm` down to
+/// `max_norm` (gradient-norm clipping); 1 when the norm is within the limit or not a number.
+pub fn clip_coefficient(norm: f64, max_norm: f64) -> f64 {
+    if norm > max_norm {
+        max_norm / norm
+    } else {
+        1.0
+    }
+}
+
 /// `θ' ← τθ + (1−τ)θ'` over whole buffers (τ = 1 copies; τ = 0 leaves θ' unchanged).
 pub fn soft_update<T: Real>(par: Par, tau: f64, online: &[T], target: &mut [T]) {
     assert_eq!(online.len(), target.len(), "soft update: lengths differ");
@@ -183,6 +201,17 @@ mod tests {
         let (m2, v2) = (0.9 * 0.05 + 0.1 * -1.0, 0.999 * 0.00025 + 0.001 * 1.0);
         let want = p1 - 0.1 / (1.0 - 0.81) * m2 / ((v2 as f64).sqrt() / (1.0f64 - 0.998001).sqrt() + 1e-8);
         assert!((p[0] - want).abs() < 1e-12 && (m[0] - m2).abs() < 1e-14 && (v[0] - v2).abs() < 1e-14);
+    }
+
+    #[test]
+    fn clip_coefficient_scales_only_norms_above_the_limit() {
+        // g = (3, 4): norm 5; clipped to 2.5 it becomes (1.5, 2), of norm 2.5.
+        assert_eq!(clip_coefficient(5.0, 2.5), 0.5);
+        assert_eq!([3.0, 4.0].map(|g| g * clip_coefficient(5.0, 2.5)), [1.5, 2.0]);
+        assert_eq!(clip_coefficient(5.0, 1.0), 0.2);
+        assert_eq!(clip_coefficient(5.0, 5.0), 1.0);
+        assert_eq!(clip_coefficient(0.0, 1.0), 1.0);
+        assert_eq!(clip_coefficient(f64::NAN, 1.0), 1.0);
     }
 
     #[test]

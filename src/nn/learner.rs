@@ -9,7 +9,12 @@
 //! `s'`) and [`Learner::train_prepared`]; both pairs give the same bits. Every buffer is
 //! allocated in `new` or on the first call with a larger batch; after that a step allocates
 //! nothing (`tests/nn_alloc.rs`).
+//!
+//! Every step also measures the global L2 norm of the gradient before any clipping
+//! ([`Learner::last_grad_norm`]) by reading the gradients where they pass, and, when
+//! [`Learner::set_grad_clip_norm`] asks for it, scales them by `min(1, clip / norm)` before Adam.
 
+use std::ops::Range;
 use std::time::Instant;
 
 use rand::SeedableRng;
@@ -19,11 +24,12 @@ use serde::{Deserialize, Serialize};
 
 use crate::tensor::alloc;
 
-use super::adam::{adam_chunk_fast, adam_step_with, AdamConfig, AdamConsts, AdamState};
+use super::adam::{adam_chunk_fast, adam_step_observed, adam_step_with, clip_coefficient, AdamConfig, AdamConsts, AdamState, ADAM_CHUNK};
 use super::dense::scale_noise;
 use super::head::{cross_entropy_loss, huber_loss};
 use super::qnet::{Acts, Algo, BackWs, NetInput, QNet, QNetConfig};
 use crate::error::{Error, Result};
+use crate::tensor::pool::current_tid;
 use crate::tensor::{Par, SharedMut, ThreadPool};
 
 /// Optimiser and execution settings of a learner.
@@ -78,7 +84,17 @@ pub struct Learner {
     prepared: Option<usize>,
     /// Bumped whenever the online parameters change (names them for [`QNet::forward_input`]).
     pub(crate) online_version: u64,
+    /// Clip the global gradient norm to this before Adam (`None`: no clipping, the default).
+    grad_clip_norm: Option<f32>,
+    /// Global L2 norm of the last step's gradient, before clipping.
+    grad_norm: f64,
+    /// Per-chunk sums of squares of the gradients in memory (one slot per [`ADAM_CHUNK`]).
+    block_squares: Vec<f64>,
+    /// Per-thread sums of squares of the gradients the fused Adam consumed.
+    thread_squares: Vec<f64>,
 }
+
+
 
 /// Wall time of the phases of the last [`Learner::train`], in milliseconds (for benchmarks).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -147,6 +163,11 @@ impl Learner {
             fuse_fc1_adam: true,
             prepared: None,
             online_version: 0,
+            grad_clip_norm: None,
+            grad_norm: 0.0,
+            // Each range of the layout split adds at most one partial block.
+            block_squares: vec![0.0; n.div_ceil(ADAM_CHUNK) + 4],
+            thread_squares: vec![0.0; cfg.threads.max(1)],
             net,
             cfg,
         };
@@ -433,7 +454,9 @@ impl Learner {
             return Err(Error::NonFinite { what: format!("loss at learner step {}", self.step + 1) });
         }
         let t1 = Instant::now();
-        let fused = self.fuse_fc1_adam;
+        // Clipping needs the norm before any update, so it takes the unfused path (which gives the
+        // same bits as the fused one) and the fused sink stays as it was.
+        let fused = self.fuse_fc1_adam && self.grad_clip_norm.is_none();
         if fused {
             self.net.backward_without_fc1_weights(par, &self.online, noise, &self.acts_train, &self.dout, &mut self.grads, &mut self.back);
         } else {
@@ -454,13 +477,48 @@ impl Learner {
             rest = [0..fc1[0].start, fc1[0].end..fc1[1].start, fc1[1].end..total];
             let (p, m, v, t) =
                 (SharedMut::new(&mut self.online[..]), SharedMut::new(&mut self.adam_m[..]), SharedMut::new(&mut self.adam_v[..]), SharedMut::new(&mut self.target[..]));
+            // These gradients exist only in GEMM tiles: their squares are summed as they pass,
+            // per pool thread (each in a fixed order, so the bits are the same run to run).
+            self.thread_squares.fill(0.0);
+            let slots = self.thread_squares.len();
+            let squares = SharedMut::new(&mut self.thread_squares[..]);
             self.net.fc1_weight_grads(par, noise, &self.acts_train, &self.back, &|off, g| {
                 let r = off..off + g.len();
+                // Only reads g: the update below is the same arithmetic as without the norm.
+                // Inside the pool's jobs tids are 0..threads, one per thread; a kernel that runs
+                // without a job runs alone, so clamping cannot make two threads share a slot.
+                let slot = current_tid().min(slots - 1);
+                // SAFETY: each running thread adds to its own slot, in bounds.
+                unsafe { *squares.ptr().add(slot) += sum_squares(g) };
                 // SAFETY: every element is handed over once, so the runs are disjoint.
                 unsafe { adam_chunk_fast(&k, g, p.slice(r.clone()), m.slice(r.clone()), v.slice(r.clone()), Some(t.slice(r))) }
             });
         }
+        let consumed: f64 = if fused { self.thread_squares.iter().sum() } else { 0.0 };
+        if let Some(clip) = self.grad_clip_norm {
+            // The norm must be known before any update: a pass of its own (unfused, so no
+            // gradient was consumed), then every gradient scaled, then Adam.
+            self.grad_norm = sum_squares_ranges(par, &self.grads, &rest, &mut self.block_squares).sqrt();
+            let scale = clip_coefficient(self.grad_norm, clip as f64) as f32;
+            // scale = 1 leaves the gradients, and so the step, bit for bit as without clipping.
+            if scale < 1.0 {
+                let g = SharedMut::new(&mut self.grads[..]);
+                par.for_ranges(total, 4096, &|r| {
+                    // SAFETY: disjoint ranges per thread.
+                    for x in unsafe { g.slice(r) } {
+                        *x *= scale;
+                    }
+                });
+            }
+        }
+        // Without clipping, the rest of the norm is summed inside Adam's pass, one slot per
+        // chunk while it is in cache (slots in layout order: bits independent of the threads).
+        let observing = self.grad_clip_norm.is_none();
+        let slots = SharedMut::new(&mut self.block_squares[..]);
+        let mut used = 0;
         for r in rest {
+            let base = used;
+            used += r.len().div_ceil(ADAM_CHUNK);
             let state = AdamState {
                 params: &mut self.online[r.clone()],
                 grads: &self.grads[r.clone()],
@@ -468,7 +526,16 @@ impl Learner {
                 v: &mut self.adam_v[r.clone()],
                 target: Some(&mut self.target[r]),
             };
-            adam_step_with(par, &k, state);
+            if observing {
+                // SAFETY: each chunk has its own slot; `block_squares` holds every range's chunks.
+                let observe = |off: usize, g: &[f32]| unsafe { *slots.ptr().add(base + off / ADAM_CHUNK) = sum_squares(g) };
+                adam_step_observed(par, &k, state, &observe);
+            } else {
+                adam_step_with(par, &k, state);
+            }
+        }
+        if observing {
+            self.grad_norm = (self.block_squares[..used].iter().sum::<f64>() + consumed).sqrt();
         }
         let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
         self.train_phases = TrainPhases { forward_ms: ms(t0, t1), backward_ms: ms(t1, t2), adam_ms: ms(t2, Instant::now()) };
@@ -480,6 +547,37 @@ impl Learner {
     /// give the same bits).
     pub fn set_fused_fc1_adam(&mut self, fused: bool) {
         self.fuse_fc1_adam = fused;
+    }
+
+    /// Clips the global L2 norm of each step's gradient (all online parameters) to `clip` before
+    /// Adam, scaling every gradient by `min(1, clip / norm)` as PyTorch's `clip_grad_norm_` does
+    /// (without its `+ 1e-6` in the denominator). `None` (the default) does not clip. Errors
+    /// unless `clip` is finite and positive.
+    pub fn set_grad_clip_norm(&mut self, clip: Option<f32>) -> Result<()> {
+        if let Some(c) = clip {
+            if !(c > 0.0 && c.is_finite()) {
+                return Err(Error::Argument(format!("learner: gradient clip norm must be finite and positive, got {c}")));
+            }
+        }
+        self.grad_clip_norm = clip;
+        Ok(())
+    }
+
+    /// The gradient clip norm (`None`: no clipping).
+    pub fn grad_clip_norm(&self) -> Option<f32> {
+        self.grad_clip_norm
+    }
+
+    /// Global L2 norm of the last step's gradient over all online parameters, before clipping
+    /// (0 before the first step). Its last bits depend on the thread count, not on the run.
+    pub fn last_grad_norm(&self) -> f64 {
+        self.grad_norm
+    }
+
+    /// Mean |θ_online − θ_target| over all parameters (O(parameters): call it now and then).
+    pub fn online_target_mean_abs_diff(&self) -> f64 {
+        let sum: f64 = self.online.iter().zip(&self.target).map(|(&a, &b)| (a as f64 - b as f64).abs()).sum();
+        sum / self.online.len().max(1) as f64
     }
 
     /// Phase timings of the last [`Learner::train`].
@@ -505,6 +603,63 @@ fn sample_noise(rng: &mut Pcg64, out: &mut [f32]) {
         let x: f32 = StandardNormal.sample(rng);
         *v = scale_noise(x);
     }
+}
+
+/// Σ x² in f64, in eight lanes added in a fixed order (the same bits every call); compiled for
+/// AVX-512 when the CPU has it (same operations, same bits), as it runs inside Adam's sink.
+fn sum_squares(x: &[f32]) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    if crate::tensor::gemm::has_avx512() {
+        // SAFETY: the CPU has AVX-512F.
+        return unsafe { sum_squares_avx512(x) };
+    }
+    sum_squares_lanes(x)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn sum_squares_avx512(x: &[f32]) -> f64 {
+    sum_squares_lanes(x)
+}
+
+#[inline(always)]
+fn sum_squares_lanes(x: &[f32]) -> f64 {
+    let mut lanes = [0f64; 8];
+    let chunks = x.chunks_exact(8);
+    let tail = chunks.remainder();
+    for c in chunks {
+        for (l, &v) in lanes.iter_mut().zip(c) {
+            *l += v as f64 * v as f64;
+        }
+    }
+    let tail: f64 = tail.iter().map(|&v| v as f64 * v as f64).sum();
+    lanes.iter().sum::<f64>() + tail
+}
+
+/// Σ g² over `ranges` of `g`: blocks of [`ADAM_CHUNK`] values summed in parallel into `parts`,
+/// then added in block order, so the bits do not depend on the thread count.
+fn sum_squares_ranges(par: Par, g: &[f32], ranges: &[Range<usize>], parts: &mut [f64]) -> f64 {
+    let blocks: usize = ranges.iter().map(|r| r.len().div_ceil(ADAM_CHUNK)).sum();
+    assert!(blocks <= parts.len(), "gradient norm: {blocks} blocks for {} slots", parts.len());
+    let block = |mut i: usize| {
+        for r in ranges {
+            let n = r.len().div_ceil(ADAM_CHUNK);
+            if i < n {
+                let lo = r.start + i * ADAM_CHUNK;
+                return lo..(lo + ADAM_CHUNK).min(r.end);
+            }
+            i -= n;
+        }
+        0..0
+    };
+    let out = SharedMut::new(&mut parts[..blocks]);
+    par.for_ranges(blocks, 1, &|bs| {
+        for i in bs {
+            // SAFETY: each block index is written by one thread.
+            unsafe { *out.ptr().add(i) = sum_squares(&g[block(i)]) };
+        }
+    });
+    parts[..blocks].iter().sum()
 }
 
 /// Index of the largest value (the first on ties).

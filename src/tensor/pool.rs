@@ -113,6 +113,19 @@ impl ThreadPool {
     ///
     /// Not re-entrant: inside `f`, kernels must run with [`Par::Seq`].
     pub fn run(&self, f: &(dyn Fn(usize) + Sync)) {
+        // The caller is thread 0 of this job, whatever pool it may belong to ([`current_tid`]);
+        // its own index comes back when the job ends, also by a panic.
+        struct Restore(usize);
+        impl Drop for Restore {
+            fn drop(&mut self) {
+                POOL_TID.with(|t| t.set(self.0));
+            }
+        }
+        let _restore = Restore(POOL_TID.with(|t| t.replace(0)));
+        self.run_as_caller(f);
+    }
+
+    fn run_as_caller(&self, f: &(dyn Fn(usize) + Sync)) {
         if self.threads == 1 {
             f(0);
             return;
@@ -144,7 +157,20 @@ impl ThreadPool {
     }
 }
 
+thread_local! {
+    /// This thread's index in its pool (0 for threads that are not a pool's workers: callers).
+    static POOL_TID: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+/// The index of the calling thread in the pool running it: `tid` inside [`ThreadPool::run`]'s
+/// `f(tid)`, for per-thread accumulators. Outside a job: 0, or a pool worker's own index (where a
+/// kernel runs single-threaded without a job, e.g. [`Par::for_ranges`] on a short range).
+pub fn current_tid() -> usize {
+    POOL_TID.with(|t| t.get())
+}
+
 fn worker(tid: usize, sh: &Shared) {
+    POOL_TID.with(|t| t.set(tid));
     let mut seen = 0u64;
     loop {
         let woke = || sh.epoch.load(Ordering::Acquire) != seen || sh.shutdown.load(Ordering::Acquire);
