@@ -234,3 +234,55 @@ fn every_obstacles_eval_start_can_be_survived() {
     let circling = (0..w.starts.len()).filter(|&s| two_phase_survival(&mut env, s, (0, 0, 0), w.rules.max_steps) < w.rules.max_steps).count();
     assert!(circling >= 4, "circling left collides from only {circling} starts");
 }
+
+/// A 10 m arena with one obstacle (TOML of its `[[obstacle]]` body) and one start pose.
+fn one_obstacle_world(start: [f32; 3], obstacle: &str) -> World {
+    let text = format!(
+        r#"
+starts = [[{}, {}, {}]]
+
+[arena]
+size = [10.0, 10.0]
+
+[rules]
+max_steps = 10
+collision_distance = 0.3
+goal_radius = 0.5
+collision_ends_episode = true
+eval_episodes = 1
+
+[[obstacle]]
+{obstacle}
+"#,
+        start[0], start[1], start[2]
+    );
+    World::parse(Path::new("one.toml"), &text).unwrap()
+}
+
+#[test]
+fn collision_point_names_the_nearest_obstacle_in_the_robot_frame() {
+    let half_fov = 0.5 * navrl::render::CameraModel::turtlebot(80, 64).hfov;
+    // (start x, y, yaw°), obstacle, expected bearing °, range m, in the camera's view.
+    let cases = [
+        ([0.0, 0.0, 0.0], "kind = \"box\"\nat = [0.6, 0.0]\nsize = [0.2, 2.0, 0.5]", 0.0, 0.5, true),
+        ([0.0, 0.0, 0.0], "kind = \"box\"\nat = [-0.6, 0.0]\nsize = [0.2, 2.0, 0.5]", 180.0, 0.5, false),
+        ([0.0, 0.0, 0.0], "kind = \"box\"\nat = [0.0, 0.7]\nsize = [2.0, 0.2, 0.5]", 90.0, 0.6, false),
+        ([0.0, 0.0, 0.0], "kind = \"box\"\nat = [0.0, -0.7]\nsize = [2.0, 0.2, 0.5]", -90.0, 0.6, false),
+        // Facing +y, a wall at y = 0.5 is straight ahead, one at x = -0.5 on the left.
+        ([1.0, 0.0, 90.0], "kind = \"box\"\nat = [1.0, 0.6]\nsize = [2.0, 0.2, 0.5]", 0.0, 0.5, true),
+        ([1.0, 0.0, 90.0], "kind = \"box\"\nat = [0.4, 0.0]\nsize = [0.2, 2.0, 0.5]", 90.0, 0.5, false),
+        // A cylinder 1 m away at 20° to the right: inside the 58° view; its surface at 1 − r.
+        ([0.0, 0.0, 0.0], "kind = \"cylinder\"\nat = [0.9396926, -0.3420201]\nradius = 0.2\nheight = 0.5", -20.0, 0.8, true),
+    ];
+    for (start, obstacle, bearing, range, in_fov) in cases {
+        let world = one_obstacle_world(start, obstacle);
+        let mut env = Env::with_world(&cfg("unused", RewardKind::Simple), world).unwrap();
+        env.reset(0).unwrap();
+        let c = navrl::env::collision_point(env.laser(), half_fov);
+        let what = format!("start {start:?}, {obstacle:?}: {c:?}");
+        assert_eq!(c.bearing_deg, bearing, "{what}");
+        assert!((c.range_m - range).abs() < 1e-4, "{what}");
+        assert_eq!(c.in_fov, in_fov, "{what}");
+        assert_eq!(env.nearest_obstacle(), c, "{what}");
+    }
+}

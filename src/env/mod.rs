@@ -20,6 +20,7 @@
 //! assert!(step.reward == 0.1 || step.info.collided);
 //! ```
 
+mod collision;
 mod config;
 mod core;
 mod reward;
@@ -27,6 +28,7 @@ mod vec;
 
 use std::time::{Duration, Instant};
 
+pub use collision::{collision_point, CollisionPoint};
 pub use config::{default_actions, EnvConfig, RawEnvConfig};
 pub use reward::{reward, terminates, RewardKind, StepEvent, COLLISION_REWARD, GOAL_REWARD, SIMPLE_STEP_REWARD};
 pub use vec::VecEnv;
@@ -233,6 +235,14 @@ impl Env {
     /// The newest normalised frame `[H, W]` (for the u8 frame store).
     pub fn newest_frame(&self) -> &[f32] {
         self.core.newest_frame()
+    }
+    /// The depth camera (its `hfov` / 2 is the half-FOV of [`collision_point`]).
+    pub fn camera(&self) -> &CameraModel {
+        &self.camera
+    }
+    /// The nearest laser beam of the last scan and whether the camera sees its bearing.
+    pub fn nearest_obstacle(&self) -> CollisionPoint {
+        collision_point(self.laser(), 0.5 * self.camera.hfov)
     }
     /// The renderer's name (says what `auto` picked).
     pub fn renderer_name(&self) -> String {
