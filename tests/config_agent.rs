@@ -125,3 +125,29 @@ fn resolved_copy_parses_back_to_the_same_config() {
     assert_eq!(again.train, cfg.train);
     assert_eq!(again.env, cfg.env, "every env default written out and read back");
 }
+
+#[test]
+fn grad_clip_norm_is_optional_and_positive() {
+    let cfg = parse(BASE).unwrap();
+    assert_eq!(cfg.agent.grad_clip_norm, None, "no clipping unless asked");
+    assert!(!cfg.to_toml().unwrap().contains("grad_clip_norm"), "absent stays absent in the run's copy");
+    for c in ["0.0", "-1.0", "inf", "nan"] {
+        let msg = error_with(&format!("grad_clip_norm = {c}"));
+        assert!(msg.starts_with("cfg/x.toml:8: field `agent.grad_clip_norm`"), "{c}: {msg}");
+    }
+    let text = BASE.replace("algo = \"rainbow\"", "algo = \"rainbow\"\ngrad_clip_norm = 10.0");
+    let cfg = parse(&text).unwrap();
+    assert_eq!(cfg.agent.grad_clip_norm, Some(10.0));
+    let again = Config::parse(Path::new("run/config.toml"), &cfg.to_toml().unwrap()).unwrap();
+    assert_eq!(again.agent.grad_clip_norm, Some(10.0));
+}
+
+#[test]
+fn diagnostics_every_defaults_to_100_and_must_be_positive() {
+    assert_eq!(parse(BASE).unwrap().train.diagnostics_every, 100);
+    let text = BASE.replace("episodes = 10", "episodes = 10\ndiagnostics_every = 0");
+    let msg = parse(&text).unwrap_err().to_string();
+    assert!(msg.starts_with("cfg/x.toml:11: field `train.diagnostics_every`"), "{msg}");
+    let text = BASE.replace("episodes = 10", "episodes = 10\ndiagnostics_every = 7");
+    assert_eq!(parse(&text).unwrap().train.diagnostics_every, 7);
+}

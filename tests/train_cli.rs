@@ -44,11 +44,17 @@ fn train_then_eval_newest_run() {
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("run directory: runs/tiny-"), "{stdout}");
     let run = std::fs::read_dir(dir.path().join("runs")).unwrap().next().unwrap().unwrap().path();
-    for f in ["config.toml", "episodes.csv", "summary.json", "checkpoints/latest/loop.json"] {
+    for f in ["config.toml", "episodes.csv", "diagnostics.csv", "summary.json", "checkpoints/latest/loop.json"] {
         assert!(run.join(f).exists(), "{f} missing in {}", run.display());
     }
     let csv = std::fs::read_to_string(run.join("episodes.csv")).unwrap();
-    assert!(csv.starts_with("episode,env_steps,return,length,collided,goal_reached,mean_loss,exploration,wall_time_s,steps_per_s\n"));
+    assert!(csv.starts_with(
+        "episode,env_steps,return,length,collided,goal_reached,mean_loss,exploration,wall_time_s,steps_per_s,\
+         collision_bearing_deg,collision_range_m,collision_in_fov\n"
+    ));
+    let diag = std::fs::read_to_string(run.join("diagnostics.csv")).unwrap();
+    assert!(diag.starts_with("learner_step,block_steps,env_steps,episode,loss_ce,loss_kl,grad_norm,"), "{diag}");
+    assert!(diag.lines().count() >= 2, "a row at the end of training at least:\n{diag}");
     let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
     assert!(config.contains("seed = 3"), "the --seed is recorded:\n{config}");
     let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(run.join("summary.json")).unwrap()).unwrap();

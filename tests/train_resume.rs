@@ -1,6 +1,7 @@
 //! `--resume` continues bit-exactly: N episodes straight equal N/2, checkpoint,
-//! load, N/2 (RL_TRAPS 22) — weights, target, Adam, replay, counters, RNGs and
-//! the CSV rows. A tiny network and image keep it to seconds.
+//! load, N/2 (RL_TRAPS 22) — weights, target, Adam, replay, counters, RNGs, the
+//! episodes.csv rows and diagnostics.csv byte for byte (its blocks straddle the
+//! split). A tiny network and image keep it to seconds.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -31,6 +32,7 @@ threads = 1
 env_steps = 240
 seed = 7
 checkpoint_every = 0
+diagnostics_every = 5
 "#;
 
 fn tiny(dir: &Path, algo: &str) -> Config {
@@ -62,12 +64,12 @@ fn checkpoint_files(run: &Path) -> BTreeMap<String, Vec<u8>> {
     out
 }
 
-/// CSV rows without the wall-clock columns.
+/// CSV rows without the wall-clock columns (wall_time_s, steps_per_s).
 fn rows(run: &Path) -> Vec<String> {
     std::fs::read_to_string(run.join("episodes.csv"))
         .unwrap()
         .lines()
-        .map(|l| l.split(',').take(8).collect::<Vec<_>>().join(","))
+        .map(|l| l.split(',').enumerate().filter(|(i, _)| *i != 8 && *i != 9).map(|(_, c)| c).collect::<Vec<_>>().join(","))
         .collect()
 }
 
@@ -89,6 +91,14 @@ fn straight_equals_split(algo: &str) {
     assert_eq!(second.summary.env_steps, full.summary.env_steps);
     assert_eq!(second.summary.learner_steps, full.summary.learner_steps);
     assert_eq!(rows(&a), rows(&b), "CSV rows differ");
+    assert!(rows(&a).iter().skip(1).any(|r| r.ends_with(",1") || r.ends_with(",0")), "collision columns filled: {:?}", rows(&a));
+    let (da, db) = (std::fs::read_to_string(a.join("diagnostics.csv")).unwrap(), std::fs::read_to_string(b.join("diagnostics.csv")).unwrap());
+    assert_eq!(da, db, "diagnostics.csv differs between straight and resumed runs");
+    let steps: Vec<u64> = da.lines().skip(1).map(|l| l.split(',').next().unwrap().parse().unwrap()).collect();
+    assert_eq!(steps.len() as u64, full.summary.learner_steps.div_ceil(5), "{da}");
+    assert!(steps.iter().rev().skip(1).all(|s| s % 5 == 0) && *steps.last().unwrap() == full.summary.learner_steps, "{da}");
+    // The split falls inside a block: the first session's steps are not a multiple of 5.
+    assert_ne!(first.summary.learner_steps % 5, 0, "the split should cut a block: {:?}", first.summary);
     let (fa, fb) = (checkpoint_files(&a), checkpoint_files(&b));
     assert_eq!(fa.keys().collect::<Vec<_>>(), fb.keys().collect::<Vec<_>>());
     assert!(fa.keys().any(|k| k.contains("replay")), "replay saved: {:?}", fa.keys());

@@ -4,12 +4,13 @@
 //! [`rainbow`]) and the exploration/importance schedules in [`schedule`];
 //! [`Agent`] glues them to a [`Learner`] and a [`PrioritizedReplay`]:
 //! acting (random warm-up, ε-greedy or noisy), storing transitions, and a
-//! learner step every `learn_every` env steps.
+//! learner step every `learn_every` env steps, which reports its [`LearnStats`].
 
 pub mod d3qn;
 pub mod projection;
 pub mod rainbow;
 pub mod schedule;
+pub mod stats;
 
 use std::path::Path;
 
@@ -22,6 +23,7 @@ use crate::error::{Error, Result};
 use crate::nn::{Algo, Learner, LearnerConfig, QNetConfig};
 use crate::replay::{PrioritizedReplay, ReplayConfig, SampledBatch};
 use schedule::{ExponentialEpsilon, LinearBeta};
+pub use stats::LearnStats;
 
 /// Resolution of the training-progress clock the schedules run on: progress
 /// is a fraction of the budget, counted in millionths.
@@ -79,6 +81,8 @@ pub struct Agent {
     batch: SampledBatch,
     targets: Vec<f32>,
     priorities: Vec<f32>,
+    /// Q of the batch's taken actions after the last learner step (diagnostics).
+    taken_q: Vec<f32>,
     /// The C51 support z_i (a copy, so it can be read while the learner is borrowed).
     support: Vec<f32>,
 }
@@ -112,7 +116,9 @@ pub fn qnet_config(cfg: &AgentConfig, shape: &ObsShape) -> QNetConfig {
 /// A learner for `cfg` (no replay buffer): what evaluation loads a checkpoint into.
 pub fn make_learner(cfg: &AgentConfig, shape: &ObsShape, seed: u64) -> Result<Learner> {
     let lc = LearnerConfig { lr: cfg.lr, adam_eps: cfg.adam_eps, tau: cfg.tau, batch: cfg.batch, threads: cfg.threads, seed };
-    Learner::new(qnet_config(cfg, shape), lc)
+    let mut learner = Learner::new(qnet_config(cfg, shape), lc)?;
+    learner.set_grad_clip_norm(cfg.grad_clip_norm)?;
+    Ok(learner)
 }
 
 /// Greedy actions for `n` stacked observations with the mean weights only
@@ -196,6 +202,7 @@ impl Agent {
             batch: SampledBatch::default(),
             targets: vec![0.0; cfg.batch * atoms],
             priorities: vec![0.0; cfg.batch],
+            taken_q: vec![0.0; cfg.batch],
             support: learner.support().to_vec(),
             learner,
         })
@@ -274,7 +281,8 @@ impl Agent {
 
     /// Records one env step (the action taken, its reward, the new newest frame
     /// and goal, the end flags) and, when one is due, runs a learner step.
-    /// Returns that step's mean per-sample loss, or `None` when no learning happened.
+    /// Returns that step's diagnostics (its mean per-sample loss among them), or `None`
+    /// when no learning happened.
     #[allow(clippy::too_many_arguments)]
     pub fn observe(
         &mut self,
@@ -284,7 +292,7 @@ impl Agent {
         next_goal: &[f32],
         terminated: bool,
         truncated: bool,
-    ) -> Result<Option<f32>> {
+    ) -> Result<Option<LearnStats>> {
         self.replay.push_step(0, action, reward, next_frame, next_goal, terminated, truncated)?;
         self.state.env_steps += 1;
         let due = self.state.env_steps > self.cfg.initial_random_steps
@@ -297,8 +305,9 @@ impl Agent {
         }
     }
 
-    /// One learner step: sample, bootstrap, targets, train, priorities.
-    fn learn(&mut self) -> Result<f32> {
+    /// One learner step: sample, bootstrap, targets, train, priorities; then its diagnostics,
+    /// read from what the step left (they change nothing of it).
+    fn learn(&mut self) -> Result<LearnStats> {
         let b = self.cfg.batch;
         if self.cfg.algo == AlgoKind::Rainbow {
             // Fresh online noise for this learning step (and the acting until the next one).
@@ -319,6 +328,7 @@ impl Agent {
         if !mean.is_finite() {
             return Err(Error::NonFinite { what: format!("loss at learner step {step}") });
         }
+        let loss_kl = (self.cfg.algo == AlgoKind::Rainbow).then(|| rainbow::mean_kl(losses, &self.targets, self.cfg.atoms));
         match self.cfg.algo {
             AlgoKind::D3qn => {
                 for (p, &l) in self.priorities.iter_mut().zip(losses) {
@@ -329,7 +339,10 @@ impl Agent {
         }
         self.replay.update_priorities(&s.indices, &s.generations, &self.priorities)?;
         self.state.learner_steps = step;
-        Ok(mean as f32)
+        stats::taken_action_q(self.learner.last_train_output(), &s.actions, self.shape.actions, &self.support, &mut self.taken_q);
+        let grad_norm = self.learner.last_grad_norm();
+        let stats = stats::batch_stats(mean as f32, loss_kl, &self.taken_q[..b], &s.weights, &s.discounts, grad_norm, beta);
+        Ok(stats)
     }
 
     /// Checks that every online and target weight is finite.

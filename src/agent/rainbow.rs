@@ -30,9 +30,35 @@ pub fn priorities(kind: PriorityKind, ce: &[f32], targets: &[f32], atoms: usize,
     }
 }
 
+/// Mean over the batch of KL(m ‖ p) = CE(m, p) − H(m) from the per-sample cross-entropies
+/// `ce [B]` and the targets `m [B, N]`; not clamped at 0 (a diagnostic: rounding shows as it is).
+pub fn mean_kl(ce: &[f32], targets: &[f32], atoms: usize) -> f64 {
+    assert!(targets.len() == ce.len() * atoms, "mean_kl: targets must be [B, N]");
+    let sum: f64 = ce.iter().zip(targets.chunks_exact(atoms)).map(|(&l, m)| l as f64 - entropy(m) as f64).sum();
+    sum / ce.len().max(1) as f64
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::agent::projection::{cross_entropy, kl_divergence};
+
+    #[test]
+    fn kl_is_cross_entropy_minus_target_entropy_by_hand() {
+        // Sample 0: m = (1/2, 1/2, 0), p = (1/4, 1/2, 1/4):
+        //   CE = −(½ ln ¼ + ½ ln ½) = 1.5 ln 2 = 1.0397208, H(m) = ln 2 = 0.6931472, KL = ½ ln 2 = 0.3465736.
+        // Sample 1: m = (0, 1, 0), p = (0.2, 0.6, 0.2): CE = −ln 0.6 = 0.5108256, H = 0, KL = 0.5108256.
+        let m = [0.5f32, 0.5, 0.0, 0.0, 1.0, 0.0];
+        let log_p: Vec<f32> = [0.25f32, 0.5, 0.25, 0.2, 0.6, 0.2].iter().map(|p| p.ln()).collect();
+        let ce = [cross_entropy(&m[..3], &log_p[..3]), cross_entropy(&m[3..], &log_p[3..])];
+        assert!((ce[0] - 1.0397208).abs() < 1e-6 && (ce[1] - 0.5108256).abs() < 1e-6, "{ce:?}");
+        assert!((entropy(&m[..3]) - 0.6931472).abs() < 1e-6 && entropy(&m[3..]) == 0.0);
+        let kl = mean_kl(&ce, &m, 3);
+        assert!((kl - (0.3465736 + 0.5108256) / 2.0).abs() < 1e-6, "{kl}");
+        // The same as the direct Σ m (ln m − ln p).
+        let direct = (kl_divergence(&m[..3], &log_p[..3]) + kl_divergence(&m[3..], &log_p[3..])) as f64 / 2.0;
+        assert!((kl - direct).abs() < 1e-6, "{kl} vs {direct}");
+    }
 
     #[test]
     fn kl_priority_is_zero_when_prediction_equals_target() {

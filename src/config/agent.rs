@@ -73,6 +73,7 @@ pub struct RawAgentConfig {
     pub learn_every: Option<u64>,
     pub initial_random_steps: Option<u64>,
     pub threads: Option<usize>,
+    pub grad_clip_norm: Option<f64>,
 }
 
 /// The resolved `[agent]` table: every field set, validated.
@@ -125,6 +126,11 @@ pub struct AgentConfig {
     pub initial_random_steps: u64,
     /// Threads of the learner's matrix kernels, ≥ 1. Default 2.
     pub threads: usize,
+    /// Clip the global L2 norm of each learner step's gradient (all online parameters) to this
+    /// before Adam: every gradient is scaled by `min(1, clip / norm)`. A finite number > 0;
+    /// absent (the default, and the paper's configs) = no clipping.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub grad_clip_norm: Option<f32>,
 }
 
 impl AgentConfig {
@@ -159,6 +165,7 @@ impl AgentConfig {
             learn_every: raw.learn_every.unwrap_or(4),
             initial_random_steps: raw.initial_random_steps.unwrap_or(20_000),
             threads: raw.threads.unwrap_or(2),
+            grad_clip_norm: raw.grad_clip_norm.map(|c| c as f32),
         };
         let unit = |x: f32| x > 0.0 && x <= 1.0;
         if !unit(cfg.gamma) {
@@ -220,6 +227,11 @@ impl AgentConfig {
         }
         if cfg.threads == 0 {
             return Err(bad("threads", "must be at least 1".into()));
+        }
+        if let Some(c) = cfg.grad_clip_norm {
+            if !(c > 0.0 && c.is_finite()) {
+                return Err(bad("grad_clip_norm", format!("must be a finite number > 0 (or absent: no clipping), got {c}")));
+            }
         }
         Ok(cfg)
     }

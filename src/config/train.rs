@@ -22,6 +22,7 @@ pub struct RawTrainConfig {
     pub eval_episodes: Option<usize>,
     pub log_every_s: Option<f64>,
     pub rolling_window: Option<usize>,
+    pub diagnostics_every: Option<u64>,
 }
 
 /// The resolved `[train]` table.
@@ -55,6 +56,9 @@ pub struct TrainConfig {
     pub log_every_s: f64,
     /// Episodes in the rolling collision/goal rates shown while training. Default 100.
     pub rolling_window: usize,
+    /// Learner steps per row of the run's `diagnostics.csv` (each row holds means over its
+    /// block), ≥ 1. Default 100.
+    pub diagnostics_every: u64,
 }
 
 impl TrainConfig {
@@ -72,6 +76,7 @@ impl TrainConfig {
             eval_episodes: raw.eval_episodes,
             log_every_s: raw.log_every_s.unwrap_or(10.0),
             rolling_window: raw.rolling_window.unwrap_or(100),
+            diagnostics_every: raw.diagnostics_every.unwrap_or(100),
         };
         if cfg.episodes.is_none() && cfg.env_steps.is_none() {
             return Err(bad("episodes", "a budget is required: `episodes = N` and/or `env_steps = N`".into()));
@@ -90,6 +95,9 @@ impl TrainConfig {
         }
         if cfg.rolling_window == 0 {
             return Err(bad("rolling_window", "must be at least 1".into()));
+        }
+        if cfg.diagnostics_every == 0 {
+            return Err(bad("diagnostics_every", "must be at least 1 (learner steps per diagnostics.csv row)".into()));
         }
         Ok(cfg)
     }

@@ -16,6 +16,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use super::diagnostics::DiagBlock;
 use crate::agent::Agent;
 use crate::error::{Error, Result};
 
@@ -35,6 +36,9 @@ pub struct LoopState {
     /// The checkpoint was written mid-episode (Ctrl-C): resuming starts a new
     /// episode, so it is not bit-identical to an uninterrupted run.
     pub mid_episode: bool,
+    /// The `diagnostics.csv` block in progress (empty in checkpoints of older versions).
+    #[serde(default)]
+    pub diagnostics: DiagBlock,
 }
 
 /// The `checkpoints/` directory of run directory `run`.

@@ -8,6 +8,7 @@
 //! to a run that never stopped; `tests/train_resume.rs`).
 
 pub mod checkpoint;
+pub mod diagnostics;
 pub mod progress;
 pub mod record;
 mod run_dir;
@@ -18,10 +19,11 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use crate::agent::{derive_seed, streams, Agent, ObsShape};
-use crate::config::Config;
+use crate::config::{AlgoKind, Config};
 use crate::env::Env;
 use crate::error::{Error, Result};
 use checkpoint::{find_checkpoint, read_loop_state, run_of_checkpoint, write_checkpoint, LoopState};
+use diagnostics::{BlockEnd, DiagBlock, DiagnosticsLog};
 use progress::{Progress, Rolling};
 use record::{EpisodeLog, EpisodeRow, Summary};
 pub use run_dir::{default_run_dir, newest_run, utc_timestamp};
@@ -102,6 +104,9 @@ struct Session {
     env: Env,
     agent: Agent,
     log: EpisodeLog,
+    diag: DiagnosticsLog,
+    /// The diagnostics block in progress (saved with checkpoints).
+    block: DiagBlock,
     rolling: Rolling,
     episodes: u64,
     wall_before: f64,
@@ -121,16 +126,19 @@ impl Session {
         let mut agent = Agent::new(&config.agent, shape, config.train.seed)?;
         let window = config.train.rolling_window;
         let csv = run.join("episodes.csv");
-        let (log, rolling, episodes, wall_before) = match &resume_from {
-            None => (EpisodeLog::create(&csv)?, Rolling::new(window), 0, 0.0),
+        let diag_csv = run.join("diagnostics.csv");
+        let (log, diag, block, rolling, episodes, wall_before) = match &resume_from {
+            None => (EpisodeLog::create(&csv)?, DiagnosticsLog::create(&diag_csv)?, DiagBlock::default(), Rolling::new(window), 0, 0.0),
             Some(ckpt) => {
                 let state = read_loop_state(ckpt)?;
                 agent.load(&ckpt.join("agent"))?;
                 let rolling = Rolling::from_parts(window, &state.recent, &state.recent_returns);
-                (EpisodeLog::resume(&csv, state.episodes)?, rolling, state.episodes, state.wall_time_s)
+                let log = EpisodeLog::resume(&csv, state.episodes)?;
+                let diag = DiagnosticsLog::resume(&diag_csv, agent.state().learner_steps)?;
+                (log, diag, state.diagnostics, rolling, state.episodes, state.wall_time_s)
             }
         };
-        Ok(Session { config, run, env, agent, log, rolling, episodes, wall_before, last_checkpoint: resume_from })
+        Ok(Session { config, run, env, agent, log, diag, block, rolling, episodes, wall_before, last_checkpoint: resume_from })
     }
 
     /// Fraction of the budget done after `episodes` episodes and `steps` env steps.
@@ -146,8 +154,24 @@ impl Session {
         t.episodes.is_some_and(|n| self.episodes >= n) || t.env_steps.is_some_and(|n| self.agent.state().env_steps >= n)
     }
 
+    /// Writes the diagnostics block in progress as a row (also a partial one) and starts a new one.
+    fn flush_diagnostics(&mut self) -> Result<()> {
+        let learner = self.agent.learner();
+        let end = BlockEnd {
+            sigma_mean_abs: (self.config.agent.algo == AlgoKind::Rainbow).then(|| learner.noise_sigma_mean()),
+            online_target_diff: learner.online_target_mean_abs_diff(),
+            lr: self.config.agent.lr,
+        };
+        if let Some(row) = self.block.row(&end) {
+            self.diag.write(&row)?;
+        }
+        self.block = DiagBlock::default();
+        Ok(())
+    }
+
     fn checkpoint(&mut self, wall: f64, mid_episode: bool) -> Result<PathBuf> {
         self.log.sync()?;
+        self.diag.sync()?;
         let (recent, recent_returns) = self.rolling.parts();
         let state = LoopState {
             config: self.config.name.clone(),
@@ -156,6 +180,7 @@ impl Session {
             recent,
             recent_returns,
             mid_episode,
+            diagnostics: self.block.clone(),
         };
         let path = write_checkpoint(&self.run, &self.agent, &state, self.config.train.checkpoint_replay)?;
         self.last_checkpoint = Some(path.clone());
@@ -201,6 +226,7 @@ impl Session {
             set_goal(&mut goal, first.goal);
             self.agent.start_episode(self.env.newest_frame(), &goal)?;
             let (mut ret, mut len, mut loss_sum, mut loss_n, mut hit) = (0.0f64, 0u64, 0.0f64, 0u64, false);
+            let mut collision = None;
             let (collided, reached) = loop {
                 let p = self.progress(self.episodes, self.agent.state().env_steps);
                 self.agent.set_progress(p);
@@ -212,11 +238,19 @@ impl Session {
                 ret += reward as f64;
                 len += 1;
                 hit |= info.collided;
+                if info.collided && collision.is_none() {
+                    collision = Some(self.env.nearest_obstacle());
+                }
                 let learned = self.agent.observe(action, reward, self.env.newest_frame(), &goal, terminated, truncated);
                 match learned {
-                    Ok(Some(l)) => {
-                        loss_sum += l as f64;
+                    Ok(Some(stats)) => {
+                        loss_sum += stats.loss as f64;
                         loss_n += 1;
+                        let s = self.agent.state();
+                        self.block.add(&stats, s.learner_steps, s.env_steps, ep);
+                        if self.block.steps >= t.diagnostics_every {
+                            self.flush_diagnostics()?;
+                        }
                     }
                     Ok(None) => {}
                     Err(e @ Error::NonFinite { .. }) => {
@@ -253,6 +287,7 @@ impl Session {
                 exploration: self.agent.exploration(),
                 wall_time_s: wall(&self),
                 steps_per_s: len as f64 / secs,
+                collision,
             };
             self.log.write(&row)?;
             progress.update(position(&self), ep, row.env_steps, &self.rolling, row.exploration);
@@ -275,6 +310,11 @@ impl Session {
             None if interrupted => "interrupted".to_string(),
             None => "budget".to_string(),
         };
+        if failure.is_some() || !interrupted {
+            // The run ends here: its last, shorter block is written. A session that stops
+            // (interrupted) keeps the block in its checkpoint instead, for the resumed run.
+            self.flush_diagnostics()?;
+        }
         let w = wall(&self);
         let ckpt = if failure.is_some() || mid_episode_checkpoint {
             self.last_checkpoint.clone()

@@ -7,10 +7,16 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
+use crate::env::CollisionPoint;
 use crate::error::{Error, Result};
 
 /// Header of `episodes.csv` (docs/FORMATS.md).
-pub const EPISODES_HEADER: &str =
+pub const EPISODES_HEADER: &str = "episode,env_steps,return,length,collided,goal_reached,mean_loss,exploration,wall_time_s,steps_per_s,\
+     collision_bearing_deg,collision_range_m,collision_in_fov";
+
+/// The header before the collision columns: runs written by older versions, resumed by padding
+/// their rows with empty collision cells.
+const EPISODES_HEADER_V1: &str =
     "episode,env_steps,return,length,collided,goal_reached,mean_loss,exploration,wall_time_s,steps_per_s";
 
 /// One row of `episodes.csv`.
@@ -36,14 +42,20 @@ pub struct EpisodeRow {
     pub wall_time_s: f64,
     /// Env steps per second over the episode.
     pub steps_per_s: f64,
+    /// The nearest obstacle at the episode's first collision (`None`: no collision).
+    pub collision: Option<CollisionPoint>,
 }
 
 impl EpisodeRow {
     /// The CSV line (no newline). Floats use Rust's shortest round-trip form,
     /// so equal values always print equal.
     pub fn to_csv(&self) -> String {
+        let collision = match self.collision {
+            Some(c) => format!("{},{},{}", c.bearing_deg, c.range_m, c.in_fov as u8),
+            None => ",,".into(),
+        };
         format!(
-            "{},{},{},{},{},{},{},{},{:.3},{:.1}",
+            "{},{},{},{},{},{},{},{},{:.3},{:.1},{collision}",
             self.episode,
             self.env_steps,
             self.ret as f32,
@@ -75,19 +87,29 @@ impl EpisodeLog {
 
     /// Opens `path` for a resumed run whose checkpoint had `episodes` episodes:
     /// rows written after that checkpoint are dropped (rewritten atomically),
-    /// so that the resumed run's rows follow on exactly.
+    /// so that the resumed run's rows follow on exactly. A file of an older version (without
+    /// the collision columns) gets the current header and empty collision cells in its rows.
     pub fn resume(path: &Path, episodes: u64) -> Result<EpisodeLog> {
         let file = File::open(path).map_err(|e| Error::io("reading", path, e))?;
         let mut kept = String::new();
+        let mut upgrade = false;
         for (i, line) in BufReader::new(file).lines().enumerate() {
             let line = line.map_err(|e| Error::io("reading", path, e))?;
             if i as u64 > episodes {
                 break;
             }
-            if i == 0 && line != EPISODES_HEADER {
-                return Err(Error::Checkpoint { path: path.into(), message: format!("unexpected header `{line}`") });
+            if i == 0 {
+                if line != EPISODES_HEADER && line != EPISODES_HEADER_V1 {
+                    return Err(Error::Checkpoint { path: path.into(), message: format!("unexpected header `{line}`") });
+                }
+                upgrade = line == EPISODES_HEADER_V1;
+                kept.push_str(EPISODES_HEADER);
+            } else {
+                kept.push_str(&line);
+                if upgrade {
+                    kept.push_str(",,,");
+                }
             }
-            kept.push_str(&line);
             kept.push('\n');
         }
         let rows = kept.lines().count().saturating_sub(1) as u64;
@@ -181,12 +203,14 @@ mod tests {
             exploration: 1.0,
             wall_time_s: 1.5,
             steps_per_s: 100.0,
+            collision: (i == 1).then_some(CollisionPoint { bearing_deg: -12.0, range_m: 0.25, in_fov: true }),
         }
     }
 
     #[test]
     fn csv_rows_and_resume_truncation() {
-        assert_eq!(row(0).to_csv(), "0,10,-9.5,10,1,0,,1,1.500,100.0");
+        assert_eq!(row(0).to_csv(), "0,10,-9.5,10,1,0,,1,1.500,100.0,,,");
+        assert_eq!(row(1).to_csv(), "1,20,-9.5,10,1,0,0.25,1,1.500,100.0,-12,0.25,1");
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("episodes.csv");
         let mut log = EpisodeLog::create(&path).unwrap();
@@ -200,5 +224,20 @@ mod tests {
         assert_eq!(text.lines().count(), 5, "{text}");
         assert!(text.lines().last().unwrap().starts_with("3,40,"));
         assert!(EpisodeLog::resume(&path, 9).is_err(), "fewer rows than the checkpoint claims");
+    }
+}
+
+#[cfg(test)]
+mod upgrade_tests {
+    use super::*;
+
+    #[test]
+    fn resuming_a_file_without_collision_columns_pads_its_rows() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("episodes.csv");
+        std::fs::write(&path, format!("{EPISODES_HEADER_V1}\n0,10,-9.5,10,1,0,,1,1.500,100.0\n1,20,-9.5,10,1,0,,1,1.500,100.0\n")).unwrap();
+        drop(EpisodeLog::resume(&path, 1).unwrap());
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert_eq!(text, format!("{EPISODES_HEADER}\n0,10,-9.5,10,1,0,,1,1.500,100.0,,,\n"));
     }
 }
