@@ -351,3 +351,109 @@ fn maps_of_the_real_worlds() {
         assert_eq!(image::image_dimensions(&f.png).unwrap(), f.size);
     }
 }
+
+/// A SYNTHETIC run with the newer files: episodes.csv with the collision columns, and
+/// diagnostics.csv (Rainbow, so KL and σ too); plus an eval.json with a `calibration`.
+fn write_diagnostics_run(root: &Path) -> (PathBuf, PathBuf) {
+    let dir = root.join("diag_rainbow-20261214T000000");
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut rng = Pcg64::seed_from_u64(99);
+    let mut csv = String::from(
+        "episode,env_steps,return,length,collided,goal_reached,mean_loss,exploration,wall_time_s,steps_per_s,\
+         collision_bearing_deg,collision_range_m,collision_in_fov\n",
+    );
+    for i in 0..120u64 {
+        let collided = i % 4 != 3;
+        let bearing: i64 = rng.random_range(-60..=60) + if i % 5 == 0 { 120 } else { 0 };
+        let bearing = if bearing > 180 { bearing - 360 } else { bearing };
+        let cells = if collided { format!("{bearing},0.29,{}", (bearing.abs() <= 29) as u8) } else { ",,".into() };
+        let _ = writeln!(csv, "{i},{},-9,{},{},0,0.5,0.1,{}.0,100.0,{cells}", 30 * (i + 1), 30, collided as u8, i);
+    }
+    std::fs::write(dir.join("episodes.csv"), csv).unwrap();
+    let mut diag = String::from(
+        "learner_step,block_steps,env_steps,episode,loss_ce,loss_kl,grad_norm,grad_norm_max,q_mean,q_max,\
+         is_weight_mean,is_weight_min,terminal_share,sigma_mean_abs,online_target_diff,lr,beta\n",
+    );
+    for k in 1..=40u64 {
+        let t = k as f64 / 40.0;
+        let _ = writeln!(
+            diag,
+            "{},100,{},{},{},{},{},{},{},{},{},{},0.3,{},{},0.00025,{}",
+            100 * k,
+            1000 + 400 * k,
+            3 * k,
+            3.5 - t,
+            1.2 - 0.8 * t,
+            0.3 + 0.1 * rng.random::<f64>(),
+            1.0 + rng.random::<f64>(),
+            -1.0 - t,
+            0.5 - t * 0.2,
+            0.4 + 0.2 * t,
+            0.05 + 0.1 * t,
+            0.0142 - 0.0001 * t,
+            0.0003 + 0.0002 * t,
+            0.4 + 0.6 * t
+        );
+    }
+    std::fs::write(dir.join("diagnostics.csv"), diag).unwrap();
+    let summary = serde_json::json!({"config": "diag_rainbow", "algo": "rainbow", "reward": "simple", "world": "obstacles", "seed": 0});
+    std::fs::write(dir.join("summary.json"), summary.to_string()).unwrap();
+    let eval_dir = dir.join("eval-obstacles_eval");
+    std::fs::create_dir_all(&eval_dir).unwrap();
+    let episodes: Vec<serde_json::Value> = (0..30)
+        .map(|e| {
+            let p = -2.0 + 0.1 * e as f64;
+            serde_json::json!({"episode": e, "start": e % 3, "predicted": p, "realised": p - 0.3 + 0.4 * rng.random::<f64>()})
+        })
+        .collect();
+    let eval = serde_json::json!({
+        "agent": "diag_rainbow", "policy": "rainbow", "world": "obstacles_eval", "episodes": 30,
+        "collision_pct": 50.0, "goal_pct": 0.0, "avg_steps": 60.0,
+        "calibration": {"gamma": 0.99, "mean_predicted": -0.55, "mean_realised": -0.45, "mean_difference": -0.1, "episodes": episodes}
+    });
+    let path = eval_dir.join("eval.json");
+    std::fs::write(&path, eval.to_string()).unwrap();
+    (dir, path)
+}
+
+#[test]
+fn diagnostics_collision_bearings_and_calibration_are_drawn() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (run, _eval) = write_diagnostics_run(tmp.path());
+    // An older run beside it: no diagnostics.csv, no collision columns, an eval without calibration.
+    let old = write_run(tmp.path(), "simple_d3qn", 0, 50, "simple");
+    write_eval(&old.join("eval-obstacles_eval"), "simple_d3qn", "d3qn", "obstacles_eval", 0, 40.0);
+    let out = tmp.path().join("report");
+    let s = write_report_with(&[run.clone(), old.clone()], &[], &out, &options()).unwrap();
+    let stems: Vec<String> = s.figures.iter().map(|x| x.png.file_stem().unwrap().to_string_lossy().into_owned()).collect();
+    for want in [
+        "diagnostics_diag_rainbow-20261214T000000",
+        "collision_bearings_diag_rainbow-20261214T000000",
+        "calibration_obstacles_eval_diag_rainbow",
+    ] {
+        assert!(stems.iter().any(|s| s == want), "no figure {want} in {stems:?}");
+    }
+    assert!(!stems.iter().any(|s| s.contains("simple_d3qn-") && (s.starts_with("diagnostics_") || s.starts_with("collision_"))), "{stems:?}");
+    assert!(!stems.iter().any(|s| s == "calibration_obstacles_eval_simple_d3qn"), "{stems:?}");
+    for fig in s.figures.iter().filter(|f| ["diagnostics_", "collision_", "calibration_"].iter().any(|p| f.png.file_name().unwrap().to_string_lossy().starts_with(p))) {
+        let (w, h) = image::image_dimensions(&fig.png).unwrap();
+        assert_eq!((w, h), fig.size, "{}", fig.png.display());
+        let img = image::open(&fig.png).unwrap().to_rgb8();
+        let drawn = img.pixels().filter(|p| p.0 != [255, 255, 255]).count();
+        assert!(drawn > (w * h / 100) as usize, "{}: almost blank", fig.png.display());
+        assert_well_formed_xml(&std::fs::read_to_string(&fig.svg).unwrap(), &fig.svg);
+    }
+    let md = std::fs::read_to_string(&s.report_md).unwrap();
+    assert!(md.contains("## Learning diagnostics"), "{md}");
+    assert!(md.contains("calibration_obstacles_eval_diag_rainbow.png"), "{md}");
+    let bearings = std::fs::read_to_string(out.join("collision_bearings_diag_rainbow-20261214T000000.svg")).unwrap();
+    assert!(bearings.contains("camera FOV ±29°"), "the field of view is marked");
+    // An eval.json with `"calibration": null` reads and draws nothing extra.
+    let null_eval = tmp.path().join("null/eval.json");
+    std::fs::create_dir_all(null_eval.parent().unwrap()).unwrap();
+    let text = serde_json::json!({"agent": "x", "policy": "rainbow", "world": "obstacles_eval", "episodes": 1,
+        "collision_pct": 0.0, "goal_pct": 0.0, "avg_steps": 1.0, "calibration": null});
+    std::fs::write(&null_eval, text.to_string()).unwrap();
+    let s = write_report_with(&[], &[null_eval], &tmp.path().join("report2"), &options()).unwrap();
+    assert!(!s.figures.iter().any(|f| f.png.to_string_lossy().contains("calibration_")));
+}

@@ -144,6 +144,15 @@ impl Row<'_> {
         }
     }
 
+    /// A flag written as 0 or 1, or `None` for an empty cell.
+    pub fn opt_flag(&self, col: usize, name: &str) -> Result<Option<bool>> {
+        if self.fields[col].is_empty() {
+            Ok(None)
+        } else {
+            self.flag(col, name).map(Some)
+        }
+    }
+
     /// A flag written as 0 or 1.
     pub fn flag(&self, col: usize, name: &str) -> Result<bool> {
         match self.fields[col].as_str() {

@@ -27,6 +27,11 @@ pub struct Episode {
     pub goal_reached: bool,
     /// Mean learner loss over the episode's learner steps; `None` before learning starts.
     pub mean_loss: Option<f64>,
+    /// Bearing of the nearest obstacle at the first collision, degrees (0 ahead, counter-clockwise
+    /// positive); `None` without a collision or in files from before the column.
+    pub collision_bearing_deg: Option<f64>,
+    /// Whether the camera's field of view held that bearing.
+    pub collision_in_fov: Option<bool>,
 }
 
 /// The fields of `summary.json` the report uses (the file has more).
@@ -66,8 +71,77 @@ pub struct Run {
     pub summary: Option<Summary>,
     /// Episodes in order.
     pub episodes: Vec<Episode>,
+    /// Rows of `diagnostics.csv`; empty for runs without the file (older versions).
+    pub diagnostics: Vec<Diagnostics>,
     /// Notes for the report (e.g. a torn last line skipped).
     pub notes: Vec<String>,
+}
+
+/// One row of `diagnostics.csv`: means over a block of learner steps (docs/FORMATS.md).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Diagnostics {
+    /// Last learner step of the block.
+    pub learner_step: u64,
+    /// Mean loss (Rainbow: cross-entropy; D3QN: Huber).
+    pub loss_ce: f64,
+    /// Rainbow's mean KL(m ‖ p); `None` for D3QN.
+    pub loss_kl: Option<f64>,
+    /// Mean gradient L2 norm before clipping.
+    pub grad_norm: f64,
+    /// Largest gradient norm of the block.
+    pub grad_norm_max: f64,
+    /// Mean Q of the taken actions.
+    pub q_mean: f64,
+    /// Largest Q of the taken actions.
+    pub q_max: f64,
+    /// Mean PER importance weight.
+    pub is_weight_mean: f64,
+    /// Smallest PER importance weight.
+    pub is_weight_min: f64,
+    /// Mean |σ| of the noisy layers; `None` for D3QN.
+    pub sigma_mean_abs: Option<f64>,
+}
+
+/// Columns of `diagnostics.csv` the report needs (the file has more).
+pub const DIAGNOSTICS_COLUMNS: [&str; 10] = [
+    "learner_step",
+    "loss_ce",
+    "loss_kl",
+    "grad_norm",
+    "grad_norm_max",
+    "q_mean",
+    "q_max",
+    "is_weight_mean",
+    "is_weight_min",
+    "sigma_mean_abs",
+];
+
+/// Reads `diagnostics.csv` (a torn last line is skipped with a note).
+pub fn read_diagnostics(path: &Path, notes: &mut Vec<String>) -> Result<Vec<Diagnostics>> {
+    let table = Table::read(path, &DIAGNOSTICS_COLUMNS)?;
+    if let Some(line) = table.torn_last_line {
+        notes.push(format!("{}:{line}: incomplete last row skipped (run still writing?)", path.display()));
+    }
+    let c: Vec<usize> = DIAGNOSTICS_COLUMNS.iter().map(|n| table.column(n)).collect::<Result<_>>()?;
+    let name = |i: usize| DIAGNOSTICS_COLUMNS[i];
+    table
+        .rows()
+        .map(|row| {
+            let f = |i: usize| row.f64(c[i], name(i));
+            Ok(Diagnostics {
+                learner_step: row.u64(c[0], name(0))?,
+                loss_ce: f(1)?,
+                loss_kl: row.opt_f64(c[2], name(2))?,
+                grad_norm: f(3)?,
+                grad_norm_max: f(4)?,
+                q_mean: f(5)?,
+                q_max: f(6)?,
+                is_weight_mean: f(7)?,
+                is_weight_min: f(8)?,
+                sigma_mean_abs: row.opt_f64(c[9], name(9))?,
+            })
+        })
+        .collect()
 }
 
 /// Column names of `episodes.csv`, in the order FORMATS.md writes them.
@@ -99,6 +173,8 @@ impl Run {
         let c = |n: &str| table.column(n);
         let (ce, cs, cr, cl, cc, cg, cm) =
             (c("episode")?, c("env_steps")?, c("return")?, c("length")?, c("collided")?, c("goal_reached")?, c("mean_loss")?);
+        // Later columns: files from before them lack them.
+        let (cb, cf) = (c("collision_bearing_deg").ok(), c("collision_in_fov").ok());
         let mut episodes = Vec::with_capacity(table.len());
         for row in table.rows() {
             let ep = Episode {
@@ -109,6 +185,14 @@ impl Run {
                 collided: row.flag(cc, "collided")?,
                 goal_reached: row.flag(cg, "goal_reached")?,
                 mean_loss: row.opt_f64(cm, "mean_loss")?,
+                collision_bearing_deg: match cb {
+                    Some(i) => row.opt_f64(i, "collision_bearing_deg")?,
+                    None => None,
+                },
+                collision_in_fov: match cf {
+                    Some(i) => row.opt_flag(i, "collision_in_fov")?,
+                    None => None,
+                },
             };
             if ep.episode != episodes.len() as u64 {
                 return Err(Error::Invalid {
@@ -120,6 +204,8 @@ impl Run {
             }
             episodes.push(ep);
         }
+        let diagnostics_path = dir.join("diagnostics.csv");
+        let diagnostics = if diagnostics_path.exists() { read_diagnostics(&diagnostics_path, &mut notes)? } else { Vec::new() };
         let summary_path = dir.join("summary.json");
         let summary: Option<Summary> = if summary_path.exists() { Some(read_json(&summary_path)?) } else { None };
         let config = match &summary {
@@ -129,7 +215,7 @@ impl Run {
                 config_from_dir_name(dir)
             }
         };
-        Ok(Run { dir: dir.to_path_buf(), config, seed: summary.as_ref().map(|s| s.seed), summary, episodes, notes })
+        Ok(Run { dir: dir.to_path_buf(), config, seed: summary.as_ref().map(|s| s.seed), summary, episodes, diagnostics, notes })
     }
 
     /// A short label: the config and the seed.
@@ -213,6 +299,9 @@ pub struct Eval {
     /// Trajectories file, relative to the JSON.
     #[serde(default)]
     pub trajectories_csv: Option<String>,
+    /// Predicted against realised returns, when the evaluation measured them (absent or null: none).
+    #[serde(default)]
+    pub calibration: Option<Calibration>,
     /// The JSON file this was read from (not in the file).
     #[serde(skip)]
     pub path: PathBuf,
@@ -246,6 +335,36 @@ impl Eval {
         let rel = self.trajectories_csv.as_ref()?;
         Some(self.path.parent().unwrap_or(Path::new(".")).join(rel))
     }
+}
+
+/// How well an agent's values predict its returns: the `calibration` object of an evaluation JSON.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+pub struct Calibration {
+    /// Discount of the realised returns.
+    pub gamma: f64,
+    /// Mean predicted value of the start states.
+    pub mean_predicted: f64,
+    /// Mean discounted return obtained.
+    pub mean_realised: f64,
+    /// mean_predicted − mean_realised.
+    pub mean_difference: f64,
+    /// One entry per evaluated episode.
+    #[serde(default)]
+    pub episodes: Vec<CalibrationEpisode>,
+}
+
+/// One episode of a [`Calibration`].
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+pub struct CalibrationEpisode {
+    /// Episode index.
+    pub episode: u64,
+    /// Start index in the world's list.
+    #[serde(default)]
+    pub start: Option<u64>,
+    /// The agent's value of the start state.
+    pub predicted: f64,
+    /// The discounted return actually obtained.
+    pub realised: f64,
 }
 
 /// One evaluation episode's path.

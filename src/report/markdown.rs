@@ -8,6 +8,7 @@ use plotters::style::RGBColor;
 use super::actions::{pool, ActionFigure};
 use super::curves::{group_runs, CurveFigure, Group, Metric, OverviewFigure, XAxis};
 use super::data::{read_trajectories, Eval, Run};
+use super::diagnostics::{BearingFigure, CalibrationFigure, DiagnosticsFigure};
 use super::figure::{self, save, FigureFiles, BASELINE};
 use super::maps::{MapFigure, MapSeries};
 use super::stats::moving_average;
@@ -62,6 +63,7 @@ pub(super) fn build(runs: &[Run], evals: &[Eval], out: &Path, opts: &ReportOptio
     if !runs.is_empty() {
         md += &runs_section(runs, opts.window);
         md += &curves_section(&groups, runs, out, opts, &mut figures)?;
+        md += &diagnostics_section(runs, out, &mut colours, &mut figures)?;
     }
     if !evals.is_empty() {
         md += "## Evaluations\n\n";
@@ -99,6 +101,7 @@ pub(super) fn build(runs: &[Run], evals: &[Eval], out: &Path, opts: &ReportOptio
                 img(&mut md, &format!("action distribution of {agent} in {}", table.world), &f);
                 figures.push(f);
             }
+            md += &calibration_figures(&table.world, &here, out, &mut colours, &mut figures)?;
         }
         md += "Evaluation files:\n\n";
         for e in evals {
@@ -203,6 +206,76 @@ fn curves_section(
     md += "### Return against env steps\n\n";
     img(&mut md, "return against env steps", &f);
     figures.push(f);
+    Ok(md)
+}
+
+/// Per run: its diagnostics.csv against learner steps, and where its training collisions came
+/// from. Runs without diagnostics.csv (older versions) or without collision bearings get neither.
+fn diagnostics_section(runs: &[Run], out: &Path, colours: &mut Colours, figures: &mut Vec<FigureFiles>) -> Result<String> {
+    let bearings_of = |r: &Run| -> Vec<(f64, bool)> {
+        r.episodes.iter().filter_map(|e| e.collision_bearing_deg.map(|b| (b, e.collision_in_fov.unwrap_or(false)))).collect()
+    };
+    if runs.iter().all(|r| r.diagnostics.is_empty() && bearings_of(r).is_empty()) {
+        return Ok(String::new());
+    }
+    let mut md = String::from("## Learning diagnostics
+
+");
+    md += "From each run's `diagnostics.csv` (docs/FORMATS.md): every point is a mean over a block of learner steps            (max/min: the extreme of the block), against the block's last learner step. The gradient norm is the            global L2 norm over all online parameters before any clipping; Q is the online net's value of the            batch's taken actions; KL = cross-entropy − entropy of the target distribution (Rainbow). The collision            histogram counts, per training episode with a collision, the bearing of the nearest laser beam at its            first collision; the shaded band is the depth camera's horizontal field of view.
+
+";
+    // The field of view does not depend on the image size.
+    let half_fov_deg = (0.5 * crate::render::CameraModel::turtlebot(80, 64).hfov).to_degrees() as f64;
+    for run in runs {
+        let name = run.dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| run.config.clone());
+        let colour = colours.index(&run.config);
+        if !run.diagnostics.is_empty() {
+            let fig = DiagnosticsFigure { title: format!("Learning diagnostics of {}", run.label()), rows: run.diagnostics.clone() };
+            let f = save(&fig, out, &format!("diagnostics_{}", slug(&name)))?;
+            let _ = writeln!(md, "### {}
+", run.label());
+            img(&mut md, &format!("learning diagnostics of {}", run.label()), &f);
+            figures.push(f);
+        }
+        let bearings = bearings_of(run);
+        if !bearings.is_empty() {
+            let fig = BearingFigure {
+                title: format!("Where the training collisions of {} came from", run.label()),
+                in_fov: bearings.iter().filter(|b| b.1).count(),
+                bearings: bearings.iter().map(|b| b.0).collect(),
+                half_fov_deg,
+                colour,
+            };
+            let f = save(&fig, out, &format!("collision_bearings_{}", slug(&name)))?;
+            img(&mut md, &format!("collision bearings of {}", run.label()), &f);
+            figures.push(f);
+        }
+    }
+    Ok(md)
+}
+
+/// Per agent with a `calibration` in its evaluations of `world` (seeds pooled): predicted
+/// against realised returns.
+fn calibration_figures(world: &str, evals: &[&Eval], out: &Path, colours: &mut Colours, figures: &mut Vec<FigureFiles>) -> Result<String> {
+    let mut md = String::new();
+    let mut agents: Vec<&str> = Vec::new();
+    for e in evals {
+        if e.calibration.as_ref().is_some_and(|c| !c.episodes.is_empty()) && !agents.contains(&e.agent.as_str()) {
+            agents.push(&e.agent);
+        }
+    }
+    for agent in agents {
+        let calibrations: Vec<_> = evals.iter().filter(|e| e.agent == agent).filter_map(|e| e.calibration.clone()).collect();
+        let pooled = if calibrations.len() > 1 { format!(" ({} evaluations pooled)", calibrations.len()) } else { String::new() };
+        let fig = CalibrationFigure {
+            title: format!("Value calibration of {agent} in {world}{pooled}"),
+            calibrations,
+            colour: colours.index(agent),
+        };
+        let f = save(&fig, out, &format!("calibration_{}_{}", slug(world), slug(agent)))?;
+        img(&mut md, &format!("predicted against realised returns of {agent} in {world}"), &f);
+        figures.push(f);
+    }
     Ok(md)
 }
 

@@ -10,7 +10,10 @@
 //! - per world, a results table in the paper's form with the paper's numbers
 //!   beside navrl's, IQM over seeds with a bootstrap CI ([`tables`]);
 //! - per world, a to-scale trajectory map of every agent (and the baseline) ([`maps`]);
-//! - per evaluation, the action distribution with (v, ω) labels ([`actions`]).
+//! - per evaluation, the action distribution with (v, ω) labels ([`actions`]);
+//! - per run, its learning diagnostics against learner steps and the bearings of its
+//!   training collisions; per evaluation with a `calibration`, predicted against realised
+//!   returns ([`diagnostics`]).
 //!
 //! Everything is deterministic: the same inputs give the same files.
 
@@ -18,6 +21,7 @@ pub mod actions;
 pub mod csv;
 pub mod curves;
 pub mod data;
+pub mod diagnostics;
 pub mod figure;
 pub mod maps;
 mod markdown;
