@@ -163,7 +163,7 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> D
 /// trailing zeros dropped.
 fn fine_tick(v: f64, span: f64) -> String {
     let step = (span / 6.0).abs();
-    if !(step > 0.0) || step >= 0.5 {
+    if step.is_nan() || step <= 0.0 || step >= 0.5 {
         return tick(&v);
     }
     let decimals = ((-step.log10()).ceil() as usize + 1).min(9);
