@@ -138,3 +138,34 @@ fn checkpoint_keeps_previous_and_resume_refuses_a_used_out_dir() {
     assert_eq!(summary["episodes"], 2);
     assert_eq!(summary["config"], "tiny_d3qn");
 }
+
+#[test]
+fn an_episode_budget_counts_learning_episodes_unless_told_otherwise() {
+    // The paper's 1500 episodes are learning episodes: its warm-up only fills the buffer.
+    let tmp = tempfile::tempdir().unwrap();
+    let text = TINY.replace("ALGO", "d3qn").replace("env_steps = 240", "episodes = 6").replace("initial_random_steps = 40", "initial_random_steps = 150");
+    for (counts, name) in [(false, "learning"), (true, "all")] {
+        let path = tmp.path().join(format!("{name}.toml"));
+        let text = if counts { text.replace("[train]", "[train]\nbudget_counts_warmup = true") } else { text.clone() };
+        std::fs::write(&path, &text).unwrap();
+        let cfg = Config::load(&path).unwrap();
+        let run = tmp.path().join(name);
+        let out = train::train(&cfg, &opts(run.clone(), None)).unwrap();
+        let s = &out.summary;
+        // Random episodes here last a few steps, so 150 warm-up steps take several episodes.
+        assert!(s.warmup_episodes >= 2, "{s:?}");
+        if counts {
+            assert_eq!(s.episodes, 6, "the warm-up counts toward the budget");
+        } else {
+            assert_eq!(s.episodes - s.warmup_episodes, 6, "six episodes after the warm-up");
+            assert!(s.learner_steps > 0);
+        }
+        // Resuming a split run gives the same count (the warm-up episodes are in the checkpoint).
+        if !counts {
+            let split = tmp.path().join("split");
+            train::train(&cfg, &opts(split.clone(), Some(s.warmup_episodes))).unwrap();
+            let resumed = train::resume(&split, &opts(split.clone(), None)).unwrap();
+            assert_eq!((resumed.summary.episodes, resumed.summary.warmup_episodes), (s.episodes, s.warmup_episodes));
+        }
+    }
+}

@@ -23,6 +23,7 @@ pub struct RawTrainConfig {
     pub log_every_s: Option<f64>,
     pub rolling_window: Option<usize>,
     pub diagnostics_every: Option<u64>,
+    pub budget_counts_warmup: Option<bool>,
 }
 
 /// The resolved `[train]` table.
@@ -30,6 +31,8 @@ pub struct RawTrainConfig {
 pub struct TrainConfig {
     /// Stop after this many episodes (`None`: no episode limit). At least one of
     /// `episodes` / `env_steps` is required; training stops at whichever comes first.
+    /// Unless `budget_counts_warmup`, only episodes that begin after the random warm-up
+    /// count: the paper's 1500 episodes are learning episodes (docs/RESULTS.md).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub episodes: Option<u64>,
     /// Stop after this many env steps (checked at episode ends; `None`: no step limit).
@@ -59,6 +62,10 @@ pub struct TrainConfig {
     /// Learner steps per row of the run's `diagnostics.csv` (each row holds means over its
     /// block), ≥ 1. Default 100.
     pub diagnostics_every: u64,
+    /// Whether the episodes of the random warm-up count toward `episodes` (and the
+    /// schedules' progress). Default false: the budget counts learning episodes only.
+    /// `env_steps` always counts every step, warm-up included.
+    pub budget_counts_warmup: bool,
 }
 
 impl TrainConfig {
@@ -77,6 +84,7 @@ impl TrainConfig {
             log_every_s: raw.log_every_s.unwrap_or(10.0),
             rolling_window: raw.rolling_window.unwrap_or(100),
             diagnostics_every: raw.diagnostics_every.unwrap_or(100),
+            budget_counts_warmup: raw.budget_counts_warmup.unwrap_or(false),
         };
         if cfg.episodes.is_none() && cfg.env_steps.is_none() {
             return Err(bad("episodes", "a budget is required: `episodes = N` and/or `env_steps = N`".into()));

@@ -39,6 +39,10 @@ pub struct LoopState {
     /// The `diagnostics.csv` block in progress (empty in checkpoints of older versions).
     #[serde(default)]
     pub diagnostics: DiagBlock,
+    /// Episodes that began during the random warm-up (0 in checkpoints of older versions,
+    /// whose budgets counted them).
+    #[serde(default)]
+    pub warmup_episodes: u64,
 }
 
 /// The `checkpoints/` directory of run directory `run`.

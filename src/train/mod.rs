@@ -109,6 +109,8 @@ struct Session {
     block: DiagBlock,
     rolling: Rolling,
     episodes: u64,
+    /// Of `episodes`, those that began during the random warm-up.
+    warmup_episodes: u64,
     wall_before: f64,
     last_checkpoint: Option<PathBuf>,
 }
@@ -127,21 +129,31 @@ impl Session {
         let window = config.train.rolling_window;
         let csv = run.join("episodes.csv");
         let diag_csv = run.join("diagnostics.csv");
-        let (log, diag, block, rolling, episodes, wall_before) = match &resume_from {
-            None => (EpisodeLog::create(&csv)?, DiagnosticsLog::create(&diag_csv)?, DiagBlock::default(), Rolling::new(window), 0, 0.0),
+        let (log, diag, block, rolling, (episodes, warmup_episodes), wall_before) = match &resume_from {
+            None => (EpisodeLog::create(&csv)?, DiagnosticsLog::create(&diag_csv)?, DiagBlock::default(), Rolling::new(window), (0, 0), 0.0),
             Some(ckpt) => {
                 let state = read_loop_state(ckpt)?;
                 agent.load(&ckpt.join("agent"))?;
                 let rolling = Rolling::from_parts(window, &state.recent, &state.recent_returns);
                 let log = EpisodeLog::resume(&csv, state.episodes)?;
                 let diag = DiagnosticsLog::resume(&diag_csv, agent.state().learner_steps)?;
-                (log, diag, state.diagnostics, rolling, state.episodes, state.wall_time_s)
+                (log, diag, state.diagnostics, rolling, (state.episodes, state.warmup_episodes), state.wall_time_s)
             }
         };
-        Ok(Session { config, run, env, agent, log, diag, block, rolling, episodes, wall_before, last_checkpoint: resume_from })
+        Ok(Session { config, run, env, agent, log, diag, block, rolling, episodes, warmup_episodes, wall_before, last_checkpoint: resume_from })
     }
 
-    /// Fraction of the budget done after `episodes` episodes and `steps` env steps.
+    /// Episodes that count toward the `episodes` budget: all of them, or (by default) those
+    /// that began after the random warm-up.
+    fn budget_episodes(&self) -> u64 {
+        if self.config.train.budget_counts_warmup {
+            self.episodes
+        } else {
+            self.episodes - self.warmup_episodes
+        }
+    }
+
+    /// Fraction of the budget done after `episodes` budget episodes and `steps` env steps.
     fn progress(&self, episodes: u64, steps: u64) -> f64 {
         let t = &self.config.train;
         let e = t.episodes.map_or(0.0, |n| episodes as f64 / n as f64);
@@ -151,7 +163,7 @@ impl Session {
 
     fn budget_spent(&self) -> bool {
         let t = &self.config.train;
-        t.episodes.is_some_and(|n| self.episodes >= n) || t.env_steps.is_some_and(|n| self.agent.state().env_steps >= n)
+        t.episodes.is_some_and(|n| self.budget_episodes() >= n) || t.env_steps.is_some_and(|n| self.agent.state().env_steps >= n)
     }
 
     /// Writes the diagnostics block in progress as a row (also a partial one) and starts a new one.
@@ -181,6 +193,7 @@ impl Session {
             recent_returns,
             mid_episode,
             diagnostics: self.block.clone(),
+            warmup_episodes: self.warmup_episodes,
         };
         let path = write_checkpoint(&self.run, &self.agent, &state, self.config.train.checkpoint_replay)?;
         self.last_checkpoint = Some(path.clone());
@@ -192,7 +205,7 @@ impl Session {
         let by_steps = t.episodes.is_none();
         let total = t.episodes.or(t.env_steps).unwrap_or(0);
         let start_steps = self.agent.state().env_steps;
-        let position = |s: &Session| if by_steps { s.agent.state().env_steps } else { s.episodes };
+        let position = |s: &Session| if by_steps { s.agent.state().env_steps } else { s.budget_episodes() };
         let mut progress = Progress::new(total, position(&self), by_steps, t.log_every_s, opts.quiet, start_steps);
         progress.println(&format!(
             "training {} ({}, {} reward) on {} -> {}  [renderer: {}]",
@@ -219,6 +232,7 @@ impl Session {
                 break;
             }
             let ep = self.episodes;
+            let began_in_warmup = self.agent.warming_up();
             let ep_clock = Instant::now();
             let first = self.env.reset(derive_seed(t.seed, streams::TRAIN_ENV, ep))?;
             obs.clear();
@@ -228,7 +242,7 @@ impl Session {
             let (mut ret, mut len, mut loss_sum, mut loss_n, mut hit) = (0.0f64, 0u64, 0.0f64, 0u64, false);
             let mut collision = None;
             let (collided, reached) = loop {
-                let p = self.progress(self.episodes, self.agent.state().env_steps);
+                let p = self.progress(self.budget_episodes(), self.agent.state().env_steps);
                 self.agent.set_progress(p);
                 let action = self.agent.act(&obs, &goal);
                 let step = self.env.step(action)?;
@@ -273,6 +287,7 @@ impl Session {
                 }
             };
             self.episodes += 1;
+            self.warmup_episodes += began_in_warmup as u64;
             session_eps += 1;
             self.rolling.push(collided, reached, ret);
             let secs = ep_clock.elapsed().as_secs_f64().max(1e-9);
@@ -347,6 +362,7 @@ impl Session {
             world: self.config.env.world.clone(),
             seed: self.config.train.seed,
             episodes: self.episodes,
+            warmup_episodes: self.warmup_episodes,
             env_steps: s.env_steps,
             learner_steps: s.learner_steps,
             wall_time_s: wall,

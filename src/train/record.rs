@@ -155,6 +155,8 @@ pub struct Summary {
     pub seed: u64,
     /// Episodes completed.
     pub episodes: u64,
+    /// Of those, episodes that began during the random warm-up.
+    pub warmup_episodes: u64,
     /// Env steps taken.
     pub env_steps: u64,
     /// Learner steps taken.
