@@ -44,6 +44,8 @@ pub struct RawEnvConfig {
     pub substeps: Option<usize>,
     /// Rapier solver iterations per physics step (1).
     pub solver_iterations: Option<usize>,
+    /// Width of the laser arc, centred ahead, whose minimum range defines a collision, ° (360).
+    pub collision_arc_deg: Option<f32>,
 }
 
 /// Everything an [`Env`](super::Env) needs, with defaults filled in.
@@ -75,6 +77,9 @@ pub struct EnvConfig {
     pub turn_penalty: f32,
     /// Physics substeps and solver iterations (default 10 and 1).
     pub physics: PhysicsConfig,
+    /// Laser beams within ±arc/2 of straight ahead define a collision, ° (default 360: the
+    /// whole ring, as the paper's openai_ros Turtlebot2; e.g. 180 for a Kobuki's front bumpers).
+    pub collision_arc_deg: f32,
 }
 
 /// SPEC §3: v ∈ {0.2, 0.4} m/s × ω ∈ {π/6, π/12, 0, −π/12, −π/6} rad/s, v-major.
@@ -100,6 +105,7 @@ impl EnvConfig {
             actions: default_actions(),
             turn_penalty: 0.3,
             physics: PhysicsConfig::default(),
+            collision_arc_deg: 360.0,
         }
     }
 
@@ -170,6 +176,10 @@ impl EnvConfig {
         cfg.physics.solver_iterations = raw.solver_iterations.unwrap_or(cfg.physics.solver_iterations);
         if !(1..=64).contains(&cfg.physics.solver_iterations) {
             return Err(err("solver_iterations", format!("must lie in 1..=64, got {}", cfg.physics.solver_iterations)));
+        }
+        cfg.collision_arc_deg = raw.collision_arc_deg.unwrap_or(cfg.collision_arc_deg);
+        if !(cfg.collision_arc_deg.is_finite() && cfg.collision_arc_deg >= 1.0 && cfg.collision_arc_deg <= 360.0) {
+            return Err(err("collision_arc_deg", format!("must lie in 1..=360 °, got {}", cfg.collision_arc_deg)));
         }
         Ok(cfg)
     }

@@ -31,6 +31,25 @@ pub(super) fn goal_polar(pose: Pose2, goal: [f32; 2]) -> (f32, f32) {
     ((dx * dx + dy * dy).sqrt(), wrap_angle(dy.atan2(dx) - pose.yaw))
 }
 
+/// The smallest range of the beams within ±`arc_deg`/2 of straight ahead (beam k at k·360/n °,
+/// counter-clockwise); the whole ring at 360°.
+pub fn collision_range(ranges: &[f32], arc_deg: f32) -> f32 {
+    if arc_deg >= 360.0 {
+        return ranges.iter().copied().fold(f32::INFINITY, f32::min);
+    }
+    let n = ranges.len();
+    let step = 360.0 / n as f32;
+    ranges
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| {
+            let b = *k as f32 * step;
+            b.min(360.0 - b) <= arc_deg / 2.0
+        })
+        .map(|(_, &r)| r)
+        .fold(f32::INFINITY, f32::min)
+}
+
 pub(super) struct EnvCore {
     pub cfg: EnvConfig,
     pub world: World,
@@ -117,7 +136,7 @@ impl EnvCore {
         let pose = self.physics.pose();
         let t1 = Instant::now();
         self.laser.scan(pose);
-        let collided = self.laser.min_range() < self.world.rules.collision_distance;
+        let collided = collision_range(self.laser.ranges(), self.cfg.collision_arc_deg) < self.world.rules.collision_distance;
         let t2 = Instant::now();
         self.steps += 1;
         let polar = self.goal.map(|g| goal_polar(pose, g));
@@ -162,5 +181,24 @@ impl EnvCore {
 
     pub fn add_render_time(&mut self, d: Duration) {
         self.times.render += d;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::collision_range;
+
+    #[test]
+    fn the_collision_arc_keeps_the_beams_ahead() {
+        // 360 beams at 1°: something 0.1 m away at 90° (left), 0.5 m at 10°, 0.3 m at 350°.
+        let mut r = vec![5.0f32; 360];
+        (r[90], r[10], r[350]) = (0.1, 0.5, 0.3);
+        assert_eq!(collision_range(&r, 360.0), 0.1);
+        // ±90° still holds the beam at 90°; ±89.5° does not, and then 350° (= −10°) is nearest.
+        assert_eq!(collision_range(&r, 180.0), 0.1);
+        assert_eq!(collision_range(&r, 179.0), 0.3);
+        assert_eq!(collision_range(&r, 21.0), 0.3);
+        assert_eq!(collision_range(&r, 19.0), 5.0);
+        assert_eq!(collision_range(&r, 1.0), 5.0);
     }
 }

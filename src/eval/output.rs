@@ -401,7 +401,7 @@ impl EvalReport {
         if let Some(c) = &self.calibration {
             let _ = writeln!(
                 s,
-                "calibration  mean max Q(s0) {:.3}, mean discounted return {:.3} (γ {}): difference {:+.3}",
+                "calibration  mean max Q(s0) {:.3}, mean discounted return {:.3} (γ {:.4}): difference {:+.3}",
                 c.mean_predicted, c.mean_realised, c.gamma, c.mean_difference
             );
         }
