@@ -12,15 +12,17 @@ pub type Result<T> = std::result::Result<T, Error>;
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// Reading or writing a file failed.
-    #[error("{op} {path}: {source}")]
+    ///
+    /// The OS error is part of the message and deliberately not a `source()`:
+    /// a chain printer (`{:#}` of anyhow) would print it twice otherwise.
+    #[error("{op} {path}: {error}")]
     Io {
         /// What was being done ("reading", "writing", "renaming").
         op: &'static str,
         /// The file involved.
         path: PathBuf,
         /// The OS error.
-        #[source]
-        source: std::io::Error,
+        error: std::io::Error,
     },
 
     /// A TOML file (config or world) could not be parsed: syntax, types or unknown keys.
@@ -95,7 +97,22 @@ pub enum Error {
 
 impl Error {
     /// An [`Error::Io`] for `path`.
-    pub fn io(op: &'static str, path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        Error::Io { op, path: path.into(), source }
+    pub fn io(op: &'static str, path: impl Into<PathBuf>, error: std::io::Error) -> Self {
+        Error::Io { op, path: path.into(), error }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn io_error_names_the_os_error_once_in_a_chain() {
+        let os = std::io::Error::from(std::io::ErrorKind::NotFound);
+        let os_text = os.to_string();
+        let err = anyhow::Error::from(Error::io("reading", "x.toml", os));
+        let text = format!("{err:#}");
+        assert!(text.starts_with("reading x.toml: "), "{text}");
+        assert_eq!(text.matches(&os_text).count(), 1, "{text}");
     }
 }
