@@ -4,7 +4,8 @@
 //! tensor/CNN library (`tensor`, `nn`), the RL algorithms (`replay`, `agent`),
 //! the training and evaluation loops (`train`, `eval`), the classical baseline
 //! (`planner`) and the reports (`report`). Dependencies flow one way:
-//! `tensor <- nn <- agent <- train`, `replay <- agent`, `sim <- render <- env`.
+//! `tensor <- nn <- agent <- train`, `replay <- agent`, `sim <- render <- env`;
+//! `shipped` (the built-in configs and worlds) sits below `config` and `sim`.
 #![warn(missing_docs)]
 
 pub mod agent;
@@ -19,6 +20,7 @@ pub mod planner;
 pub mod render;
 pub mod replay;
 pub mod report;
+pub mod shipped;
 pub mod sim;
 pub mod tensor;
 pub mod train;

@@ -129,7 +129,7 @@ fn obstacle_kind_and_keys() {
 
 #[test]
 fn malformed_input_never_panics() {
-    let text = std::fs::read_to_string(World::locate("obstacles").unwrap()).unwrap();
+    let text = navrl::shipped::find(navrl::shipped::Kind::World, "obstacles").unwrap().text;
     let mut cut = 0;
     while cut < text.len() {
         let _ = parse(&text[..cut]);

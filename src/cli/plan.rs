@@ -14,7 +14,7 @@ use crate::sim::World;
 /// Arguments of `navrl plan`.
 #[derive(Debug, Args)]
 pub struct PlanArgs {
-    /// World name (worlds/<name>.toml) or path.
+    /// World name (./worlds/<name>.toml, else the shipped one) or path.
     #[arg(long)]
     pub world: String,
     /// Index of the start pose in the world's list.

@@ -11,7 +11,7 @@ use std::path::PathBuf;
 /// Arguments of `navrl render`.
 #[derive(Debug, Args)]
 pub struct RenderArgs {
-    /// World name (looked up as worlds/NAME.toml) or path to a world file.
+    /// World name (./worlds/NAME.toml, else the shipped one; `navrl list worlds`) or path to a world file.
     #[arg(long, default_value = "obstacles")]
     pub world: String,
     /// Index of the start pose the robot stands at (0-based, into the world's `starts`).

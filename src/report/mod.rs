@@ -74,7 +74,7 @@ pub struct ReportSummary {
 }
 
 /// Loads a world for a map through the simulator's world files
-/// ([`crate::sim::World::load`]: `worlds/<name>.toml` here or in the source tree).
+/// ([`crate::sim::World::load`]: `worlds/<name>.toml` here, else the shipped world).
 pub fn load_world(name: &str) -> Result<MapWorld> {
     let w = crate::sim::World::load(name)?;
     Ok(MapWorld { name: w.name, scene: w.scene, starts: w.starts, goals: w.goals, goal_radius: w.rules.goal_radius })

@@ -1,13 +1,14 @@
 //! A world: the scene, the start poses, the goals and the episode rules,
-//! loaded from a TOML file in `worlds/` (format: `docs/WORLDS.md`).
+//! loaded from a TOML file in `worlds/` or built into the binary (format: `docs/WORLDS.md`).
 
 use std::path::{Path, PathBuf};
 
 use super::robot::ROBOT_HEIGHT;
 use super::scene::{Pose2, Scene};
 use super::world_file::{resolve, RawWorld};
-use crate::config::{parse_toml, read_toml};
-use crate::error::{Error, Result};
+use crate::config::parse_toml;
+use crate::error::Result;
+use crate::shipped::{self, Kind};
 
 /// How episodes in a world run and end.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -57,7 +58,7 @@ impl StartJitter {
 pub struct World {
     /// Name (the file's `name`, else its stem).
     pub name: String,
-    /// The file it came from.
+    /// The file it came from (`<embedded>/worlds/NAME.toml` for a shipped world).
     pub path: PathBuf,
     /// The static geometry: arena walls and every obstacle part.
     pub scene: Scene,
@@ -70,41 +71,18 @@ pub struct World {
 }
 
 impl World {
-    /// Loads a world by name or path.
-    ///
-    /// A bare name such as `"circuit"` is looked up as `worlds/circuit.toml`
-    /// under the current directory, then under the crate's source directory;
-    /// anything with a `/` or a `.toml` suffix is a path.
+    /// Loads a world by name or path ([`shipped::find`]): `circuit` or
+    /// `circuit.toml` is `./circuit.toml`, else `./worlds/circuit.toml`, else the
+    /// shipped `circuit`; anything with a `/` is a path.
     pub fn load(name_or_path: &str) -> Result<World> {
-        let path = Self::locate(name_or_path)?;
-        let (raw, text): (RawWorld, String) = read_toml(&path)?;
-        resolve(raw, &path, &text)
+        let found = shipped::find(Kind::World, name_or_path)?;
+        World::parse(&found.path, &found.text)
     }
 
     /// Parses world `text` (from `path`, used for messages and the default name).
     pub fn parse(path: &Path, text: &str) -> Result<World> {
         let raw: RawWorld = parse_toml(path, text)?;
         resolve(raw, path, text)
-    }
-
-    /// The file a name or path refers to.
-    pub fn locate(name_or_path: &str) -> Result<PathBuf> {
-        if name_or_path.contains('/') || name_or_path.ends_with(".toml") {
-            return Ok(PathBuf::from(name_or_path));
-        }
-        let file = format!("{name_or_path}.toml");
-        let candidates =
-            [Path::new("worlds").join(&file), Path::new(env!("CARGO_MANIFEST_DIR")).join("worlds").join(&file)];
-        for c in &candidates {
-            if c.is_file() {
-                return Ok(c.clone());
-            }
-        }
-        Err(Error::Argument(format!(
-            "world `{name_or_path}` not found: looked for {} and {}",
-            candidates[0].display(),
-            candidates[1].display()
-        )))
     }
 
     /// Length of the arena's diagonal, m (normalises the goal distance).

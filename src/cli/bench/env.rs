@@ -19,7 +19,7 @@ use crate::sim::World;
 /// the laser and everything else.
 #[derive(Debug, Args)]
 pub struct BenchEnvArgs {
-    /// World name (worlds/NAME.toml) or path to a world file.
+    /// World name (./worlds/NAME.toml, else the shipped one) or path to a world file.
     #[arg(long, default_value = "obstacles")]
     pub world: String,
     /// Depth renderer: cpu, wgpu or auto (wgpu if an adapter exists, else cpu).
