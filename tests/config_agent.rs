@@ -127,6 +127,25 @@ fn resolved_copy_parses_back_to_the_same_config() {
 }
 
 #[test]
+fn the_source_is_recorded_and_survives_the_copy() {
+    let cfg = parse(BASE).unwrap();
+    assert!(cfg.source.starts_with("path:/") && cfg.source.ends_with("/cfg/x.toml"), "{}", cfg.source);
+    let copy = cfg.to_toml().unwrap();
+    assert!(copy.contains(&format!("source = \"{}\"", cfg.source)), "{copy}");
+    let again = Config::parse(Path::new("run/config.toml"), &copy).unwrap();
+    assert_eq!(again.source, cfg.source, "a run's copy keeps where its original was found");
+    assert!(!cfg.to_toml_template().unwrap().contains("source"), "a template has no source record");
+    let msg = parse(&format!("source = \"\"\n{BASE}")).unwrap_err().to_string();
+    assert!(msg.starts_with("cfg/x.toml:1: field `source`"), "{msg}");
+    // Found by name (here from the source tree's configs/): the source is where, whatever the file says.
+    let quick = Config::find("quick").unwrap();
+    assert_eq!(quick.name, "quick");
+    assert_eq!(quick.path, Path::new("configs/quick.toml"));
+    assert_eq!(quick.source, format!("path:{}", Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/quick.toml").display()));
+    assert_eq!(Config::find("quick.toml").unwrap().path, quick.path);
+}
+
+#[test]
 fn grad_clip_norm_is_optional_and_positive() {
     let cfg = parse(BASE).unwrap();
     assert_eq!(cfg.agent.grad_clip_norm, None, "no clipping unless asked");

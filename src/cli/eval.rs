@@ -27,7 +27,7 @@ pub struct EvalArgs {
     /// Run directory or checkpoint directory (default: the newest run under --runs).
     #[arg(long, value_name = "RUN_OR_DIR")]
     pub checkpoint: Option<PathBuf>,
-    /// World to evaluate on: a name in worlds/ (obstacles_eval, circuit, navigation_eval) or a file.
+    /// World to evaluate on: a name (obstacles_eval, circuit, navigation_eval; `navrl list worlds`) or a file.
     #[arg(long, value_name = "NAME_OR_FILE")]
     pub world: String,
     /// Episodes (default: the world's eval_episodes).
@@ -43,11 +43,11 @@ pub struct EvalArgs {
     /// sampled every step) or epsilon=E (random with probability E, e.g. epsilon=0.01).
     #[arg(long, value_name = "MODE", default_value = "greedy")]
     pub act: crate::eval::ActMode,
-    /// Agent config whose [env] the baseline, the random policy or the oracle uses (default:
-    /// configs/simple_rainbow.toml; for the random policy and the oracle on a world with
-    /// goals, configs/negative_rainbow.toml).
-    #[arg(long, value_name = "FILE")]
-    pub config: Option<PathBuf>,
+    /// Agent config (name or file) whose [env] the baseline, the random policy or the oracle
+    /// uses (default: simple_rainbow; for the random policy and the oracle on a world with
+    /// goals, negative_rainbow).
+    #[arg(long, value_name = "NAME_OR_FILE")]
+    pub config: Option<String>,
     /// Parallel envs (each plays a fixed share of the episode list).
     #[arg(long, value_name = "N")]
     pub envs: Option<usize>,
@@ -93,9 +93,8 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             // The random policy's default config has a goal reward on goal worlds, so that
             // reaching the goal ends its episodes as it does for the navigation agents.
             let goal_world = args.policy != PolicyArg::Baseline && !crate::sim::World::load(&args.world)?.goals.is_empty();
-            let default_cfg = if goal_world { "configs/negative_rainbow.toml" } else { "configs/simple_rainbow.toml" };
-            let cfg_path = args.config.clone().unwrap_or_else(|| PathBuf::from(default_cfg));
-            let env_cfg = eval::baseline_env_config(&cfg_path)?;
+            let default_cfg = if goal_world { "negative_rainbow" } else { "simple_rainbow" };
+            let env_cfg = eval::baseline_env_config(args.config.as_deref().unwrap_or(default_cfg))?;
             let name = match args.policy {
                 PolicyArg::Baseline => "baseline",
                 PolicyArg::Random => "random",

@@ -13,9 +13,10 @@ use crate::train::{self, TrainOptions};
 /// Arguments of `navrl train`.
 #[derive(Debug, Args)]
 pub struct TrainArgs {
-    /// Agent config (TOML), e.g. configs/quick.toml. Not needed with --resume.
-    #[arg(long, value_name = "FILE", required_unless_present = "resume")]
-    pub config: Option<PathBuf>,
+    /// Agent config: a name such as `quick` (./quick.toml, ./configs/quick.toml, else the
+    /// shipped one; `navrl list configs`) or a path. Not needed with --resume.
+    #[arg(long, value_name = "NAME_OR_FILE", required_unless_present = "resume")]
+    pub config: Option<String>,
     /// Run directory (default: runs/<config>-<UTC timestamp>/).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
@@ -56,11 +57,11 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
     };
     let outcome = match (&args.resume, &args.config) {
         (Some(dir), _) => train::resume(dir, &opts).with_context(|| format!("resuming {}", dir.display()))?,
-        (None, Some(path)) => {
-            let config = Config::load(path)?;
+        (None, Some(name)) => {
+            let config = Config::find(name)?;
             train::train(&config, &opts)?
         }
-        (None, None) => anyhow::bail!("give --config FILE or --resume DIR"),
+        (None, None) => anyhow::bail!("give --config NAME_OR_FILE or --resume DIR"),
     };
     let s = &outcome.summary;
     println!(

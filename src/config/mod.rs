@@ -96,6 +96,9 @@ pub use crate::env::{EnvConfig, RawEnvConfig};
 pub struct RawConfig {
     /// Name of the agent (default: the file stem, e.g. `simple_rainbow`).
     pub name: Option<String>,
+    /// Where the config was found when its run started (`embedded:NAME` or
+    /// `path:/abs/file.toml`): written by navrl into a run's `config.toml`.
+    pub source: Option<String>,
     /// The environment: world, reward, image size, renderer, actions.
     pub env: RawEnvConfig,
     /// The algorithm and its hyperparameters.
@@ -109,8 +112,11 @@ pub struct RawConfig {
 pub struct Config {
     /// Name of the agent (the file stem unless `name` is written), used for run directories.
     pub name: String,
-    /// The file it was read from.
+    /// The file it was read from (`<embedded>/configs/NAME.toml` for a shipped config).
     pub path: std::path::PathBuf,
+    /// Where it was found, as a run's `config.toml` records it: `embedded:NAME` for a
+    /// shipped config, `path:/abs/file.toml` for a file (a run's copy keeps its original's).
+    pub source: String,
     /// The environment.
     pub env: EnvConfig,
     /// The algorithm and its hyperparameters.
@@ -120,13 +126,25 @@ pub struct Config {
 }
 
 impl Config {
-    /// Reads and resolves the agent config at `path`.
+    /// Finds ([`crate::shipped::find`]) and resolves the agent config `name_or_path`:
+    /// `quick` or `quick.toml` is `./quick.toml`, else `./configs/quick.toml`, else the
+    /// shipped `quick`; anything with a `/` is a path. The source is where it was
+    /// found, whatever `source` the file itself writes.
+    pub fn find(name_or_path: &str) -> Result<Config> {
+        let found = crate::shipped::find(crate::shipped::Kind::Config, name_or_path)?;
+        let mut config = Config::parse(&found.path, &found.text)?;
+        config.source = found.source.to_string();
+        Ok(config)
+    }
+
+    /// Reads and resolves the agent config at `path` (e.g. a run's `config.toml`).
     pub fn load(path: &Path) -> Result<Config> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io("reading", path, e))?;
         Config::parse(path, &text)
     }
 
-    /// Parses and resolves `text` (from `path`, for messages).
+    /// Parses and resolves `text` (from `path`, for messages); the source is the
+    /// file's `source` key if it has one, else `path`.
     pub fn parse(path: &Path, text: &str) -> Result<Config> {
         let raw: RawConfig = parse_toml(path, text)?;
         let name = match raw.name {
@@ -134,26 +152,45 @@ impl Config {
             Some(n) => n,
             None => path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "agent".into()),
         };
+        let source = match raw.source {
+            Some(s) if s.trim().is_empty() => return Err(invalid(path, text, "source", "must not be empty")),
+            Some(s) => s,
+            None => crate::shipped::Source::file(path).to_string(),
+        };
         Ok(Config {
             name,
             path: path.to_path_buf(),
+            source,
             env: EnvConfig::resolve(raw.env, path, text, "env")?,
             agent: AgentConfig::resolve(raw.agent, path, text)?,
             train: TrainConfig::resolve(raw.train, path, text)?,
         })
     }
 
-    /// The resolved config as TOML, every default written out; parsing it
-    /// again gives the same config (what a run directory's `config.toml` holds).
+    /// The resolved config as TOML, every default written out and its `source`
+    /// recorded; parsing it again gives the same config (what a run directory's
+    /// `config.toml` holds).
     pub fn to_toml(&self) -> Result<String> {
+        self.serialise(Some(&self.source))
+    }
+
+    /// [`Config::to_toml`] without the `source` record: a starting point for a
+    /// user's own config (`navrl show config`).
+    pub fn to_toml_template(&self) -> Result<String> {
+        self.serialise(None)
+    }
+
+    fn serialise(&self, source: Option<&str>) -> Result<String> {
         #[derive(serde::Serialize)]
         struct Out<'a> {
             name: &'a str,
+            #[serde(skip_serializing_if = "Option::is_none")]
+            source: Option<&'a str>,
             env: toml::Table,
             agent: &'a AgentConfig,
             train: &'a TrainConfig,
         }
-        let out = Out { name: &self.name, env: env_table(&self.env), agent: &self.agent, train: &self.train };
+        let out = Out { name: &self.name, source, env: env_table(&self.env), agent: &self.agent, train: &self.train };
         toml::to_string(&out).map_err(|e| Error::Argument(format!("serialising config {}: {e}", self.path.display())))
     }
 }

@@ -249,9 +249,9 @@ pub fn load_checkpoint(target: &Path, world: &str) -> Result<LoadedAgent> {
     Ok(LoadedAgent { config, learner, checkpoint, run_dir })
 }
 
-/// The `[env]` of the agent config at `path` (what the baseline drives in).
-pub fn baseline_env_config(path: &Path) -> Result<EnvConfig> {
-    Ok(Config::load(path)?.env)
+/// The `[env]` of the agent config `name_or_path` ([`Config::find`]): what the baseline drives in.
+pub fn baseline_env_config(name_or_path: &str) -> Result<EnvConfig> {
+    Ok(Config::find(name_or_path)?.env)
 }
 
 /// Who picks the actions of [`evaluate_discrete`].
