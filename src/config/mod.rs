@@ -199,6 +199,7 @@ impl Config {
 fn env_table(e: &EnvConfig) -> toml::Table {
     use toml::Value;
     let lower = |d: String| Value::String(d.to_lowercase());
+    let float = |v: f32| Value::Float(short_f64(v));
     let mut t = toml::Table::new();
     t.insert("world".into(), Value::String(e.world.clone()));
     t.insert("reward".into(), Value::String(e.reward.name().into()));
@@ -207,16 +208,25 @@ fn env_table(e: &EnvConfig) -> toml::Table {
     t.insert("renderer".into(), lower(format!("{:?}", e.renderer)));
     t.insert("depth_profile".into(), lower(format!("{:?}", e.depth_profile)));
     t.insert("depth_noise".into(), Value::Boolean(e.depth_noise));
-    t.insert("depth_far_m".into(), Value::Float(e.depth_far_m as f64));
+    t.insert("depth_far_m".into(), float(e.depth_far_m));
     t.insert("no_return_far".into(), Value::Boolean(e.no_return_far));
     t.insert("frame_stack".into(), Value::Integer(e.frame_stack as i64));
-    let actions = e.actions.iter().map(|&(v, w)| Value::Array(vec![Value::Float(v as f64), Value::Float(w as f64)])).collect();
+    let actions = e.actions.iter().map(|&(v, w)| Value::Array(vec![float(v), float(w)])).collect();
     t.insert("actions".into(), Value::Array(actions));
-    t.insert("turn_penalty".into(), Value::Float(e.turn_penalty as f64));
+    t.insert("turn_penalty".into(), float(e.turn_penalty));
     t.insert("substeps".into(), Value::Integer(e.physics.substeps as i64));
     t.insert("solver_iterations".into(), Value::Integer(e.physics.solver_iterations as i64));
     t.insert("collision_arc_deg".into(), Value::Float(e.collision_arc_deg as f64));
     t
+}
+
+/// `v` as the f64 of its shortest decimal form (0.2, not 0.20000000298023224), so that
+/// the written file reads as a person would write it; reading it back gives `v` again.
+fn short_f64(v: f32) -> f64 {
+    match v.to_string().parse::<f64>() {
+        Ok(d) if d as f32 == v => d,
+        _ => v as f64,
+    }
 }
 
 #[cfg(test)]
@@ -261,6 +271,15 @@ mod tests {
         assert_eq!(locate_key(text, "agent.tau"), None);
         let err = invalid(Path::new("a.toml"), text, "agent.gamma", "must lie in (0, 1]");
         assert_eq!(err.to_string(), "a.toml:5: field `agent.gamma`: must lie in (0, 1]");
+    }
+
+    #[test]
+    fn floats_are_written_short_and_read_back_exactly() {
+        assert_eq!(short_f64(0.2), 0.2);
+        assert_eq!(short_f64(std::f32::consts::PI / 6.0).to_string(), "0.5235988");
+        for v in [0.3f32, 1e-7, 8.0, -std::f32::consts::PI / 12.0, f32::MAX, f32::MIN_POSITIVE] {
+            assert_eq!(short_f64(v) as f32, v, "{v}");
+        }
     }
 
     #[test]
