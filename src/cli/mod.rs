@@ -5,9 +5,11 @@
 
 mod bench;
 mod eval;
+mod list;
 mod plan;
 mod render;
 mod report;
+mod show;
 mod train;
 
 use clap::{Parser, Subcommand};
@@ -36,6 +38,10 @@ pub enum Command {
     Report(report::ReportArgs),
     /// Measure the speed of the simulator, the learner or the planner.
     Bench(bench::BenchArgs),
+    /// List the configs and worlds available by name (shipped, and on disk here).
+    List(list::ListArgs),
+    /// Print a config with every default written out, or a world's file.
+    Show(show::ShowArgs),
 }
 
 /// Runs a parsed command line.
@@ -47,5 +53,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Plan(args) => plan::run(args),
         Command::Report(args) => report::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::List(args) => list::run(args),
+        Command::Show(args) => show::run(args),
     }
 }
