@@ -4,6 +4,7 @@
 //! in the library. Only this module (and `main.rs`) uses `anyhow`.
 
 mod bench;
+mod completions;
 mod eval;
 mod list;
 mod plan;
@@ -42,6 +43,8 @@ pub enum Command {
     List(list::ListArgs),
     /// Print a config with every default written out, or a world's file.
     Show(show::ShowArgs),
+    /// Print a shell completion script, e.g. `navrl completions bash > ~/.local/share/bash-completion/completions/navrl`.
+    Completions(completions::CompletionsArgs),
 }
 
 /// Runs a parsed command line.
@@ -55,5 +58,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Bench(args) => bench::run(args),
         Command::List(args) => list::run(args),
         Command::Show(args) => show::run(args),
+        Command::Completions(args) => completions::run(args),
     }
 }
