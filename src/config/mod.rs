@@ -216,7 +216,7 @@ fn env_table(e: &EnvConfig) -> toml::Table {
     t.insert("turn_penalty".into(), float(e.turn_penalty));
     t.insert("substeps".into(), Value::Integer(e.physics.substeps as i64));
     t.insert("solver_iterations".into(), Value::Integer(e.physics.solver_iterations as i64));
-    t.insert("collision_arc_deg".into(), Value::Float(e.collision_arc_deg as f64));
+    t.insert("collision_arc_deg".into(), float(e.collision_arc_deg));
     t
 }
 
