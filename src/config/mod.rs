@@ -10,14 +10,6 @@ use serde::de::DeserializeOwned;
 
 use crate::error::{Error, Result};
 
-/// Reads `path` and parses it as TOML into `T`; returns the value and the text
-/// (kept so that later validation errors can name the line of a field).
-pub fn read_toml<T: DeserializeOwned>(path: &Path) -> Result<(T, String)> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io("reading", path, e))?;
-    let value = parse_toml(path, &text)?;
-    Ok((value, text))
-}
-
 /// Parses TOML `text` (from `path`, for messages) into `T`.
 ///
 /// Syntax errors, wrong types and unknown keys (with `deny_unknown_fields`)
