@@ -239,6 +239,14 @@ impl Agent {
         self.state.progress = (fraction.clamp(0.0, 1.0) * PROGRESS_UNITS as f64).round() as u64;
     }
 
+    /// PER's β now: over the budget's progress, or over env steps with `per_beta_steps`.
+    pub fn beta(&self) -> f64 {
+        match self.cfg.per_beta_steps {
+            Some(n) => LinearBeta { start: self.cfg.per_beta0 as f64, end: 1.0, steps: n }.value(self.state.env_steps),
+            None => self.state.beta.value(self.state.progress),
+        }
+    }
+
     /// Whether the random warm-up is still running.
     pub fn warming_up(&self) -> bool {
         self.state.env_steps < self.cfg.initial_random_steps
@@ -313,7 +321,7 @@ impl Agent {
             // Fresh online noise for this learning step (and the acting until the next one).
             self.learner.reset_noise();
         }
-        let beta = self.state.beta.value(self.state.progress);
+        let beta = self.beta();
         self.replay.sample(b, beta, &mut self.state.sample_rng, &mut self.batch)?;
         let s = &self.batch;
         // The online net's forwards on s and s' run as one pass (see Learner::bootstrap_pair).

@@ -74,6 +74,7 @@ pub struct RawAgentConfig {
     pub initial_random_steps: Option<u64>,
     pub threads: Option<usize>,
     pub grad_clip_norm: Option<f64>,
+    pub per_beta_steps: Option<u64>,
 }
 
 /// The resolved `[agent]` table: every field set, validated.
@@ -131,6 +132,11 @@ pub struct AgentConfig {
     /// absent (the default, and the paper's configs) = no clipping.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub grad_clip_norm: Option<f32>,
+    /// Anneal PER's β from `per_beta0` to 1 over this many env steps instead of over the
+    /// budget, so that a run continued with a larger budget keeps its β (absent, the default:
+    /// over the budget, as before).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub per_beta_steps: Option<u64>,
 }
 
 impl AgentConfig {
@@ -166,6 +172,7 @@ impl AgentConfig {
             initial_random_steps: raw.initial_random_steps.unwrap_or(20_000),
             threads: raw.threads.unwrap_or(2),
             grad_clip_norm: raw.grad_clip_norm.map(|c| c as f32),
+            per_beta_steps: raw.per_beta_steps,
         };
         let unit = |x: f32| x > 0.0 && x <= 1.0;
         if !unit(cfg.gamma) {
@@ -232,6 +239,9 @@ impl AgentConfig {
             if !(c > 0.0 && c.is_finite()) {
                 return Err(bad("grad_clip_norm", format!("must be a finite number > 0 (or absent: no clipping), got {c}")));
             }
+        }
+        if cfg.per_beta_steps == Some(0) {
+            return Err(bad("per_beta_steps", "must be at least 1 env step (or absent: anneal over the budget)".into()));
         }
         Ok(cfg)
     }
