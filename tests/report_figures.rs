@@ -480,3 +480,14 @@ fn diagnostics_collision_bearings_and_calibration_are_drawn() {
     let s = write_report_with(&[], &[null_eval], &tmp.path().join("report2"), &options()).unwrap();
     assert!(!s.figures.iter().any(|f| f.png.to_string_lossy().contains("calibration_")));
 }
+
+#[test]
+fn an_evaluation_without_its_trajectories_is_reported_with_a_note() {
+    // Committed results keep eval.json but not trajectories.csv.
+    let f = fixture();
+    std::fs::remove_file(f.evals[4].parent().unwrap().join("trajectories.csv")).unwrap();
+    let s = build(&f);
+    assert!(s.notes.iter().any(|n| n.contains("baseline on `obstacles_eval`") && n.contains("not on the map")), "{:?}", s.notes);
+    let md = std::fs::read_to_string(&s.report_md).unwrap();
+    assert!(md.contains("baseline (Dijkstra/A* + DWA)"), "its table row stays");
+}

@@ -298,6 +298,11 @@ fn map_figure(
     let mut series: Vec<MapSeries> = Vec::new();
     for e in evals {
         let Some(path) = e.trajectories_path() else { continue };
+        if !path.is_file() {
+            // Committed results keep eval.json but not the (large) trajectories beside it.
+            notes.push(format!("{} on `{world}`: no {} beside its eval.json, so it is not on the map", e.label(), path.display()));
+            continue;
+        }
         let label = if e.is_baseline() { format!("{} (classical)", e.agent) } else { e.agent.clone() };
         if series.iter().any(|s| s.label == label) {
             continue; // one evaluation per agent on a map: more seeds would only hide each other
