@@ -30,8 +30,8 @@ pub struct EvalArgs {
     /// World to evaluate on: a name (obstacles_eval, circuit, navigation_eval; `navrl list worlds`) or a file.
     #[arg(long, value_name = "NAME_OR_FILE")]
     pub world: String,
-    /// Episodes (default: the world's eval_episodes).
-    #[arg(long, value_name = "N")]
+    /// Episodes (default: the world's eval_episodes), ≥ 1.
+    #[arg(long, value_name = "N", value_parser = super::at_least_one::<usize>)]
     pub episodes: Option<usize>,
     /// Seed of the episode list (evaluation seeds never overlap training seeds).
     #[arg(long, value_name = "S", default_value_t = DEFAULT_EVAL_SEED)]
@@ -48,8 +48,8 @@ pub struct EvalArgs {
     /// goals, negative_rainbow).
     #[arg(long, value_name = "NAME_OR_FILE")]
     pub config: Option<String>,
-    /// Parallel envs (each plays a fixed share of the episode list).
-    #[arg(long, value_name = "N")]
+    /// Parallel envs (each plays a fixed share of the episode list), ≥ 1.
+    #[arg(long, value_name = "N", value_parser = super::at_least_one::<usize>)]
     pub envs: Option<usize>,
     /// Output directory (default: <run>/eval-<world>/, or runs/{baseline,random}/eval-<world>/).
     #[arg(long, value_name = "DIR")]
@@ -69,7 +69,7 @@ fn world_stem(world: &str) -> String {
 
 /// Runs `navrl eval`.
 pub fn run(args: EvalArgs) -> anyhow::Result<()> {
-    let envs = args.envs.unwrap_or_else(eval::default_envs).max(1);
+    let envs = args.envs.unwrap_or_else(eval::default_envs);
     let report = match args.policy {
         PolicyArg::Agent => {
             let target = match &args.checkpoint {

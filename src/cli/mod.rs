@@ -47,6 +47,16 @@ pub enum Command {
     Completions(completions::CompletionsArgs),
 }
 
+/// A count given on the command line that must be at least 1 (episodes, envs): 0 would
+/// run nothing and still report a result.
+fn at_least_one<T: std::str::FromStr + PartialOrd + From<u8>>(s: &str) -> Result<T, String> {
+    let n: T = s.parse().map_err(|_| format!("`{s}` is not a whole number"))?;
+    if n < T::from(1u8) {
+        return Err("must be at least 1".into());
+    }
+    Ok(n)
+}
+
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {

@@ -38,8 +38,8 @@ pub struct PlanArgs {
     /// Evaluate the world's full episode list instead of one episode.
     #[arg(long)]
     pub all: bool,
-    /// Episodes for `--all` (default: the world's `eval_episodes`).
-    #[arg(long)]
+    /// Episodes for `--all` (default: the world's `eval_episodes`), ≥ 1.
+    #[arg(long, value_parser = super::at_least_one::<usize>)]
     pub episodes: Option<usize>,
     /// Seed of the episode list for `--all`.
     #[arg(long, default_value_t = 1_000_000)]

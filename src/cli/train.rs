@@ -26,8 +26,8 @@ pub struct TrainArgs {
     /// Continue the run in DIR (a run directory or one of its checkpoints), bit-exactly.
     #[arg(long, value_name = "DIR", conflicts_with_all = ["config", "out"])]
     pub resume: Option<PathBuf>,
-    /// Stop with a checkpoint after N episodes of this session (resume later).
-    #[arg(long, value_name = "N")]
+    /// Stop with a checkpoint after N episodes of this session (resume later), N ≥ 1.
+    #[arg(long, value_name = "N", value_parser = super::at_least_one::<u64>)]
     pub session_episodes: Option<u64>,
     /// No progress bar or log lines.
     #[arg(long)]

@@ -211,6 +211,9 @@ fn episode_count(world: &World, opts: &EvalOptions) -> Result<usize> {
     if n == 0 {
         return Err(Error::Argument(format!("evaluation of {}: 0 episodes", world.name)));
     }
+    if opts.envs == 0 {
+        return Err(Error::Argument(format!("evaluation of {}: 0 parallel envs (need at least 1)", world.name)));
+    }
     if world.starts.is_empty() {
         return Err(Error::Argument(format!("world {} has no start poses", world.name)));
     }

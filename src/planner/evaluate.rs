@@ -322,6 +322,10 @@ pub fn evaluate_with(
     specs: &[EpisodeSpec],
     opts: &EvalOptions,
 ) -> Result<BaselineEval> {
+    if specs.is_empty() {
+        // Averages over no episodes would be written as -0.0 and read as results.
+        return Err(crate::Error::Argument(format!("evaluation of the baseline on {}: 0 episodes", world.name)));
+    }
     let mut cfg = BaselineConfig::for_collision_distance(opts.envelope, world.rules.collision_distance, opts.clearance);
     cfg.algorithm = opts.algorithm;
     let mut baseline = Baseline::new(&world.scene, cfg)?;

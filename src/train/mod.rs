@@ -66,6 +66,7 @@ pub struct TrainOutcome {
 
 /// Trains a fresh agent for `config`.
 pub fn train(config: &Config, opts: &TrainOptions) -> Result<TrainOutcome> {
+    check_options(opts)?;
     let mut config = config.clone();
     if let Some(seed) = opts.seed {
         config.train.seed = seed;
@@ -88,6 +89,7 @@ pub fn train(config: &Config, opts: &TrainOptions) -> Result<TrainOutcome> {
 /// Continues the run at `path` (a run directory or one of its checkpoints),
 /// with the config copy in the run directory.
 pub fn resume(path: &Path, opts: &TrainOptions) -> Result<TrainOutcome> {
+    check_options(opts)?;
     let ckpt = find_checkpoint(path)?;
     let run = run_of_checkpoint(&ckpt).unwrap_or_else(|| path.to_path_buf());
     let config = Config::load(&run.join("config.toml"))?;
@@ -95,6 +97,33 @@ pub fn resume(path: &Path, opts: &TrainOptions) -> Result<TrainOutcome> {
         return Err(Error::Argument(format!("--seed differs from the resumed run's seed {}", config.train.seed)));
     }
     Session::start(config, run, Some(ckpt))?.run(opts)
+}
+
+/// A session of 0 episodes would write a checkpoint of nothing.
+fn check_options(opts: &TrainOptions) -> Result<()> {
+    if opts.session_episodes == Some(0) {
+        return Err(Error::Argument("--session-episodes must be at least 1".into()));
+    }
+    Ok(())
+}
+
+/// Warnings about a config that is valid but probably not what was meant, printed when
+/// training starts.
+pub fn config_warnings(config: &Config) -> Vec<String> {
+    let (a, t) = (&config.agent, &config.train);
+    let mut out = Vec::new();
+    // An episodes budget counts learning episodes after the warm-up (by default), so
+    // only a step budget can be eaten whole by the warm-up.
+    if let Some(steps) = t.env_steps {
+        if a.initial_random_steps >= steps {
+            out.push(format!(
+                "warning: agent.initial_random_steps = {} is at least the whole train.env_steps = {steps} budget: \
+                 the run will act randomly throughout and never learn",
+                a.initial_random_steps
+            ));
+        }
+    }
+    out
 }
 
 /// A training session's state.
@@ -216,6 +245,14 @@ impl Session {
             self.run.display(),
             self.env.renderer_name()
         ));
+        for warning in config_warnings(&self.config) {
+            // Warnings are shown even with --quiet: they say the run may be wasted.
+            if opts.quiet {
+                eprintln!("{warning}");
+            } else {
+                progress.println(&warning);
+            }
+        }
         let clock = Instant::now();
         let wall = |s: &Session| s.wall_before + clock.elapsed().as_secs_f64();
         let stopped = |o: &TrainOptions| o.stop.as_ref().is_some_and(|f| f.load(Ordering::SeqCst));
