@@ -20,7 +20,7 @@ const SHAPES: &[(&str, usize, usize, usize)] = &[
 
 fn bench(c: &mut Criterion) {
     let threads = 2;
-    let pool = ThreadPool::new(threads);
+    let pool = ThreadPool::new(threads).expect("a thread pool");
     let mut g = c.benchmark_group("gemm");
     g.sample_size(10).measurement_time(std::time::Duration::from_secs(1)).warm_up_time(std::time::Duration::from_millis(300));
     for &(name, m, n, k) in SHAPES {

@@ -8,7 +8,7 @@ use navrl::tensor::conv::{conv_backward, conv_forward, im2row, ConvShape, Layout
 use navrl::tensor::{Par, ThreadPool};
 
 fn bench(c: &mut Criterion) {
-    let pool = ThreadPool::new(2);
+    let pool = ThreadPool::new(2).expect("a 2-thread pool");
     let par = Par::Pool(&pool);
     let b = 32;
     let mut g = c.benchmark_group("layers");

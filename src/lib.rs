@@ -20,6 +20,7 @@ pub mod planner;
 pub mod render;
 pub mod replay;
 pub mod report;
+pub mod resources;
 pub mod shipped;
 pub mod sim;
 pub mod tensor;

@@ -73,3 +73,72 @@ fn a_warm_up_longer_than_the_step_budget_is_warned_about() {
     assert!(out.status.success(), "{}", stderr(&out));
     assert!(!stderr(&out).contains("warning"), "{}", stderr(&out));
 }
+
+/// `text` with the first line starting with `key =` (after `after`, a line such as `[agent]`)
+/// replaced by `key = value`.
+fn with_key(text: &str, after: &str, key: &str, value: &str) -> String {
+    let mut seen = after.is_empty();
+    let mut done = false;
+    let lines: Vec<String> = text
+        .lines()
+        .map(|l| {
+            seen |= l.trim() == after;
+            if seen && !done && l.split('=').next().map(str::trim) == Some(key) {
+                done = true;
+                format!("{key} = {value}")
+            } else {
+                l.to_string()
+            }
+        })
+        .collect();
+    assert!(done, "no `{key}` after `{after}` in:\n{text}");
+    lines.join("\n") + "\n"
+}
+
+/// Runs navrl on `file` (written into `dir`) and checks for a clean refusal naming
+/// `file:LINE: field `field``: exit 2, never a panic (101) or an abort (134).
+fn refuses(dir: &Path, args: &[&str], file: &str, field: &str, text: &str) {
+    std::fs::write(dir.join(file), text).unwrap();
+    let out = run(dir, args);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{args:?} on {file}: {err}");
+    assert!(!err.contains("panicked") && !err.contains("memory allocation"), "{err}");
+    let line = text.lines().position(|l| l.starts_with(field.rsplit('.').next().unwrap())).map(|i| i + 1);
+    let want = format!("{file}:{}: field `{field}`", line.unwrap());
+    assert!(err.contains(&want), "{args:?} on {file}: expected `{want}` in: {err}");
+}
+
+#[test]
+fn configs_and_worlds_the_machine_cannot_hold_are_refused_naming_the_field() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let base = String::from_utf8(run(dir, &["show", "config", "quick"]).stdout).unwrap();
+    let configs = [
+        ("buffer.toml", "[agent]", "buffer", "50000000", "agent.buffer", "would need about"),
+        ("u32.toml", "[agent]", "buffer", "5000000000", "agent.buffer", "exceeds the largest replay buffer"),
+        ("threads.toml", "[agent]", "threads", "100000", "agent.threads", "8 per core"),
+        ("lr.toml", "[agent]", "lr", "1e39", "agent.lr", "1e39"),
+        ("width20.toml", "[env]", "width", "20", "env.width", "at least 36"),
+    ];
+    for (file, table, key, value, field, says) in configs {
+        let text = with_key(&base, table, key, value);
+        refuses(dir, &["train", "--config", file, "--quiet", "--out", "never"], file, field, &text);
+        let err = stderr(&run(dir, &["train", "--config", file, "--quiet", "--out", "never"]));
+        assert!(err.contains(says), "{file}: {err}");
+    }
+    // Both image sides at the renderer's limit: the network alone is too big.
+    let text = with_key(&with_key(&base, "[env]", "width", "4096"), "[env]", "height", "4096");
+    refuses(dir, &["train", "--config", "image.toml", "--quiet", "--out", "never"], "image.toml", "env.width", &text);
+    assert!(!dir.join("never").exists(), "nothing was started");
+
+    let world = String::from_utf8(run(dir, &["show", "world", "navigation_eval"]).stdout).unwrap();
+    let huge = with_key(&world, "[arena]", "size", "[1e7, 1e7]");
+    for args in [
+        &["plan", "--world", "./huge.toml"][..],
+        &["plan", "--world", "./huge.toml", "--all", "--episodes", "1"][..],
+        &["eval", "--world", "./huge.toml", "--policy", "baseline", "--episodes", "1"][..],
+        &["eval", "--world", "./huge.toml", "--policy", "oracle", "--episodes", "1"][..],
+    ] {
+        refuses(dir, args, "huge.toml", "arena.size", &huge);
+    }
+}

@@ -66,6 +66,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
     if world.goals.is_empty() {
         anyhow::bail!("world `{}` has no goals: the baseline plans to a goal", world.name);
     }
+    crate::planner::CostGrid::check_fits(&world, crate::planner::GridConfig::default().resolution)?;
     let (mut driver, driver_name) = make_driver(&world, args.kinematic)?;
     if args.all {
         return run_all(&args, &world, driver.as_mut(), &driver_name);
@@ -86,7 +87,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
     let plan = &rec.plan;
     // The grid the baseline planned on, for the drawing.
     let cfg = crate::planner::BaselineConfig::for_collision_distance(args.envelope, world.rules.collision_distance, 0.05);
-    let grid = crate::planner::CostGrid::from_scene(&world.scene, cfg.grid)?;
+    let grid = crate::planner::CostGrid::for_world(&world, cfg.grid)?;
     let grid_pts: Vec<[f32; 2]> =
         plan.grid_path.iter().flat_map(|p| p.cells.iter().map(|&c| grid.cell_center(c))).collect();
     let outcome = if rec.goal_reached {

@@ -137,12 +137,21 @@ impl AgentConfig {
     /// Resolves and validates `raw`, from the file `path` whose text is `text`.
     pub fn resolve(raw: RawAgentConfig, path: &Path, text: &str) -> Result<AgentConfig> {
         let bad = |field: &str, msg: String| invalid(path, text, &format!("agent.{field}"), msg);
+        // A value beyond f32 (e.g. `lr = 1e39`) would become inf and be reported as "inf":
+        // refuse it quoting what was written.
+        let narrow = |field: &str, v: f64| -> Result<f32> {
+            if v.is_finite() && !(v as f32).is_finite() {
+                let written = crate::config::written(text, &format!("agent.{field}")).unwrap_or_else(|| v.to_string());
+                return Err(bad(field, format!("{written} is beyond the range of a 32-bit float (about ±3.4e38)")));
+            }
+            Ok(v as f32)
+        };
         let algo = raw.algo.ok_or_else(|| bad("algo", "missing: `algo = \"d3qn\"` or `\"rainbow\"`".into()))?;
         let cfg = AgentConfig {
             algo,
-            gamma: raw.gamma.unwrap_or(0.99) as f32,
-            lr: raw.lr.unwrap_or(0.00025) as f32,
-            adam_eps: raw.adam_eps.unwrap_or(1.5e-4) as f32,
+            gamma: narrow("gamma", raw.gamma.unwrap_or(0.99))?,
+            lr: narrow("lr", raw.lr.unwrap_or(0.00025))?,
+            adam_eps: narrow("adam_eps", raw.adam_eps.unwrap_or(1.5e-4))?,
             batch: raw.batch.unwrap_or(32),
             buffer: raw.buffer.unwrap_or(100_000),
             hidden: raw.hidden.unwrap_or(512),
@@ -150,22 +159,22 @@ impl AgentConfig {
                 AlgoKind::D3qn => 1,
                 AlgoKind::Rainbow => 3,
             }),
-            tau: raw.tau.unwrap_or(0.001) as f32,
-            epsilon_start: raw.epsilon_start.unwrap_or(1.0) as f32,
-            epsilon_min: raw.epsilon_min.unwrap_or(0.01) as f32,
-            epsilon_decay_fraction: raw.epsilon_decay_fraction.unwrap_or(0.6) as f32,
-            v_min: raw.v_min.unwrap_or(-10.0) as f32,
-            v_max: raw.v_max.unwrap_or(10.0) as f32,
+            tau: narrow("tau", raw.tau.unwrap_or(0.001))?,
+            epsilon_start: narrow("epsilon_start", raw.epsilon_start.unwrap_or(1.0))?,
+            epsilon_min: narrow("epsilon_min", raw.epsilon_min.unwrap_or(0.01))?,
+            epsilon_decay_fraction: narrow("epsilon_decay_fraction", raw.epsilon_decay_fraction.unwrap_or(0.6))?,
+            v_min: narrow("v_min", raw.v_min.unwrap_or(-10.0))?,
+            v_max: narrow("v_max", raw.v_max.unwrap_or(10.0))?,
             atoms: raw.atoms.unwrap_or(51),
-            sigma0: raw.sigma0.unwrap_or(0.5) as f32,
+            sigma0: narrow("sigma0", raw.sigma0.unwrap_or(0.5))?,
             priority: raw.priority.unwrap_or(PriorityKind::Kl),
-            per_alpha: raw.per_alpha.unwrap_or(0.6) as f32,
-            per_beta0: raw.per_beta0.unwrap_or(0.4) as f32,
-            per_eps: raw.per_eps.unwrap_or(1e-6) as f32,
+            per_alpha: narrow("per_alpha", raw.per_alpha.unwrap_or(0.6))?,
+            per_beta0: narrow("per_beta0", raw.per_beta0.unwrap_or(0.4))?,
+            per_eps: narrow("per_eps", raw.per_eps.unwrap_or(1e-6))?,
             learn_every: raw.learn_every.unwrap_or(4),
             initial_random_steps: raw.initial_random_steps.unwrap_or(20_000),
             threads: raw.threads.unwrap_or(2),
-            grad_clip_norm: raw.grad_clip_norm.map(|c| c as f32),
+            grad_clip_norm: raw.grad_clip_norm.map(|c| narrow("grad_clip_norm", c)).transpose()?,
         };
         let unit = |x: f32| x > 0.0 && x <= 1.0;
         if !unit(cfg.gamma) {
@@ -227,6 +236,13 @@ impl AgentConfig {
         }
         if cfg.threads == 0 {
             return Err(bad("threads", "must be at least 1".into()));
+        }
+        let max_threads = crate::resources::max_threads();
+        if cfg.threads > max_threads {
+            return Err(bad("threads", format!("{} is more than 8 per core of this machine ({max_threads})", cfg.threads)));
+        }
+        if u32::try_from(cfg.buffer).is_err() {
+            return Err(bad("buffer", format!("{} exceeds the largest replay buffer, {} transitions", cfg.buffer, u32::MAX)));
         }
         if let Some(c) = cfg.grad_clip_norm {
             if !(c > 0.0 && c.is_finite()) {

@@ -64,6 +64,15 @@ pub fn locate_key(text: &str, field: &str) -> Option<usize> {
     fallback
 }
 
+/// The value of the dotted key `field` as written in TOML `text` (`1e39` for `lr = 1e39 # x`),
+/// to quote in messages; `None` when the key is not written.
+pub fn written(text: &str, field: &str) -> Option<String> {
+    let line = text.lines().nth(locate_key(text, field)? - 1)?;
+    let value = line.split_once('=')?.1;
+    let value = value.split_once('#').map_or(value, |(v, _)| v);
+    Some(value.trim().to_string())
+}
+
 /// An [`Error::Invalid`] for `field` of the file at `path` whose text is `text`.
 pub fn invalid(path: &Path, text: &str, field: &str, message: impl Into<String>) -> Error {
     Error::Invalid {
@@ -75,6 +84,7 @@ pub fn invalid(path: &Path, text: &str, field: &str, message: impl Into<String>)
 }
 
 pub mod agent;
+pub mod memory;
 pub mod train;
 
 pub use agent::{AgentConfig, AlgoKind, PriorityKind, RawAgentConfig};
@@ -149,14 +159,16 @@ impl Config {
             Some(s) => s,
             None => crate::shipped::Source::file(path).to_string(),
         };
-        Ok(Config {
+        let config = Config {
             name,
             path: path.to_path_buf(),
             source,
             env: EnvConfig::resolve(raw.env, path, text, "env")?,
             agent: AgentConfig::resolve(raw.agent, path, text)?,
             train: TrainConfig::resolve(raw.train, path, text)?,
-        })
+        };
+        memory::check(&config, path, text)?;
+        Ok(config)
     }
 
     /// The resolved config as TOML, every default written out and its `source`
@@ -263,6 +275,13 @@ mod tests {
         assert_eq!(locate_key(text, "agent.tau"), None);
         let err = invalid(Path::new("a.toml"), text, "agent.gamma", "must lie in (0, 1]");
         assert_eq!(err.to_string(), "a.toml:5: field `agent.gamma`: must lie in (0, 1]");
+    }
+
+    #[test]
+    fn written_quotes_the_value_without_its_comment() {
+        let text = "[agent]\nlr = 1e39 # too big\n";
+        assert_eq!(written(text, "agent.lr").as_deref(), Some("1e39"));
+        assert_eq!(written(text, "agent.gamma"), None);
     }
 
     #[test]

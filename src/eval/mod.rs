@@ -506,7 +506,7 @@ pub fn evaluate_baseline(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<Eval
 /// the goal radius, or the straight line when the grid has none.
 fn shortest_lengths(world: &World, outcomes: &[EpisodeOutcome]) -> Result<Vec<f64>> {
     use crate::planner::grid::{CostGrid, GridConfig};
-    let grid = CostGrid::from_scene(&world.scene, GridConfig::default())?;
+    let grid = CostGrid::for_world(world, GridConfig::default())?;
     Ok(outcomes
         .iter()
         .map(|o| {

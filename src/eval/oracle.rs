@@ -256,7 +256,7 @@ impl Oracle {
 /// One geodesic field per goal of `world`: Dijkstra from every cell within the goal
 /// radius, through cells whose centre keeps the collision distance plus a margin.
 fn goal_fields(world: &World) -> Result<Vec<GoalField>> {
-    let grid = CostGrid::from_scene(&world.scene, GridConfig::default())?;
+    let grid = CostGrid::for_world(world, GridConfig::default())?;
     let keep = world.rules.collision_distance + FIELD_MARGIN;
     let free: Vec<u8> = grid.distances().iter().map(|&d| if d >= keep { 0 } else { LETHAL }).collect();
     let view = CostView { width: grid.width, height: grid.height, costs: &free };

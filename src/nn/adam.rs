@@ -216,7 +216,7 @@ mod tests {
 
     #[test]
     fn soft_update_tau_one_copies_zero_keeps_else_formula() {
-        let pool = ThreadPool::new(2);
+        let pool = ThreadPool::new(2).unwrap();
         let online: Vec<f32> = (0..10_000).map(|i| i as f32 * 0.5).collect();
         let orig: Vec<f32> = (0..10_000).map(|i| -(i as f32)).collect();
         let mut t = orig.clone();

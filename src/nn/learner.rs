@@ -140,7 +140,7 @@ impl Learner {
             }
         };
         let mut l = Learner {
-            pool: ThreadPool::new(cfg.threads),
+            pool: ThreadPool::new(cfg.threads)?,
             online,
             target,
             grads: alloc::zeroed(n),

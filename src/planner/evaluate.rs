@@ -137,7 +137,7 @@ impl KinematicDriver {
     /// A driver for `world`.
     pub fn new(world: &World) -> Result<KinematicDriver> {
         Ok(KinematicDriver {
-            grid: CostGrid::from_scene(&world.scene, GridConfig::default())?,
+            grid: CostGrid::for_world(world, GridConfig::default())?,
             robot: super::kinematic::Unicycle::new(Pose2::default()),
             goal: None,
             rules: world.rules,
@@ -328,8 +328,9 @@ pub fn evaluate_with(
     }
     let mut cfg = BaselineConfig::for_collision_distance(opts.envelope, world.rules.collision_distance, opts.clearance);
     cfg.algorithm = opts.algorithm;
+    CostGrid::check_fits(world, cfg.grid.resolution)?;
+    let sp_grid = CostGrid::for_world(world, GridConfig::default())?;
     let mut baseline = Baseline::new(&world.scene, cfg)?;
-    let sp_grid = CostGrid::from_scene(&world.scene, GridConfig::default())?;
     let mut records = Vec::with_capacity(specs.len());
     for spec in specs {
         let start = driver.reset(world, spec)?;

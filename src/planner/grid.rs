@@ -16,7 +16,7 @@
 //! Defaults follow turtlebot_navigation `costmap_common_params.yaml`
 //! (inflation_radius 0.5 m, cost_scaling_factor 5.0) and a 0.05 m resolution.
 
-use crate::sim::{Scene, Shape, Solid};
+use crate::sim::{Scene, Shape, Solid, World};
 
 /// Cost of a cell whose centre lies inside an obstacle (ROS `LETHAL_OBSTACLE`).
 pub const LETHAL: u8 = 254;
@@ -170,7 +170,44 @@ pub struct CostGrid {
     cost: Vec<u8>,
 }
 
+/// Bytes per cell of a grid and of a search on it: distance (f32) and cost (u8), the
+/// search's g (f32), parent (u32), stamp (u32) and closed flag, and the baseline's second
+/// grid (for shortest paths).
+const BYTES_PER_CELL: f64 = 2.0 * (4.0 + 1.0 + 4.0 + 4.0 + 4.0 + 1.0);
+
+/// (width, height) in cells of a grid over `bounds` at `resolution`, or why the machine
+/// cannot hold it (checked before allocating: a huge arena would abort the process).
+fn grid_size(bounds: [f32; 4], resolution: f32) -> std::result::Result<(usize, usize), String> {
+    let [x0, y0, x1, y1] = bounds.map(f64::from);
+    let (w, h) = (((x1 - x0) / resolution as f64).ceil(), ((y1 - y0) / resolution as f64).ceil());
+    let what = format!("a planner grid of {w}×{h} cells ({:.0} × {:.0} m at {resolution} m)", x1 - x0, y1 - y0);
+    let need = w * h * BYTES_PER_CELL;
+    if need >= u64::MAX as f64 || w * h >= usize::MAX as f64 {
+        return Err(format!("{what} is too large to address"));
+    }
+    if let Some(msg) = crate::resources::exceeds_memory(need as u64, &what) {
+        return Err(msg);
+    }
+    Ok((w as usize, h as usize))
+}
+
 impl CostGrid {
+    /// Refuses an arena whose grid at `resolution` the machine cannot hold, with an error
+    /// naming the world file's `arena.size` (before anything is built for it).
+    pub fn check_fits(world: &World, resolution: f32) -> crate::Result<()> {
+        grid_size(world.scene.bounds, resolution).map(|_| ()).map_err(|msg| {
+            // A shipped world's path does not exist on disk: then the line is unknown.
+            let text = std::fs::read_to_string(&world.path).unwrap_or_default();
+            crate::config::invalid(&world.path, &text, "arena.size", msg)
+        })
+    }
+
+    /// [`CostGrid::from_scene`] for `world`, after [`CostGrid::check_fits`].
+    pub fn for_world(world: &World, config: GridConfig) -> crate::Result<CostGrid> {
+        CostGrid::check_fits(world, config.resolution)?;
+        CostGrid::from_scene(&world.scene, config)
+    }
+
     /// Builds the grid covering `scene.bounds` with `config`.
     pub fn from_scene(scene: &Scene, config: GridConfig) -> crate::Result<CostGrid> {
         let [x0, y0, x1, y1] = scene.bounds;
@@ -180,8 +217,7 @@ impl CostGrid {
                 config.resolution, scene.bounds
             )));
         }
-        let width = ((x1 - x0) / config.resolution).ceil() as usize;
-        let height = ((y1 - y0) / config.resolution).ceil() as usize;
+        let (width, height) = grid_size(scene.bounds, config.resolution).map_err(|m| crate::Error::Argument(format!("cost grid: {m}")))?;
         let footprints: Vec<Footprint> =
             scene.solids.iter().filter_map(|s| Footprint::of_solid(s, config.height_band)).collect();
         let mut grid = CostGrid {

@@ -683,7 +683,7 @@ mod grad_tests {
 
     #[test]
     fn implicit_weight_gradient_gives_the_im2row_bits_on_network_shapes() {
-        let pool = crate::tensor::ThreadPool::new(2);
+        let pool = crate::tensor::ThreadPool::new(2).unwrap();
         for s in [
             ConvShape { cin: 32, cout: 64, k: 4, stride: 2, h: 15, w: 19 },
             ConvShape { cin: 64, cout: 64, k: 3, stride: 1, h: 6, w: 8 },
@@ -706,7 +706,7 @@ mod grad_tests {
 
     #[test]
     fn fused_input_gradient_gives_the_bits_of_im2row_gradient_then_row2im() {
-        let pool = crate::tensor::ThreadPool::new(2);
+        let pool = crate::tensor::ThreadPool::new(2).unwrap();
         // Windows of 512 and 576 values: several packed column blocks per strip.
         for s in [ConvShape { cin: 32, cout: 64, k: 4, stride: 2, h: 15, w: 19 }, ConvShape { cin: 64, cout: 64, k: 3, stride: 1, h: 6, w: 8 }] {
             let batch = 5;

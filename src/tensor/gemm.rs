@@ -1074,7 +1074,7 @@ mod tests {
 
     #[test]
     fn matches_naive_on_odd_shapes_and_layouts() {
-        let pool = ThreadPool::new(2);
+        let pool = ThreadPool::new(2).unwrap();
         for &(m, n, k) in &[(1, 1, 1), (13, 33, 7), (40, 70, 300), (100, 2, 50), (5, 300, 600), (64, 64, 64), (1000, 40, 300)] {
             for &(ta, tb) in &[(false, false), (true, false), (false, true), (true, true)] {
                 let ad = fill(m * k, 1);
@@ -1127,7 +1127,7 @@ mod tests {
 
     #[test]
     fn tile_sink_sees_every_element_once_with_gemm_bits() {
-        let pool = ThreadPool::new(2);
+        let pool = ThreadPool::new(2).unwrap();
         // Splits by rows and by columns; one and several k blocks; a transposed A.
         for &(m, n, k, ta) in &[(40, 700, 32, true), (700, 40, 32, false), (29, 70, 2 * KC + 5, true), (70, 29, KC + 1, false), (13, 2 * NC + 40, KC, true)] {
             let af: Vec<f32> = fill(m * k, 11).iter().map(|&x| x as f32).collect();
@@ -1210,7 +1210,7 @@ mod tests {
         let bf: Vec<f32> = bd.iter().map(|&x| x as f32).collect();
         let mut c1 = vec![0f32; m * n];
         gemm(Par::Seq, m, n, k, MatRef::rows(&af, k), MatRef::rows(&bf, n), MatMut::rows(&mut c1, n), false);
-        let pool = ThreadPool::new(3);
+        let pool = ThreadPool::new(3).unwrap();
         let mut c3 = vec![0f32; m * n];
         gemm(Par::Pool(&pool), m, n, k, MatRef::rows(&af, k), MatRef::rows(&bf, n), MatMut::rows(&mut c3, n), false);
         for ((x, y), w) in c1.iter().zip(&c3).zip(&want) {

@@ -80,7 +80,10 @@ impl std::fmt::Debug for ThreadPool {
 
 impl ThreadPool {
     /// A pool of `threads.max(1)` threads; `threads - 1` workers are spawned.
-    pub fn new(threads: usize) -> ThreadPool {
+    ///
+    /// Fails (instead of panicking) when the OS refuses a thread; the workers already
+    /// spawned are shut down again.
+    pub fn new(threads: usize) -> crate::Result<ThreadPool> {
         let threads = threads.max(1);
         let shared = Arc::new(Shared {
             epoch: AtomicU64::new(0),
@@ -92,16 +95,17 @@ impl ThreadPool {
             work: Condvar::new(),
             done: Condvar::new(),
         });
-        let workers = (1..threads)
-            .map(|tid| {
-                let shared = Arc::clone(&shared);
-                std::thread::Builder::new()
-                    .name(format!("navrl-nn-{tid}"))
-                    .spawn(move || worker(tid, &shared))
-                    .expect("spawning a learner thread")
-            })
-            .collect();
-        ThreadPool { threads, shared, workers }
+        let mut pool = ThreadPool { threads, shared, workers: Vec::with_capacity(threads - 1) };
+        for tid in 1..threads {
+            let shared = Arc::clone(&pool.shared);
+            let spawned = std::thread::Builder::new().name(format!("navrl-nn-{tid}")).spawn(move || worker(tid, &shared));
+            match spawned {
+                Ok(handle) => pool.workers.push(handle),
+                // Dropping the pool joins the workers spawned so far.
+                Err(e) => return Err(crate::Error::Argument(format!("starting learner thread {tid} of {threads}: {e}"))),
+            }
+        }
+        Ok(pool)
     }
 
     /// Number of threads, the caller included.
@@ -286,7 +290,7 @@ mod tests {
 
     #[test]
     fn every_thread_runs_once_per_job() {
-        let pool = ThreadPool::new(3);
+        let pool = ThreadPool::new(3).unwrap();
         let count = AtomicUsize::new(0);
         for _ in 0..100 {
             pool.run(&|tid| {
@@ -298,7 +302,7 @@ mod tests {
 
     #[test]
     fn ranges_cover_exactly() {
-        let pool = ThreadPool::new(2);
+        let pool = ThreadPool::new(2).unwrap();
         let mut v = vec![0u32; 1001];
         let s = SharedMut::new(&mut v);
         Par::Pool(&pool).for_ranges(1001, 8, &|r| {

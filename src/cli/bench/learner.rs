@@ -62,8 +62,8 @@ fn time_ms(reps: usize, mut f: impl FnMut()) -> f64 {
 /// Milliseconds for the act's two big products alone, `W·x` over `ranges` of `params` (each
 /// `[rows, inp]`: value.0 and advantage.0, with σ below μ for noisy layers), on a dense x so
 /// that no weight is skipped, on `threads` threads in a loop: the weight-streaming part of an act.
-fn weight_products_ms(params: &[f32], ranges: &[std::ops::Range<usize>], inp: usize, threads: usize) -> f64 {
-    let pool = ThreadPool::new(threads);
+fn weight_products_ms(params: &[f32], ranges: &[std::ops::Range<usize>], inp: usize, threads: usize) -> crate::Result<f64> {
+    let pool = ThreadPool::new(threads)?;
     let par = Par::Pool(&pool);
     let x = vec![1.0f32; inp];
     let mut y = vec![0f32; ranges.iter().map(|r| r.len() / inp).max().unwrap_or(0)];
@@ -77,7 +77,7 @@ fn weight_products_ms(params: &[f32], ranges: &[std::ops::Range<usize>], inp: us
     for _ in 0..ACT_WARMUP {
         run();
     }
-    time_ms(30, run)
+    Ok(time_ms(30, run))
 }
 
 /// Untimed acts before acting is timed in a loop.
@@ -171,7 +171,7 @@ pub fn run(args: BenchLearnerArgs) -> anyhow::Result<()> {
     });
     let fc1 = l.net().fc1_weight_ranges();
     let fc1_mb = fc1.iter().map(|r| r.len() * 4).sum::<usize>() as f64 / 1e6;
-    let read_ms = weight_products_ms(l.online_params(), &fc1, l.net().fc_in, args.threads);
+    let read_ms = weight_products_ms(l.online_params(), &fc1, l.net().fc_in, args.threads)?;
     let fwd_ms = time_ms(10, || {
         l.q_values(&obs, &goals, b, noisy);
     });
