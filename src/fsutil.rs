@@ -27,9 +27,33 @@ pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
     Ok(())
 }
 
+/// 64-bit checksum over `bytes`: FNV-1a-style mixing of 8-byte words (replay files and
+/// checkpoint manifests). Detects truncation and bit flips; not cryptographic.
+pub fn checksum(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325 ^ bytes.len() as u64;
+    let mut chunks = bytes.chunks_exact(8);
+    for c in &mut chunks {
+        let w = u64::from_le_bytes(c.try_into().unwrap());
+        h = (h ^ w).wrapping_mul(0x0000_0100_0000_01b3).rotate_left(29);
+    }
+    for &b in chunks.remainder() {
+        h = (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn checksum_sees_one_flipped_bit_and_the_length() {
+        let mut bytes = vec![7u8; 1001];
+        let sum = checksum(&bytes);
+        bytes[500] ^= 1;
+        assert_ne!(checksum(&bytes), sum);
+        assert_ne!(checksum(&[0u8; 8]), checksum(&[0u8; 9]));
+    }
 
     #[test]
     fn replaces_whole_file_and_leaves_no_temp() {

@@ -46,14 +46,15 @@ fn opts(out: PathBuf, session: Option<u64>) -> TrainOptions {
     TrainOptions { out: Some(out), quiet: true, session_episodes: session, skip_extras: true, ..Default::default() }
 }
 
-/// Every file of a checkpoint except the loop state (which holds wall time), by relative path.
+/// Every file of a checkpoint except the loop state (which holds wall time) and the manifest
+/// (which holds the loop state's checksum), by relative path.
 fn checkpoint_files(run: &Path) -> BTreeMap<String, Vec<u8>> {
     fn walk(base: &Path, dir: &Path, out: &mut BTreeMap<String, Vec<u8>>) {
         for e in std::fs::read_dir(dir).unwrap() {
             let p = e.unwrap().path();
             if p.is_dir() {
                 walk(base, &p, out);
-            } else if p.file_name().unwrap() != "loop.json" {
+            } else if p.file_name().unwrap() != "loop.json" && p.file_name().unwrap() != "manifest.json" {
                 out.insert(p.strip_prefix(base).unwrap().display().to_string(), std::fs::read(&p).unwrap());
             }
         }

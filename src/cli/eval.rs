@@ -82,6 +82,9 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
                 }
             };
             let loaded = eval::load_checkpoint(&target, &args.world)?;
+            if let Some(w) = &loaded.warning {
+                eprintln!("{w}");
+            }
             let out = args.out.clone().unwrap_or_else(|| loaded.run_dir.join(format!("eval-{}", world_stem(&args.world))));
             let opts = EvalOptions { world: args.world.clone(), episodes: args.episodes, seed: args.seed, envs, out_dir: out.clone(), act: args.act };
             let mut learner = loaded.learner;

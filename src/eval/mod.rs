@@ -231,12 +231,14 @@ pub struct LoadedAgent {
     pub checkpoint: PathBuf,
     /// The run directory it belongs to.
     pub run_dir: PathBuf,
+    /// Set when a corrupt `latest` was passed over for `previous`: what was wrong.
+    pub warning: Option<String>,
 }
 
 /// Loads the checkpoint at `target` (a run directory or a checkpoint
 /// directory) with its run's config, for evaluation on `world`.
 pub fn load_checkpoint(target: &Path, world: &str) -> Result<LoadedAgent> {
-    let checkpoint = crate::train::checkpoint::find_checkpoint(target)?;
+    let (checkpoint, warning) = crate::train::checkpoint::find_verified_checkpoint(target)?;
     let run_dir = crate::train::checkpoint::run_of_checkpoint(&checkpoint).unwrap_or_else(|| target.to_path_buf());
     let config = Config::load(&run_dir.join("config.toml"))?;
     let env_cfg = with_world(&config.env, world);
@@ -249,7 +251,7 @@ pub fn load_checkpoint(target: &Path, world: &str) -> Result<LoadedAgent> {
     };
     let mut learner = crate::agent::make_learner(&config.agent, &shape, 0)?;
     learner.load(&checkpoint.join("agent").join("learner"))?;
-    Ok(LoadedAgent { config, learner, checkpoint, run_dir })
+    Ok(LoadedAgent { config, learner, checkpoint, run_dir, warning })
 }
 
 /// The `[env]` of the agent config `name_or_path` ([`Config::find`]): what the baseline drives in.

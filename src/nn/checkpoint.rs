@@ -101,9 +101,16 @@ pub fn save_weights(path: &Path, layout: &ParamLayout, params: &[f32]) -> Result
     write_safetensors(path, &layout_named(layout, "", params))
 }
 
-/// Reads weights written by [`save_weights`] (or by PyTorch's `save_file(model.state_dict())`).
+/// Reads weights written by [`save_weights`] (or by PyTorch's `save_file(model.state_dict())`);
+/// a NaN or infinite weight is refused, naming the tensor (a network with one acts on garbage).
 pub fn load_weights(path: &Path, layout: &ParamLayout, params: &mut [f32]) -> Result<()> {
-    read_safetensors(path, &layout_expected(layout, "", 0), params)
+    read_safetensors(path, &layout_expected(layout, "", 0), params)?;
+    for e in &layout.entries {
+        if let Some(i) = params[e.range()].iter().position(|v| !v.is_finite()) {
+            return Err(ck(path, format!("tensor `{}` holds a non-finite value ({} at flat index {i})", e.name, params[e.offset + i])));
+        }
+    }
+    Ok(())
 }
 
 #[derive(Serialize, Deserialize)]

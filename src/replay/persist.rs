@@ -22,25 +22,10 @@ use super::frame_store::FrameStore;
 use super::prioritized::{Lane, PrioritizedReplay, ELIGIBLE, HAS_ACTION, START, TERMINATED, TRUNCATED};
 use super::sum_tree::SumTree;
 use crate::error::{Error, Result};
-use crate::fsutil::atomic_write;
+use crate::fsutil::{atomic_write, checksum};
 
 const MAGIC: &[u8; 8] = b"NAVRLRPL";
 const VERSION: u32 = 1;
-
-/// 64-bit checksum over `bytes`: FNV-1a-style mixing of 8-byte words.
-/// Detects truncation and bit flips; not cryptographic.
-fn checksum(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325 ^ bytes.len() as u64;
-    let mut chunks = bytes.chunks_exact(8);
-    for c in &mut chunks {
-        let w = u64::from_le_bytes(c.try_into().unwrap());
-        h = (h ^ w).wrapping_mul(0x0000_0100_0000_01b3).rotate_left(29);
-    }
-    for &b in chunks.remainder() {
-        h = (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
-}
 
 struct Writer(Vec<u8>);
 

@@ -10,6 +10,10 @@
 //! is renamed to `previous` and `tmp-<pid>` to `latest`. A crash leaves either
 //! the old pair, or `previous` plus a complete `tmp-*` (found by
 //! [`find_checkpoint`] falling back to `previous`), never a torn `latest`.
+//!
+//! `manifest.json`, written last, holds the size and checksum of every other file
+//! (`replay.bin` carries its own); [`verify_checkpoint`] checks them on every load, and
+//! [`find_verified_checkpoint`] falls back to an intact `previous` when `latest` is corrupt.
 
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -62,6 +66,7 @@ pub fn write_checkpoint(run: &Path, agent: &Agent, state: &LoopState, with_repla
     agent.save(&tmp.join("agent"), with_replay)?;
     let json = serde_json::to_vec_pretty(state).map_err(|e| Error::Argument(format!("serialising loop state: {e}")))?;
     crate::fsutil::atomic_write(&tmp.join("loop.json"), &json)?;
+    write_manifest(&tmp)?;
     sync_tree(&tmp)?;
     let (latest, previous) = (dir.join("latest"), dir.join("previous"));
     if latest.exists() {
@@ -75,6 +80,112 @@ pub fn write_checkpoint(run: &Path, agent: &Agent, state: &LoopState, with_repla
         let _ = d.sync_all(); // best effort: not every filesystem syncs directories
     }
     Ok(latest)
+}
+
+/// The manifest's file name, in a checkpoint directory.
+pub const MANIFEST: &str = "manifest.json";
+
+/// Version of `manifest.json`.
+const MANIFEST_FORMAT: u32 = 1;
+
+/// Size and checksum of one checkpoint file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct FileSum {
+    bytes: u64,
+    /// [`crate::fsutil::checksum`] as 16 hex digits.
+    checksum: String,
+}
+
+/// `manifest.json`: every file of a checkpoint (paths relative to it, `/`-separated)
+/// except itself and `replay.bin`, which holds its own checksum.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct Manifest {
+    format: u32,
+    files: std::collections::BTreeMap<String, FileSum>,
+}
+
+fn file_sum(bytes: &[u8]) -> FileSum {
+    FileSum { bytes: bytes.len() as u64, checksum: format!("{:016x}", crate::fsutil::checksum(bytes)) }
+}
+
+/// Files under `dir` the manifest covers, relative, sorted.
+fn manifest_files(base: &Path, dir: &Path, out: &mut Vec<String>) -> Result<()> {
+    for entry in fs::read_dir(dir).map_err(|e| Error::io("listing", dir, e))? {
+        let path = entry.map_err(|e| Error::io("listing", dir, e))?.path();
+        if path.is_dir() {
+            manifest_files(base, &path, out)?;
+            continue;
+        }
+        let rel = path.strip_prefix(base).unwrap_or(&path);
+        let rel = rel.components().map(|c| c.as_os_str().to_string_lossy()).collect::<Vec<_>>().join("/");
+        if rel != MANIFEST && !rel.ends_with("replay.bin") {
+            out.push(rel);
+        }
+    }
+    out.sort();
+    Ok(())
+}
+
+fn write_manifest(dir: &Path) -> Result<()> {
+    let mut names = Vec::new();
+    manifest_files(dir, dir, &mut names)?;
+    let mut files = std::collections::BTreeMap::new();
+    for name in names {
+        let path = dir.join(&name);
+        let bytes = fs::read(&path).map_err(|e| Error::io("reading", &path, e))?;
+        files.insert(name, file_sum(&bytes));
+    }
+    let json = serde_json::to_vec_pretty(&Manifest { format: MANIFEST_FORMAT, files })
+        .map_err(|e| Error::Argument(format!("serialising checkpoint manifest: {e}")))?;
+    crate::fsutil::atomic_write(&dir.join(MANIFEST), &json)
+}
+
+/// Checks every file `checkpoint/manifest.json` lists against its size and checksum.
+/// A checkpoint without a manifest (written by an older navrl) is not checked.
+pub fn verify_checkpoint(checkpoint: &Path) -> Result<()> {
+    let mpath = checkpoint.join(MANIFEST);
+    let text = match fs::read(&mpath) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(Error::io("reading", &mpath, e)),
+    };
+    let manifest: Manifest =
+        serde_json::from_slice(&text).map_err(|e| Error::Checkpoint { path: mpath.clone(), message: format!("invalid manifest: {e}") })?;
+    if manifest.format != MANIFEST_FORMAT {
+        return Err(Error::Checkpoint { path: mpath, message: format!("manifest format {} (this navrl reads {MANIFEST_FORMAT})", manifest.format) });
+    }
+    for (name, want) in &manifest.files {
+        let path = checkpoint.join(name);
+        let bytes = fs::read(&path).map_err(|e| Error::io("reading", &path, e))?;
+        let got = file_sum(&bytes);
+        if got != *want {
+            let message = if got.bytes != want.bytes {
+                format!("{} bytes, but manifest.json records {}: the file is truncated or corrupted", got.bytes, want.bytes)
+            } else {
+                "checksum differs from manifest.json's: the file is corrupted".to_string()
+            };
+            return Err(Error::Checkpoint { path, message });
+        }
+    }
+    Ok(())
+}
+
+/// [`find_checkpoint`], verified ([`verify_checkpoint`]): for a run directory whose `latest`
+/// is corrupt but whose `previous` is intact, `previous`, with a warning naming what was
+/// wrong. A checkpoint directory given itself must be intact.
+pub fn find_verified_checkpoint(path: &Path) -> Result<(PathBuf, Option<String>)> {
+    let found = find_checkpoint(path)?;
+    let failure = match verify_checkpoint(&found) {
+        Ok(()) => return Ok((found, None)),
+        Err(e) => e,
+    };
+    let previous = checkpoints_dir(path).join("previous");
+    let is_latest = found == checkpoints_dir(path).join("latest");
+    if is_latest && previous.join("loop.json").is_file() && verify_checkpoint(&previous).is_ok() {
+        let warning = format!("warning: {failure}; using the checkpoint before it, {}", previous.display());
+        return Ok((previous, Some(warning)));
+    }
+    Err(failure)
 }
 
 /// fsyncs every file under `dir` (the learner and replay writers need not).

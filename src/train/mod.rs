@@ -22,7 +22,7 @@ use crate::agent::{derive_seed, streams, Agent, ObsShape};
 use crate::config::{AlgoKind, Config};
 use crate::env::Env;
 use crate::error::{Error, Result};
-use checkpoint::{find_checkpoint, read_loop_state, run_of_checkpoint, write_checkpoint, LoopState};
+use checkpoint::{find_verified_checkpoint, read_loop_state, run_of_checkpoint, write_checkpoint, LoopState};
 use diagnostics::{BlockEnd, DiagBlock, DiagnosticsLog};
 use progress::{Progress, Rolling};
 use record::{EpisodeLog, EpisodeRow, Summary};
@@ -62,6 +62,8 @@ pub struct TrainOutcome {
     pub checkpoint: PathBuf,
     /// Extra output the user should know about (evaluation, figures).
     pub notes: Vec<String>,
+    /// Warnings printed when the session started (e.g. a corrupt `latest` checkpoint).
+    pub warnings: Vec<String>,
 }
 
 /// Trains a fresh agent for `config`.
@@ -90,13 +92,15 @@ pub fn train(config: &Config, opts: &TrainOptions) -> Result<TrainOutcome> {
 /// with the config copy in the run directory.
 pub fn resume(path: &Path, opts: &TrainOptions) -> Result<TrainOutcome> {
     check_options(opts)?;
-    let ckpt = find_checkpoint(path)?;
+    let (ckpt, warning) = find_verified_checkpoint(path)?;
     let run = run_of_checkpoint(&ckpt).unwrap_or_else(|| path.to_path_buf());
     let config = Config::load(&run.join("config.toml"))?;
     if opts.seed.is_some_and(|s| s != config.train.seed) {
         return Err(Error::Argument(format!("--seed differs from the resumed run's seed {}", config.train.seed)));
     }
-    Session::start(config, run, Some(ckpt))?.run(opts)
+    let mut session = Session::start(config, run, Some(ckpt))?;
+    session.warnings.extend(warning);
+    session.run(opts)
 }
 
 /// A session of 0 episodes would write a checkpoint of nothing.
@@ -142,6 +146,8 @@ struct Session {
     warmup_episodes: u64,
     wall_before: f64,
     last_checkpoint: Option<PathBuf>,
+    /// Printed when the session starts, with the config's own ([`config_warnings`]).
+    warnings: Vec<String>,
 }
 
 impl Session {
@@ -169,7 +175,8 @@ impl Session {
                 (log, diag, state.diagnostics, rolling, (state.episodes, state.warmup_episodes), state.wall_time_s)
             }
         };
-        Ok(Session { config, run, env, agent, log, diag, block, rolling, episodes, warmup_episodes, wall_before, last_checkpoint: resume_from })
+        let warnings = config_warnings(&config);
+        Ok(Session { config, run, env, agent, log, diag, block, rolling, episodes, warmup_episodes, wall_before, last_checkpoint: resume_from, warnings })
     }
 
     /// Episodes that count toward the `episodes` budget: all of them, or (by default) those
@@ -245,12 +252,12 @@ impl Session {
             self.run.display(),
             self.env.renderer_name()
         ));
-        for warning in config_warnings(&self.config) {
+        for warning in &self.warnings {
             // Warnings are shown even with --quiet: they say the run may be wasted.
             if opts.quiet {
                 eprintln!("{warning}");
             } else {
-                progress.println(&warning);
+                progress.println(warning);
             }
         }
         let clock = Instant::now();
@@ -387,7 +394,7 @@ impl Session {
         if !interrupted && !opts.skip_extras {
             notes.extend(self.extras()?);
         }
-        Ok(TrainOutcome { run_dir: self.run.clone(), summary, interrupted, checkpoint: ckpt.unwrap_or_default(), notes })
+        Ok(TrainOutcome { run_dir: self.run.clone(), summary, interrupted, checkpoint: ckpt.unwrap_or_default(), notes, warnings: self.warnings })
     }
 
     fn summary(&self, wall: f64, stopped: String) -> Summary {

@@ -1,0 +1,103 @@
+//! Checkpoints check themselves (issue 15): a flipped byte or a NaN weight is refused on
+//! load with an error naming the file, and a corrupt `latest` with an intact `previous`
+//! resumes from `previous` with a warning.
+
+use std::path::{Path, PathBuf};
+
+use navrl::config::Config;
+use navrl::nn::checkpoint::{load_weights, save_weights};
+use navrl::nn::params::{ParamKind, ParamLayout};
+use navrl::train::{self, TrainOptions};
+
+const TINY: &str = r#"
+[env]
+world = "obstacles"
+reward = "simple"
+width = 36
+height = 36
+renderer = "cpu"
+
+[agent]
+algo = "rainbow"
+hidden = 16
+atoms = 11
+batch = 8
+buffer = 600
+initial_random_steps = 40
+learn_every = 2
+threads = 1
+
+[train]
+env_steps = 400
+seed = 7
+checkpoint_every = 0
+"#;
+
+fn tiny(dir: &Path) -> Config {
+    let path = dir.join("tiny.toml");
+    std::fs::write(&path, TINY).unwrap();
+    Config::load(&path).unwrap()
+}
+
+fn opts(out: PathBuf, session: Option<u64>) -> TrainOptions {
+    TrainOptions { out: Some(out), quiet: true, session_episodes: session, skip_extras: true, ..Default::default() }
+}
+
+fn flip_a_byte(path: &Path) {
+    let mut bytes = std::fs::read(path).unwrap();
+    let i = bytes.len() - 5; // inside the tensor data, past the safetensors header
+    bytes[i] ^= 0x40;
+    std::fs::write(path, bytes).unwrap();
+}
+
+#[test]
+fn a_flipped_byte_in_the_weights_is_refused_by_eval_and_resume() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run = tmp.path().join("run");
+    train::train(&tiny(tmp.path()), &opts(run.clone(), Some(1))).unwrap();
+    let latest = run.join("checkpoints/latest");
+    assert!(latest.join("manifest.json").is_file());
+    navrl::eval::load_checkpoint(&run, "obstacles_eval").expect("an intact checkpoint loads");
+
+    flip_a_byte(&latest.join("agent/learner/online.safetensors"));
+    for target in [&run, &latest] {
+        let err = navrl::eval::load_checkpoint(target, "obstacles_eval").err().expect("corrupt weights refused").to_string();
+        assert!(err.contains("online.safetensors") && err.contains("corrupted"), "{err}");
+    }
+    let err = train::resume(&run, &opts(run.clone(), Some(1))).unwrap_err().to_string();
+    assert!(err.contains("online.safetensors") && err.contains("corrupted"), "{err}");
+}
+
+#[test]
+fn non_finite_weights_are_refused_naming_the_tensor() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut layout = ParamLayout::default();
+    layout.push("conv1.weight".into(), vec![2, 3], ParamKind::Uniform { bound: 1.0 });
+    layout.push("conv1.bias".into(), vec![2], ParamKind::Uniform { bound: 1.0 });
+    let path = tmp.path().join("online.safetensors");
+    let mut params = vec![0.5f32; layout.total];
+    save_weights(&path, &layout, &params).unwrap();
+    load_weights(&path, &layout, &mut params).expect("finite weights load");
+    params[7] = f32::NAN;
+    save_weights(&path, &layout, &params).unwrap();
+    let err = load_weights(&path, &layout, &mut params).unwrap_err().to_string();
+    assert!(err.contains("online.safetensors") && err.contains("`conv1.bias`") && err.contains("non-finite"), "{err}");
+}
+
+#[test]
+fn a_corrupt_latest_falls_back_to_an_intact_previous_with_a_warning() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run = tmp.path().join("run");
+    train::train(&tiny(tmp.path()), &opts(run.clone(), Some(1))).unwrap();
+    train::resume(&run, &opts(run.clone(), Some(1))).unwrap();
+    flip_a_byte(&run.join("checkpoints/latest/agent/learner/target.safetensors"));
+
+    let loaded = navrl::eval::load_checkpoint(&run, "obstacles_eval").unwrap();
+    assert!(loaded.checkpoint.ends_with("checkpoints/previous"), "{}", loaded.checkpoint.display());
+    let warning = loaded.warning.expect("a warning");
+    assert!(warning.contains("target.safetensors") && warning.contains("previous"), "{warning}");
+
+    let resumed = train::resume(&run, &opts(run.clone(), Some(1))).unwrap();
+    assert_eq!(resumed.summary.episodes, 2, "resumed from previous (1 episode) and played 1 more");
+    assert!(resumed.warnings.iter().any(|w| w.contains("target.safetensors") && w.contains("corrupted")), "{:?}", resumed.warnings);
+}
