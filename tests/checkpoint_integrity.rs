@@ -101,3 +101,23 @@ fn a_corrupt_latest_falls_back_to_an_intact_previous_with_a_warning() {
     assert_eq!(resumed.summary.episodes, 2, "resumed from previous (1 episode) and played 1 more");
     assert!(resumed.warnings.iter().any(|w| w.contains("target.safetensors") && w.contains("corrupted")), "{:?}", resumed.warnings);
 }
+
+/// A `tmp-<pid>` of a process that cannot exist (above Linux's largest pid, 2^22).
+const DEAD_TMP: &str = "checkpoints/tmp-4194305";
+
+#[test]
+fn unfinished_checkpoints_of_dead_sessions_are_removed_on_start_and_on_resume() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run = tmp.path().join("run");
+    std::fs::create_dir_all(run.join(DEAD_TMP).join("agent")).unwrap();
+    std::fs::write(run.join(DEAD_TMP).join("agent/junk"), b"25 MB once").unwrap();
+    let first = train::train(&tiny(tmp.path()), &opts(run.clone(), Some(1))).unwrap();
+    assert!(!run.join(DEAD_TMP).exists(), "removed on start");
+    assert!(first.warnings.iter().any(|w| w.contains("tmp-4194305")), "{:?}", first.warnings);
+
+    std::fs::create_dir_all(run.join(DEAD_TMP)).unwrap();
+    let resumed = train::resume(&run, &opts(run.clone(), Some(1))).unwrap();
+    assert!(!run.join(DEAD_TMP).exists(), "removed on resume");
+    assert!(resumed.warnings.iter().any(|w| w.contains("tmp-4194305")), "{:?}", resumed.warnings);
+    assert!(run.join("checkpoints/latest/manifest.json").is_file());
+}

@@ -142,3 +142,29 @@ fn configs_and_worlds_the_machine_cannot_hold_are_refused_naming_the_field() {
         refuses(dir, args, "huge.toml", "arena.size", &huge);
     }
 }
+
+#[test]
+fn a_missing_or_unsuitable_eval_world_fails_before_training() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let nowhere = TINY.replace("checkpoint_every = 0", "checkpoint_every = 0\neval_world = \"nowhere\"");
+    std::fs::write(dir.join("nowhere.toml"), &nowhere).unwrap();
+    let out = run(dir, &["train", "--config", "nowhere.toml", "--quiet", "--out", "run"]);
+    let err = stderr(&out);
+    let line = nowhere.lines().position(|l| l.starts_with("eval_world")).unwrap() + 1;
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains(&format!("nowhere.toml:{line}: field `train.eval_world`")) && err.contains("nowhere"), "{err}");
+    assert!(!dir.join("run").exists(), "refused before the run started");
+
+    // A goal-seeking agent evaluated on a world without goals.
+    let goal = TINY
+        .replace("world = \"obstacles\"", "world = \"navigation\"")
+        .replace("reward = \"simple\"", "reward = \"negative\"")
+        .replace("checkpoint_every = 0", "checkpoint_every = 0\neval_world = \"obstacles_eval\"");
+    std::fs::write(dir.join("goal.toml"), &goal).unwrap();
+    let out = run(dir, &["train", "--config", "goal.toml", "--quiet", "--out", "run"]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("field `train.eval_world`") && err.contains("has none"), "{err}");
+    assert!(!dir.join("run").exists());
+}

@@ -167,6 +167,7 @@ impl Config {
             agent: AgentConfig::resolve(raw.agent, path, text)?,
             train: TrainConfig::resolve(raw.train, path, text)?,
         };
+        check_eval_world(&config, path, text)?;
         memory::check(&config, path, text)?;
         Ok(config)
     }
@@ -197,6 +198,18 @@ impl Config {
         let out = Out { name: &self.name, source, env: env_table(&self.env), agent: &self.agent, train: &self.train };
         toml::to_string(&out).map_err(|e| Error::Argument(format!("serialising config {}: {e}", self.path.display())))
     }
+}
+
+/// Loads `train.eval_world` now, so that a missing or unsuitable world fails before
+/// training starts instead of after the whole budget has run.
+fn check_eval_world(config: &Config, path: &Path, text: &str) -> Result<()> {
+    let Some(name) = &config.train.eval_world else { return Ok(()) };
+    let world = crate::sim::World::load(name).map_err(|e| invalid(path, text, "train.eval_world", e.to_string()))?;
+    if config.env.reward.needs_goal() && world.goals.is_empty() {
+        let message = format!("the `{}` reward's agent navigates to goals; world `{}` has none", config.env.reward.name(), world.name);
+        return Err(invalid(path, text, "train.eval_world", message));
+    }
+    Ok(())
 }
 
 /// The resolved `[env]` table, every key written (the env config is not serde-serialisable).

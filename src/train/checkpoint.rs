@@ -205,6 +205,25 @@ fn sync_tree(dir: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Removes the `checkpoints/tmp-<pid>` directories of `run` left by a process that is gone
+/// (a kill, a full disk, a second Ctrl-C during a write); returns what was removed. A
+/// directory of a live process (another session writing) is kept.
+pub fn remove_stale_tmp(run: &Path) -> Result<Vec<PathBuf>> {
+    let dir = checkpoints_dir(run);
+    let Ok(entries) = fs::read_dir(&dir) else { return Ok(Vec::new()) };
+    let mut removed = Vec::new();
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let Some(pid) = name.strip_prefix("tmp-").and_then(|p| p.parse::<u32>().ok()) else { continue };
+        let alive = pid != std::process::id() && Path::new("/proc").join(pid.to_string()).exists();
+        if !alive && entry.path().is_dir() {
+            fs::remove_dir_all(entry.path()).map_err(|e| Error::io("removing", entry.path(), e))?;
+            removed.push(entry.path());
+        }
+    }
+    Ok(removed)
+}
+
 /// The checkpoint directory for `path`: a checkpoint itself (holding
 /// `loop.json`), or a run directory (its `latest`, else `previous`).
 pub fn find_checkpoint(path: &Path) -> Result<PathBuf> {

@@ -152,6 +152,7 @@ struct Session {
 
 impl Session {
     fn start(config: Config, run: PathBuf, resume_from: Option<PathBuf>) -> Result<Session> {
+        let stale = checkpoint::remove_stale_tmp(&run)?;
         let env = Env::new(&config.env)?;
         let shape = ObsShape {
             width: config.env.width,
@@ -175,7 +176,8 @@ impl Session {
                 (log, diag, state.diagnostics, rolling, (state.episodes, state.warmup_episodes), state.wall_time_s)
             }
         };
-        let warnings = config_warnings(&config);
+        let mut warnings = config_warnings(&config);
+        warnings.extend(stale.iter().map(|p| format!("removed {}, an unfinished checkpoint of an earlier session", p.display())));
         Ok(Session { config, run, env, agent, log, diag, block, rolling, episodes, warmup_episodes, wall_before, last_checkpoint: resume_from, warnings })
     }
 
