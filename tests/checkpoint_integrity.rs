@@ -121,3 +121,15 @@ fn unfinished_checkpoints_of_dead_sessions_are_removed_on_start_and_on_resume() 
     assert!(resumed.warnings.iter().any(|w| w.contains("tmp-4194305")), "{:?}", resumed.warnings);
     assert!(run.join("checkpoints/latest/manifest.json").is_file());
 }
+
+#[test]
+fn a_network_mismatch_names_the_fields_that_differ() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run = tmp.path().join("run");
+    train::train(&tiny(tmp.path()), &opts(run.clone(), Some(1))).unwrap();
+    let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    std::fs::write(run.join("config.toml"), config.replace("hidden = 16", "hidden = 24")).unwrap();
+    let err = navrl::eval::load_checkpoint(&run, "obstacles_eval").err().expect("a mismatch").to_string();
+    assert!(err.contains("learner.json") && err.contains("`hidden` is 16 in the file, 24 here"), "{err}");
+    assert!(!err.contains("QNetConfig") && !err.contains("D3qn") && !err.contains("Rainbow"), "{err}");
+}

@@ -168,3 +168,19 @@ fn a_missing_or_unsuitable_eval_world_fails_before_training() {
     assert!(err.contains("field `train.eval_world`") && err.contains("has none"), "{err}");
     assert!(!dir.join("run").exists());
 }
+
+#[test]
+fn messages_hold_no_rust_debug_output_or_doubled_prefixes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let out = run(dir, &["plan", "--world", "navigation_eval"]);
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(text.contains("(A*)") && text.contains(" m, 0 steps in collision, shortest path "), "{text}");
+    assert!(!text.contains("Some(") && !text.contains("AStar"), "{text}");
+
+    let out = run(dir, &["report"]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.starts_with("error: report: no run directories") && !err.contains("report: report:"), "{err}");
+}

@@ -101,11 +101,14 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
     println!("note: {MAP_NOTE}");
     match &plan.grid_path {
         Some(p) => println!(
-            "global path: {} cells, cost {:.1}, {} cells expanded ({:?}); smoothed by QP: {} ({} iterations)",
+            "global path: {} cells, cost {:.1}, {} cells expanded ({}); smoothed by QP: {} ({} iterations)",
             p.cells.len(),
             p.cost,
             p.expanded,
-            args.algorithm,
+            match args.algorithm {
+                Algorithm::AStar => "A*",
+                Algorithm::Dijkstra => "Dijkstra",
+            },
             plan.smooth.smoothed,
             plan.smooth.iterations
         ),
@@ -113,10 +116,10 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
     }
     let collisions = rec.collided.iter().filter(|&&c| c).count();
     println!(
-        "driven: {outcome} after {} steps, {:.2} m, {collisions} steps in collision, shortest {:?} m",
+        "driven: {outcome} after {} steps, {:.2} m, {collisions} steps in collision, shortest path {}",
         rec.commands.len(),
         rec.path_length(),
-        rec.shortest
+        rec.shortest.map_or("unknown (no grid path to the goal)".to_string(), |m| format!("{m:.2} m"))
     );
     if let Some(out) = &args.out {
         let overlay = Overlay {

@@ -2,7 +2,6 @@
 
 use std::path::PathBuf;
 
-use anyhow::Context;
 use clap::Args;
 
 use crate::report::{default_out_dir, write_report_with, ReportOptions};
@@ -35,7 +34,7 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
     anyhow::ensure!(args.window >= 1, "--window must be at least 1 episode");
     let out = args.out.clone().unwrap_or_else(|| default_out_dir(&args.runs));
     let opts = ReportOptions { window: args.window, map_episodes: args.map_episodes, ..ReportOptions::default() };
-    let summary = write_report_with(&args.runs, &args.evals, &out, &opts).context("navrl report")?;
+    let summary = write_report_with(&args.runs, &args.evals, &out, &opts)?;
     for note in &summary.notes {
         eprintln!("note: {note}");
     }

@@ -154,7 +154,8 @@ impl Learner {
             return Err(ck(&jpath, format!("format {} (this navrl reads {FORMAT})", state.format)));
         }
         if state.net != self.net.cfg {
-            return Err(ck(&jpath, format!("network config {:?} differs from this learner's {:?}", state.net, self.net.cfg)));
+            let diff = crate::error::differences(&state.net, &self.net.cfg);
+            return Err(ck(&jpath, format!("the checkpoint's network differs from the config's: {diff}")));
         }
         let layout = &self.net.layout;
         let n = layout.total;

@@ -336,8 +336,9 @@ pub fn evaluate_with(
         let start = driver.reset(world, spec)?;
         let Some(goal) = spec.goal.and_then(|g| world.goals.get(g).copied()) else {
             return Err(crate::Error::Argument(format!(
-                "the baseline needs goals: world `{}` has none (episode goal {:?})",
-                world.name, spec.goal
+                "the baseline needs goals: world `{}` has none{}",
+                world.name,
+                spec.goal.map_or(String::new(), |g| format!(" (episode goal {g})"))
             )));
         };
         let plan = baseline.plan(start, goal)?.clone();

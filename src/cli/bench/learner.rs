@@ -181,8 +181,11 @@ pub fn run(args: BenchLearnerArgs) -> anyhow::Result<()> {
     let fwd_gflops = flops * b as f64 / (fwd_ms * 1e6);
     let act_gflops = flops / (act_ms * 1e6);
     println!(
-        "navrl bench learner: {:?} {w}x{h}, batch {b}, {} threads, {:.2} M parameters, {:.2} MFLOP/sample forward",
-        args.algo,
+        "navrl bench learner: {} {w}x{h}, batch {b}, {} threads, {:.2} M parameters, {:.2} MFLOP/sample forward",
+        match args.algo {
+            crate::nn::Algo::D3qn => "d3qn",
+            crate::nn::Algo::Rainbow => "rainbow",
+        },
         args.threads,
         l.net().num_params() as f64 / 1e6,
         flops / 1e6
