@@ -103,15 +103,14 @@ impl Error {
 }
 
 /// How the record `found` (read from a file) differs from `expected`, field by field, for a
-/// person: "`width` is 80 in the file, 36 here; `hidden` is 512 in the file, 16 here"
+/// person, in field-name order: "`hidden` is 512 in the file, 16 here; `width` is 80 in the file, 36 here"
 /// (instead of two Debug dumps to compare by eye).
 pub fn differences<T: serde::Serialize>(found: &T, expected: &T) -> String {
     let (Ok(serde_json::Value::Object(f)), Ok(serde_json::Value::Object(e))) = (serde_json::to_value(found), serde_json::to_value(expected)) else {
         return "the records differ".into();
     };
     let show = |v: Option<&serde_json::Value>| v.map_or("absent".to_string(), |v| v.to_string().trim_matches('"').to_string());
-    let mut keys: Vec<&String> = f.keys().chain(e.keys()).collect();
-    keys.dedup();
+    let keys: std::collections::BTreeSet<&String> = f.keys().chain(e.keys()).collect();
     let parts: Vec<String> = keys
         .into_iter()
         .filter(|k| f.get(*k) != e.get(*k))
@@ -137,7 +136,7 @@ mod tests {
             hidden: usize,
         }
         let text = differences(&Net { algo: "d3qn", width: 80, hidden: 512 }, &Net { algo: "d3qn", width: 36, hidden: 16 });
-        assert_eq!(text, "`width` is 80 in the file, 36 here; `hidden` is 512 in the file, 16 here");
+        assert_eq!(text, "`hidden` is 512 in the file, 16 here; `width` is 80 in the file, 36 here");
     }
 
     #[test]
