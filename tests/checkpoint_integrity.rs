@@ -133,3 +133,25 @@ fn a_network_mismatch_names_the_fields_that_differ() {
     assert!(err.contains("learner.json") && err.contains("`hidden` is 16 in the file, 24 here"), "{err}");
     assert!(!err.contains("QNetConfig") && !err.contains("D3qn") && !err.contains("Rainbow"), "{err}");
 }
+
+#[test]
+fn resume_refuses_an_edited_config_unless_allowed_listing_the_edits() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run = tmp.path().join("run");
+    train::train(&tiny(tmp.path()), &opts(run.clone(), Some(1))).unwrap();
+    let path = run.join("config.toml");
+    let config = std::fs::read_to_string(&path).unwrap();
+    let lr = config.lines().find(|l| l.starts_with("lr = ")).unwrap().to_string();
+    std::fs::write(&path, config.replace(&lr, "lr = 0.125")).unwrap();
+
+    let err = train::resume(&run, &opts(run.clone(), Some(1))).unwrap_err().to_string();
+    assert!(err.contains("was edited") && err.contains("agent.lr = 0.125, was ") && err.contains("--allow-config-change"), "{err}");
+    assert!(!err.contains("agent.hidden"), "only the edited key is listed: {err}");
+
+    let allowed = TrainOptions { allow_config_change: true, ..opts(run.clone(), Some(1)) };
+    let resumed = train::resume(&run, &allowed).unwrap();
+    assert_eq!(resumed.summary.episodes, 2);
+    assert!(resumed.warnings.iter().any(|w| w.contains("agent.lr = 0.125")), "{:?}", resumed.warnings);
+    // The next checkpoint records the edited config: resuming again needs no flag.
+    train::resume(&run, &opts(run.clone(), Some(1))).unwrap();
+}

@@ -29,6 +29,10 @@ pub struct TrainArgs {
     /// Stop with a checkpoint after N episodes of this session (resume later), N ≥ 1.
     #[arg(long, value_name = "N", value_parser = super::at_least_one::<u64>)]
     pub session_episodes: Option<u64>,
+    /// With --resume: continue although the run's config.toml was edited since its
+    /// checkpoint (the edits are listed; without this flag they are refused).
+    #[arg(long, requires = "resume")]
+    pub allow_config_change: bool,
     /// No progress bar or log lines.
     #[arg(long)]
     pub quiet: bool,
@@ -54,6 +58,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         session_episodes: args.session_episodes,
         stop: Some(stop),
         skip_extras: false,
+        allow_config_change: args.allow_config_change,
     };
     let outcome = match (&args.resume, &args.config) {
         (Some(dir), _) => train::resume(dir, &opts).with_context(|| format!("resuming {}", dir.display()))?,

@@ -4,6 +4,8 @@
 //! - `latest/`: `agent/` ([`Agent::save`]: learner weights + target + Adam,
 //!   counters, schedules, RNG streams, replay buffer + sum tree) and
 //!   `loop.json` ([`LoopState`]: episodes done, wall time, rolling outcomes).
+//!   `config.toml` is the session's resolved config, so that `--resume` can tell an
+//!   edited run `config.toml` from the one the checkpoint was trained with.
 //! - `previous/`: the checkpoint before `latest`.
 //!
 //! A checkpoint is built in `tmp-<pid>/`, every file fsynced, then `latest`
@@ -54,8 +56,13 @@ pub fn checkpoints_dir(run: &Path) -> PathBuf {
     run.join("checkpoints")
 }
 
-/// Writes `agent` and `state` as the new `latest` checkpoint of `run`.
-pub fn write_checkpoint(run: &Path, agent: &Agent, state: &LoopState, with_replay: bool) -> Result<PathBuf> {
+/// The copy of the run's resolved config a checkpoint keeps: what `--resume` compares the
+/// run's `config.toml` with.
+pub const CONFIG_COPY: &str = "config.toml";
+
+/// Writes `agent`, `state` and `config_toml` (the session's resolved config) as the new
+/// `latest` checkpoint of `run`.
+pub fn write_checkpoint(run: &Path, agent: &Agent, state: &LoopState, with_replay: bool, config_toml: &str) -> Result<PathBuf> {
     agent.check_weights()?;
     let dir = checkpoints_dir(run);
     fs::create_dir_all(&dir).map_err(|e| Error::io("creating directory", &dir, e))?;
@@ -66,6 +73,7 @@ pub fn write_checkpoint(run: &Path, agent: &Agent, state: &LoopState, with_repla
     agent.save(&tmp.join("agent"), with_replay)?;
     let json = serde_json::to_vec_pretty(state).map_err(|e| Error::Argument(format!("serialising loop state: {e}")))?;
     crate::fsutil::atomic_write(&tmp.join("loop.json"), &json)?;
+    crate::fsutil::atomic_write(&tmp.join(CONFIG_COPY), config_toml.as_bytes())?;
     write_manifest(&tmp)?;
     sync_tree(&tmp)?;
     let (latest, previous) = (dir.join("latest"), dir.join("previous"));

@@ -47,6 +47,9 @@ pub struct TrainOptions {
     pub stop: Option<Arc<AtomicBool>>,
     /// Skip the end-of-training evaluation and figures (tests).
     pub skip_extras: bool,
+    /// On resume, continue with a run `config.toml` edited since the checkpoint (with a
+    /// warning listing the edits) instead of refusing.
+    pub allow_config_change: bool,
 }
 
 /// What a finished (or stopped) session produced.
@@ -98,9 +101,59 @@ pub fn resume(path: &Path, opts: &TrainOptions) -> Result<TrainOutcome> {
     if opts.seed.is_some_and(|s| s != config.train.seed) {
         return Err(Error::Argument(format!("--seed differs from the resumed run's seed {}", config.train.seed)));
     }
+    let edits = config_edits(&ckpt, &config)?;
+    if !edits.is_empty() && !opts.allow_config_change {
+        return Err(Error::Argument(format!(
+            "{} was edited since the checkpoint {} was written ({}); undo the edits, or pass --allow-config-change to continue with them",
+            run.join("config.toml").display(),
+            ckpt.display(),
+            edits.join(", ")
+        )));
+    }
     let mut session = Session::start(config, run, Some(ckpt))?;
     session.warnings.extend(warning);
+    if !edits.is_empty() {
+        session.warnings.push(format!("warning: continuing with the edited config.toml: {}", edits.join(", ")));
+    }
     session.run(opts)
+}
+
+/// The keys of the resolved `config` that differ from the config checkpoint `ckpt` was
+/// trained with (`agent.lr = 0.001, was 0.00025`); none for a checkpoint without its copy
+/// (written by an older navrl).
+fn config_edits(ckpt: &Path, config: &Config) -> Result<Vec<String>> {
+    let copy = ckpt.join(checkpoint::CONFIG_COPY);
+    if !copy.is_file() {
+        return Ok(Vec::new());
+    }
+    let flat = |text: &str, path: &Path| -> Result<std::collections::BTreeMap<String, String>> {
+        let table: toml::Table = crate::config::parse_toml(path, text)?;
+        let mut out = std::collections::BTreeMap::new();
+        flatten("", &table, &mut out);
+        Ok(out)
+    };
+    let was = flat(&Config::load(&copy)?.to_toml()?, &copy)?;
+    let now = flat(&config.to_toml()?, &config.path)?;
+    let keys: std::collections::BTreeSet<&String> = was.keys().chain(now.keys()).collect();
+    let absent = || "absent".to_string();
+    Ok(keys
+        .into_iter()
+        .filter(|k| was.get(*k) != now.get(*k))
+        .map(|k| format!("{k} = {}, was {}", now.get(k).cloned().unwrap_or_else(absent), was.get(k).cloned().unwrap_or_else(absent)))
+        .collect())
+}
+
+/// `table`'s values by dotted key, as TOML text.
+fn flatten(prefix: &str, table: &toml::Table, out: &mut std::collections::BTreeMap<String, String>) {
+    for (k, v) in table {
+        let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+        match v {
+            toml::Value::Table(t) => flatten(&key, t, out),
+            v => {
+                out.insert(key, v.to_string());
+            }
+        }
+    }
 }
 
 /// A session of 0 episodes would write a checkpoint of nothing.
@@ -233,7 +286,7 @@ impl Session {
             diagnostics: self.block.clone(),
             warmup_episodes: self.warmup_episodes,
         };
-        let path = write_checkpoint(&self.run, &self.agent, &state, self.config.train.checkpoint_replay)?;
+        let path = write_checkpoint(&self.run, &self.agent, &state, self.config.train.checkpoint_replay, &self.config.to_toml()?)?;
         self.last_checkpoint = Some(path.clone());
         Ok(path)
     }
