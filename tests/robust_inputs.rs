@@ -54,6 +54,9 @@ fn zero_counts_are_errors_not_empty_results() {
         let flag = args[args.len() - 2];
         assert!(err.contains(flag) && err.contains("must be at least 1"), "{args:?}: {err}");
     }
+    let out = run(dir, &["train", "--config", "quick", "--allow-config-change"]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("--allow-config-change applies to --resume only"), "{}", stderr(&out));
     assert!(!dir.join("runs").exists(), "nothing was written");
 }
 

@@ -31,7 +31,7 @@ pub struct TrainArgs {
     pub session_episodes: Option<u64>,
     /// With --resume: continue although the run's config.toml was edited since its
     /// checkpoint (the edits are listed; without this flag they are refused).
-    #[arg(long, requires = "resume")]
+    #[arg(long)]
     pub allow_config_change: bool,
     /// No progress bar or log lines.
     #[arg(long)]
@@ -40,6 +40,9 @@ pub struct TrainArgs {
 
 /// Runs `navrl train`.
 pub fn run(args: TrainArgs) -> anyhow::Result<()> {
+    if args.allow_config_change && args.resume.is_none() {
+        anyhow::bail!("--allow-config-change applies to --resume only (a new run has no checkpoint to differ from)");
+    }
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
     // First Ctrl-C: checkpoint and exit cleanly; a second one exits at once.
