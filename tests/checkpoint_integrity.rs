@@ -100,6 +100,13 @@ fn a_corrupt_latest_falls_back_to_an_intact_previous_with_a_warning() {
     let resumed = train::resume(&run, &opts(run.clone(), Some(1))).unwrap();
     assert_eq!(resumed.summary.episodes, 2, "resumed from previous (1 episode) and played 1 more");
     assert!(resumed.warnings.iter().any(|w| w.contains("target.safetensors") && w.contains("corrupted")), "{:?}", resumed.warnings);
+    // The corrupt one is set aside, so the new checkpoint did not rotate it over the good previous.
+    let ckpts = run.join("checkpoints");
+    assert!(ckpts.join("corrupt-latest/loop.json").is_file());
+    let previous: serde_json::Value = serde_json::from_slice(&std::fs::read(ckpts.join("previous/loop.json")).unwrap()).unwrap();
+    assert_eq!(previous["episodes"], 1, "previous is still the intact checkpoint");
+    train::checkpoint::verify_checkpoint(&ckpts.join("latest")).unwrap();
+    train::checkpoint::verify_checkpoint(&ckpts.join("previous")).unwrap();
 }
 
 /// A `tmp-<pid>` of a process that cannot exist (above Linux's largest pid, 2^22).

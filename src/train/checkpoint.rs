@@ -196,6 +196,19 @@ pub fn find_verified_checkpoint(path: &Path) -> Result<(PathBuf, Option<String>)
     Err(failure)
 }
 
+/// Moves the corrupt `latest` of `run` to `checkpoints/corrupt-latest` (replacing an older
+/// one), so that the next checkpoint does not rotate it into `previous` over the intact one a
+/// resume fell back to; it is kept for inspection. Returns where it went.
+pub fn set_aside_corrupt_latest(run: &Path) -> Result<PathBuf> {
+    let dir = checkpoints_dir(run);
+    let (latest, aside) = (dir.join("latest"), dir.join("corrupt-latest"));
+    if aside.exists() {
+        fs::remove_dir_all(&aside).map_err(|e| Error::io("removing", &aside, e))?;
+    }
+    fs::rename(&latest, &aside).map_err(|e| Error::io("renaming", &latest, e))?;
+    Ok(aside)
+}
+
 /// fsyncs every file under `dir` (the learner and replay writers need not).
 fn sync_tree(dir: &Path) -> Result<()> {
     for entry in fs::read_dir(dir).map_err(|e| Error::io("listing", dir, e))? {

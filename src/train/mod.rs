@@ -110,8 +110,13 @@ pub fn resume(path: &Path, opts: &TrainOptions) -> Result<TrainOutcome> {
             edits.join(", ")
         )));
     }
+    let mut warnings: Vec<String> = warning.into_iter().collect();
+    if !warnings.is_empty() && run.join("checkpoints/latest").is_dir() {
+        let aside = checkpoint::set_aside_corrupt_latest(&run)?;
+        warnings.push(format!("moved the corrupt checkpoint to {}", aside.display()));
+    }
     let mut session = Session::start(config, run, Some(ckpt))?;
-    session.warnings.extend(warning);
+    session.warnings.extend(warnings);
     if !edits.is_empty() {
         session.warnings.push(format!("warning: continuing with the edited config.toml: {}", edits.join(", ")));
     }
