@@ -187,3 +187,62 @@ fn messages_hold_no_rust_debug_output_or_doubled_prefixes() {
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.starts_with("error: report: no run directories") && !err.contains("report: report:"), "{err}");
 }
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let p = e.unwrap().path();
+        let dest = to.join(p.file_name().unwrap());
+        if p.is_dir() {
+            copy_dir(&p, &dest);
+        } else {
+            std::fs::copy(&p, &dest).unwrap();
+        }
+    }
+}
+
+#[test]
+fn damaged_checkpoints_are_refused_naming_the_file_never_a_panic() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    std::fs::write(dir.join("tiny.toml"), TINY).unwrap();
+    let out = run(dir, &["train", "--config", "tiny.toml", "--quiet", "--out", "good", "--session-episodes", "1"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    type Damage = fn(&Path);
+    let truncate: Damage = |p| {
+        let bytes = std::fs::read(p).unwrap();
+        std::fs::write(p, &bytes[..bytes.len() / 2]).unwrap();
+    };
+    let garbage: Damage = |p| std::fs::write(p, b"{ not json").unwrap();
+    let remove: Damage = |p| std::fs::remove_file(p).unwrap();
+    // (file in the checkpoint, damage, whether eval reads it: resume reads them all)
+    let table: [(&str, Damage, bool); 8] = [
+        ("agent/learner/online.safetensors", truncate, true),
+        ("agent/learner/optimizer.safetensors", truncate, true),
+        ("agent/learner/learner.json", garbage, true),
+        ("agent/learner/target.safetensors", remove, true),
+        ("agent/agent_state.json", garbage, true),
+        ("manifest.json", garbage, true),
+        ("loop.json", truncate, true),
+        ("agent/replay.bin", truncate, false),
+    ];
+    for (i, (file, damage, eval_reads)) in table.into_iter().enumerate() {
+        let run_dir = dir.join(format!("bad{i}"));
+        copy_dir(&dir.join("good"), &run_dir);
+        let ckpt = run_dir.join("checkpoints/latest");
+        damage(&ckpt.join(file));
+        let name = Path::new(file).file_name().unwrap().to_str().unwrap();
+        let ckpt_arg = ckpt.to_str().unwrap();
+        let mut commands = vec![vec!["train", "--resume", ckpt_arg, "--session-episodes", "1", "--quiet"]];
+        if eval_reads {
+            commands.push(vec!["eval", "--checkpoint", ckpt_arg, "--world", "obstacles_eval", "--episodes", "1"]);
+        }
+        for args in commands {
+            let out = run(dir, &args);
+            let err = stderr(&out);
+            assert_eq!(out.status.code(), Some(2), "{file} damaged, {args:?}: {err}");
+            assert!(!err.contains("panicked"), "{err}");
+            assert!(err.contains(name), "{file} damaged, {args:?}: the error should name {name}: {err}");
+        }
+    }
+}
