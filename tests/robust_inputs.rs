@@ -117,7 +117,8 @@ fn configs_and_worlds_the_machine_cannot_hold_are_refused_naming_the_field() {
     let dir = tmp.path();
     let base = String::from_utf8(run(dir, &["show", "config", "quick"]).stdout).unwrap();
     let configs = [
-        ("buffer.toml", "[agent]", "buffer", "50000000", "agent.buffer", "would need about"),
+        // 20 TB of frames (the 50 000 000 needs 258 GB: some machines have that).
+        ("buffer.toml", "[agent]", "buffer", "4000000000", "agent.buffer", "would need about"),
         ("u32.toml", "[agent]", "buffer", "5000000000", "agent.buffer", "exceeds the largest replay buffer"),
         ("threads.toml", "[agent]", "threads", "100000", "agent.threads", "8 per core"),
         ("lr.toml", "[agent]", "lr", "1e39", "agent.lr", "1e39"),
@@ -143,6 +144,18 @@ fn configs_and_worlds_the_machine_cannot_hold_are_refused_naming_the_field() {
         &["eval", "--world", "./huge.toml", "--policy", "oracle", "--episodes", "1"][..],
     ] {
         refuses(dir, args, "huge.toml", "arena.size", &huge);
+    }
+    let mut renders = vec![(&["render", "--world", "./huge.toml", "--out", "d.png", "--map", "m.png"][..], "--map-scale")];
+    // A 262144² PNG needs 137 GB: refused only on a machine with less.
+    if navrl::resources::memory().is_some_and(|m| m.total < 137_000_000_000) {
+        renders.push((&["render", "--world", "obstacles", "--out", "d.png", "--size", "4096x4096", "--scale", "64"][..], "--scale 64"));
+    }
+    for (args, says) in renders {
+        let out = run(dir, args);
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(says) && err.contains("would need about"), "{args:?}: {err}");
+        assert!(!dir.join("d.png").exists() && !dir.join("m.png").exists(), "refused before rendering");
     }
 }
 

@@ -63,8 +63,23 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         "--map-scale {}: must be 1..=1000 pixels per metre",
         args.map_scale
     );
+    // The PNG is built in memory: gray pixels, and as much again while it is encoded.
+    let png_bytes = 2 * (w * args.scale) as u64 * (h * args.scale) as u64;
+    if let Some(msg) = crate::resources::exceeds_memory(png_bytes, &format!("--size {} at --scale {}", args.size, args.scale)) {
+        anyhow::bail!("{msg}");
+    }
     crate::render::wgpu::ensure_xdg_runtime_dir();
     let world = World::load(&args.world)?;
+    if args.map.is_some() {
+        let [x0, y0, x1, y1] = world.scene.bounds.map(f64::from);
+        let side = |a: f64, b: f64| ((b - a) * args.map_scale as f64).ceil();
+        // RGB pixels, and as much again while encoding.
+        let map_bytes = 6.0 * side(x0, x1) * side(y0, y1);
+        let what = format!("a map of the {:.0} × {:.0} m arena of world `{}` at --map-scale {}", x1 - x0, y1 - y0, world.name, args.map_scale);
+        if let Some(msg) = crate::resources::exceeds_memory(map_bytes.min(u64::MAX as f64) as u64, &what) {
+            anyhow::bail!("{msg}; lower --map-scale");
+        }
+    }
     let pose = *world.starts.get(args.start).with_context(|| {
         format!("--start {}: world `{}` has {} starts (0..{})", args.start, world.name, world.starts.len(), world.starts.len())
     })?;
