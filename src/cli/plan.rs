@@ -129,6 +129,11 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
             start: Some(plan.start),
             goal: Some((plan.goal, world.rules.goal_radius)),
         };
+        // RGB at 4 px per cell, and as much again while encoding.
+        let png_bytes = 6 * (4 * grid.width as u64) * (4 * grid.height as u64);
+        if let Some(msg) = crate::resources::exceeds_memory(png_bytes, &format!("the --out drawing of world `{}`", world.name)) {
+            anyhow::bail!("{msg}");
+        }
         let img = draw(&grid, &overlay, 4);
         let mut bytes = Vec::new();
         img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png).context("encoding PNG")?;
