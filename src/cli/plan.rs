@@ -38,8 +38,8 @@ pub struct PlanArgs {
     /// Evaluate the world's full episode list instead of one episode.
     #[arg(long)]
     pub all: bool,
-    /// Episodes for `--all` (default: the world's `eval_episodes`).
-    #[arg(long)]
+    /// Episodes for `--all` (default: the world's `eval_episodes`), ≥ 1.
+    #[arg(long, value_parser = super::at_least_one::<usize>)]
     pub episodes: Option<usize>,
     /// Seed of the episode list for `--all`.
     #[arg(long, default_value_t = 1_000_000)]
@@ -66,6 +66,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
     if world.goals.is_empty() {
         anyhow::bail!("world `{}` has no goals: the baseline plans to a goal", world.name);
     }
+    crate::planner::CostGrid::check_fits(&world, crate::planner::GridConfig::default().resolution)?;
     let (mut driver, driver_name) = make_driver(&world, args.kinematic)?;
     if args.all {
         return run_all(&args, &world, driver.as_mut(), &driver_name);
@@ -86,7 +87,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
     let plan = &rec.plan;
     // The grid the baseline planned on, for the drawing.
     let cfg = crate::planner::BaselineConfig::for_collision_distance(args.envelope, world.rules.collision_distance, 0.05);
-    let grid = crate::planner::CostGrid::from_scene(&world.scene, cfg.grid)?;
+    let grid = crate::planner::CostGrid::for_world(&world, cfg.grid)?;
     let grid_pts: Vec<[f32; 2]> =
         plan.grid_path.iter().flat_map(|p| p.cells.iter().map(|&c| grid.cell_center(c))).collect();
     let outcome = if rec.goal_reached {
@@ -100,11 +101,14 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
     println!("note: {MAP_NOTE}");
     match &plan.grid_path {
         Some(p) => println!(
-            "global path: {} cells, cost {:.1}, {} cells expanded ({:?}); smoothed by QP: {} ({} iterations)",
+            "global path: {} cells, cost {:.1}, {} cells expanded ({}); smoothed by QP: {} ({} iterations)",
             p.cells.len(),
             p.cost,
             p.expanded,
-            args.algorithm,
+            match args.algorithm {
+                Algorithm::AStar => "A*",
+                Algorithm::Dijkstra => "Dijkstra",
+            },
             plan.smooth.smoothed,
             plan.smooth.iterations
         ),
@@ -112,10 +116,10 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
     }
     let collisions = rec.collided.iter().filter(|&&c| c).count();
     println!(
-        "driven: {outcome} after {} steps, {:.2} m, {collisions} steps in collision, shortest {:?} m",
+        "driven: {outcome} after {} steps, {:.2} m, {collisions} steps in collision, shortest path {}",
         rec.commands.len(),
         rec.path_length(),
-        rec.shortest
+        rec.shortest.map_or("unknown (no grid path to the goal)".to_string(), |m| format!("{m:.2} m"))
     );
     if let Some(out) = &args.out {
         let overlay = Overlay {
@@ -125,6 +129,11 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
             start: Some(plan.start),
             goal: Some((plan.goal, world.rules.goal_radius)),
         };
+        // RGB at 4 px per cell, and as much again while encoding.
+        let png_bytes = 6 * (4 * grid.width as u64) * (4 * grid.height as u64);
+        if let Some(msg) = crate::resources::exceeds_memory(png_bytes, &format!("the --out drawing of world `{}`", world.name)) {
+            anyhow::bail!("{msg}");
+        }
         let img = draw(&grid, &overlay, 4);
         let mut bytes = Vec::new();
         img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png).context("encoding PNG")?;

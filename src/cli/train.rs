@@ -26,9 +26,13 @@ pub struct TrainArgs {
     /// Continue the run in DIR (a run directory or one of its checkpoints), bit-exactly.
     #[arg(long, value_name = "DIR", conflicts_with_all = ["config", "out"])]
     pub resume: Option<PathBuf>,
-    /// Stop with a checkpoint after N episodes of this session (resume later).
-    #[arg(long, value_name = "N")]
+    /// Stop with a checkpoint after N episodes of this session (resume later), N ≥ 1.
+    #[arg(long, value_name = "N", value_parser = super::at_least_one::<u64>)]
     pub session_episodes: Option<u64>,
+    /// With --resume: continue although the run's config.toml was edited since its
+    /// checkpoint (the edits are listed; without this flag they are refused).
+    #[arg(long)]
+    pub allow_config_change: bool,
     /// No progress bar or log lines.
     #[arg(long)]
     pub quiet: bool,
@@ -36,6 +40,9 @@ pub struct TrainArgs {
 
 /// Runs `navrl train`.
 pub fn run(args: TrainArgs) -> anyhow::Result<()> {
+    if args.allow_config_change && args.resume.is_none() {
+        anyhow::bail!("--allow-config-change applies to --resume only (a new run has no checkpoint to differ from)");
+    }
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
     // First Ctrl-C: checkpoint and exit cleanly; a second one exits at once.
@@ -54,6 +61,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         session_episodes: args.session_episodes,
         stop: Some(stop),
         skip_extras: false,
+        allow_config_change: args.allow_config_change,
     };
     let outcome = match (&args.resume, &args.config) {
         (Some(dir), _) => train::resume(dir, &opts).with_context(|| format!("resuming {}", dir.display()))?,

@@ -64,6 +64,15 @@ pub fn locate_key(text: &str, field: &str) -> Option<usize> {
     fallback
 }
 
+/// The value of the dotted key `field` as written in TOML `text` (`1e39` for `lr = 1e39 # x`),
+/// to quote in messages; `None` when the key is not written.
+pub fn written(text: &str, field: &str) -> Option<String> {
+    let line = text.lines().nth(locate_key(text, field)? - 1)?;
+    let value = line.split_once('=')?.1;
+    let value = value.split_once('#').map_or(value, |(v, _)| v);
+    Some(value.trim().to_string())
+}
+
 /// An [`Error::Invalid`] for `field` of the file at `path` whose text is `text`.
 pub fn invalid(path: &Path, text: &str, field: &str, message: impl Into<String>) -> Error {
     Error::Invalid {
@@ -75,6 +84,7 @@ pub fn invalid(path: &Path, text: &str, field: &str, message: impl Into<String>)
 }
 
 pub mod agent;
+pub mod memory;
 pub mod train;
 
 pub use agent::{AgentConfig, AlgoKind, PriorityKind, RawAgentConfig};
@@ -149,14 +159,17 @@ impl Config {
             Some(s) => s,
             None => crate::shipped::Source::file(path).to_string(),
         };
-        Ok(Config {
+        let config = Config {
             name,
             path: path.to_path_buf(),
             source,
             env: EnvConfig::resolve(raw.env, path, text, "env")?,
             agent: AgentConfig::resolve(raw.agent, path, text)?,
             train: TrainConfig::resolve(raw.train, path, text)?,
-        })
+        };
+        check_eval_world(&config, path, text)?;
+        memory::check(&config, path, text)?;
+        Ok(config)
     }
 
     /// The resolved config as TOML, every default written out and its `source`
@@ -185,6 +198,18 @@ impl Config {
         let out = Out { name: &self.name, source, env: env_table(&self.env), agent: &self.agent, train: &self.train };
         toml::to_string(&out).map_err(|e| Error::Argument(format!("serialising config {}: {e}", self.path.display())))
     }
+}
+
+/// Loads `train.eval_world` now, so that a missing or unsuitable world fails before
+/// training starts instead of after the whole budget has run.
+fn check_eval_world(config: &Config, path: &Path, text: &str) -> Result<()> {
+    let Some(name) = &config.train.eval_world else { return Ok(()) };
+    let world = crate::sim::World::load(name).map_err(|e| invalid(path, text, "train.eval_world", e.to_string()))?;
+    if config.env.reward.needs_goal() && world.goals.is_empty() {
+        let message = format!("the `{}` reward's agent navigates to goals; world `{}` has none", config.env.reward.name(), world.name);
+        return Err(invalid(path, text, "train.eval_world", message));
+    }
+    Ok(())
 }
 
 /// The resolved `[env]` table, every key written (the env config is not serde-serialisable).
@@ -263,6 +288,13 @@ mod tests {
         assert_eq!(locate_key(text, "agent.tau"), None);
         let err = invalid(Path::new("a.toml"), text, "agent.gamma", "must lie in (0, 1]");
         assert_eq!(err.to_string(), "a.toml:5: field `agent.gamma`: must lie in (0, 1]");
+    }
+
+    #[test]
+    fn written_quotes_the_value_without_its_comment() {
+        let text = "[agent]\nlr = 1e39 # too big\n";
+        assert_eq!(written(text, "agent.lr").as_deref(), Some("1e39"));
+        assert_eq!(written(text, "agent.gamma"), None);
     }
 
     #[test]

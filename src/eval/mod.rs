@@ -211,6 +211,9 @@ fn episode_count(world: &World, opts: &EvalOptions) -> Result<usize> {
     if n == 0 {
         return Err(Error::Argument(format!("evaluation of {}: 0 episodes", world.name)));
     }
+    if opts.envs == 0 {
+        return Err(Error::Argument(format!("evaluation of {}: 0 parallel envs (need at least 1)", world.name)));
+    }
     if world.starts.is_empty() {
         return Err(Error::Argument(format!("world {} has no start poses", world.name)));
     }
@@ -228,12 +231,14 @@ pub struct LoadedAgent {
     pub checkpoint: PathBuf,
     /// The run directory it belongs to.
     pub run_dir: PathBuf,
+    /// Set when a corrupt `latest` was passed over for `previous`: what was wrong.
+    pub warning: Option<String>,
 }
 
 /// Loads the checkpoint at `target` (a run directory or a checkpoint
 /// directory) with its run's config, for evaluation on `world`.
 pub fn load_checkpoint(target: &Path, world: &str) -> Result<LoadedAgent> {
-    let checkpoint = crate::train::checkpoint::find_checkpoint(target)?;
+    let (checkpoint, warning) = crate::train::checkpoint::find_verified_checkpoint(target)?;
     let run_dir = crate::train::checkpoint::run_of_checkpoint(&checkpoint).unwrap_or_else(|| target.to_path_buf());
     let config = Config::load(&run_dir.join("config.toml"))?;
     let env_cfg = with_world(&config.env, world);
@@ -246,7 +251,7 @@ pub fn load_checkpoint(target: &Path, world: &str) -> Result<LoadedAgent> {
     };
     let mut learner = crate::agent::make_learner(&config.agent, &shape, 0)?;
     learner.load(&checkpoint.join("agent").join("learner"))?;
-    Ok(LoadedAgent { config, learner, checkpoint, run_dir })
+    Ok(LoadedAgent { config, learner, checkpoint, run_dir, warning })
 }
 
 /// The `[env]` of the agent config `name_or_path` ([`Config::find`]): what the baseline drives in.
@@ -503,7 +508,7 @@ pub fn evaluate_baseline(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<Eval
 /// the goal radius, or the straight line when the grid has none.
 fn shortest_lengths(world: &World, outcomes: &[EpisodeOutcome]) -> Result<Vec<f64>> {
     use crate::planner::grid::{CostGrid, GridConfig};
-    let grid = CostGrid::from_scene(&world.scene, GridConfig::default())?;
+    let grid = CostGrid::for_world(world, GridConfig::default())?;
     Ok(outcomes
         .iter()
         .map(|o| {

@@ -137,7 +137,7 @@ impl KinematicDriver {
     /// A driver for `world`.
     pub fn new(world: &World) -> Result<KinematicDriver> {
         Ok(KinematicDriver {
-            grid: CostGrid::from_scene(&world.scene, GridConfig::default())?,
+            grid: CostGrid::for_world(world, GridConfig::default())?,
             robot: super::kinematic::Unicycle::new(Pose2::default()),
             goal: None,
             rules: world.rules,
@@ -322,17 +322,23 @@ pub fn evaluate_with(
     specs: &[EpisodeSpec],
     opts: &EvalOptions,
 ) -> Result<BaselineEval> {
+    if specs.is_empty() {
+        // Averages over no episodes would be written as -0.0 and read as results.
+        return Err(crate::Error::Argument(format!("evaluation of the baseline on {}: 0 episodes", world.name)));
+    }
     let mut cfg = BaselineConfig::for_collision_distance(opts.envelope, world.rules.collision_distance, opts.clearance);
     cfg.algorithm = opts.algorithm;
+    CostGrid::check_fits(world, cfg.grid.resolution)?;
+    let sp_grid = CostGrid::for_world(world, GridConfig::default())?;
     let mut baseline = Baseline::new(&world.scene, cfg)?;
-    let sp_grid = CostGrid::from_scene(&world.scene, GridConfig::default())?;
     let mut records = Vec::with_capacity(specs.len());
     for spec in specs {
         let start = driver.reset(world, spec)?;
         let Some(goal) = spec.goal.and_then(|g| world.goals.get(g).copied()) else {
             return Err(crate::Error::Argument(format!(
-                "the baseline needs goals: world `{}` has none (episode goal {:?})",
-                world.name, spec.goal
+                "the baseline needs goals: world `{}` has none{}",
+                world.name,
+                spec.goal.map_or(String::new(), |g| format!(" (episode goal {g})"))
             )));
         };
         let plan = baseline.plan(start, goal)?.clone();

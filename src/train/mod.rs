@@ -22,7 +22,7 @@ use crate::agent::{derive_seed, streams, Agent, ObsShape};
 use crate::config::{AlgoKind, Config};
 use crate::env::Env;
 use crate::error::{Error, Result};
-use checkpoint::{find_checkpoint, read_loop_state, run_of_checkpoint, write_checkpoint, LoopState};
+use checkpoint::{find_verified_checkpoint, read_loop_state, run_of_checkpoint, write_checkpoint, LoopState};
 use diagnostics::{BlockEnd, DiagBlock, DiagnosticsLog};
 use progress::{Progress, Rolling};
 use record::{EpisodeLog, EpisodeRow, Summary};
@@ -47,6 +47,9 @@ pub struct TrainOptions {
     pub stop: Option<Arc<AtomicBool>>,
     /// Skip the end-of-training evaluation and figures (tests).
     pub skip_extras: bool,
+    /// On resume, continue with a run `config.toml` edited since the checkpoint (with a
+    /// warning listing the edits) instead of refusing.
+    pub allow_config_change: bool,
 }
 
 /// What a finished (or stopped) session produced.
@@ -62,10 +65,13 @@ pub struct TrainOutcome {
     pub checkpoint: PathBuf,
     /// Extra output the user should know about (evaluation, figures).
     pub notes: Vec<String>,
+    /// Warnings printed when the session started (e.g. a corrupt `latest` checkpoint).
+    pub warnings: Vec<String>,
 }
 
 /// Trains a fresh agent for `config`.
 pub fn train(config: &Config, opts: &TrainOptions) -> Result<TrainOutcome> {
+    check_options(opts)?;
     let mut config = config.clone();
     if let Some(seed) = opts.seed {
         config.train.seed = seed;
@@ -88,13 +94,98 @@ pub fn train(config: &Config, opts: &TrainOptions) -> Result<TrainOutcome> {
 /// Continues the run at `path` (a run directory or one of its checkpoints),
 /// with the config copy in the run directory.
 pub fn resume(path: &Path, opts: &TrainOptions) -> Result<TrainOutcome> {
-    let ckpt = find_checkpoint(path)?;
+    check_options(opts)?;
+    let (ckpt, warning) = find_verified_checkpoint(path)?;
     let run = run_of_checkpoint(&ckpt).unwrap_or_else(|| path.to_path_buf());
     let config = Config::load(&run.join("config.toml"))?;
     if opts.seed.is_some_and(|s| s != config.train.seed) {
         return Err(Error::Argument(format!("--seed differs from the resumed run's seed {}", config.train.seed)));
     }
-    Session::start(config, run, Some(ckpt))?.run(opts)
+    let edits = config_edits(&ckpt, &config)?;
+    if !edits.is_empty() && !opts.allow_config_change {
+        return Err(Error::Argument(format!(
+            "{} was edited since the checkpoint {} was written ({}); undo the edits, or pass --allow-config-change to continue with them",
+            run.join("config.toml").display(),
+            ckpt.display(),
+            edits.join(", ")
+        )));
+    }
+    let mut warnings: Vec<String> = warning.into_iter().collect();
+    if !warnings.is_empty() && run.join("checkpoints/latest").is_dir() {
+        let aside = checkpoint::set_aside_corrupt_latest(&run)?;
+        warnings.push(format!("moved the corrupt checkpoint to {}", aside.display()));
+    }
+    let mut session = Session::start(config, run, Some(ckpt))?;
+    session.warnings.extend(warnings);
+    if !edits.is_empty() {
+        session.warnings.push(format!("warning: continuing with the edited config.toml: {}", edits.join(", ")));
+    }
+    session.run(opts)
+}
+
+/// The keys of the resolved `config` that differ from the config checkpoint `ckpt` was
+/// trained with (`agent.lr = 0.001, was 0.00025`); none for a checkpoint without its copy
+/// (written by an older navrl).
+fn config_edits(ckpt: &Path, config: &Config) -> Result<Vec<String>> {
+    let copy = ckpt.join(checkpoint::CONFIG_COPY);
+    if !copy.is_file() {
+        return Ok(Vec::new());
+    }
+    let flat = |text: &str, path: &Path| -> Result<std::collections::BTreeMap<String, String>> {
+        let table: toml::Table = crate::config::parse_toml(path, text)?;
+        let mut out = std::collections::BTreeMap::new();
+        flatten("", &table, &mut out);
+        Ok(out)
+    };
+    let was = flat(&Config::load(&copy)?.to_toml()?, &copy)?;
+    let now = flat(&config.to_toml()?, &config.path)?;
+    let keys: std::collections::BTreeSet<&String> = was.keys().chain(now.keys()).collect();
+    let absent = || "absent".to_string();
+    Ok(keys
+        .into_iter()
+        .filter(|k| was.get(*k) != now.get(*k))
+        .map(|k| format!("{k} = {}, was {}", now.get(k).cloned().unwrap_or_else(absent), was.get(k).cloned().unwrap_or_else(absent)))
+        .collect())
+}
+
+/// `table`'s values by dotted key, as TOML text.
+fn flatten(prefix: &str, table: &toml::Table, out: &mut std::collections::BTreeMap<String, String>) {
+    for (k, v) in table {
+        let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+        match v {
+            toml::Value::Table(t) => flatten(&key, t, out),
+            v => {
+                out.insert(key, v.to_string());
+            }
+        }
+    }
+}
+
+/// A session of 0 episodes would write a checkpoint of nothing.
+fn check_options(opts: &TrainOptions) -> Result<()> {
+    if opts.session_episodes == Some(0) {
+        return Err(Error::Argument("--session-episodes must be at least 1".into()));
+    }
+    Ok(())
+}
+
+/// Warnings about a config that is valid but probably not what was meant, printed when
+/// training starts.
+pub fn config_warnings(config: &Config) -> Vec<String> {
+    let (a, t) = (&config.agent, &config.train);
+    let mut out = Vec::new();
+    // An episodes budget counts learning episodes after the warm-up (by default), so
+    // only a step budget can be eaten whole by the warm-up.
+    if let Some(steps) = t.env_steps {
+        if a.initial_random_steps >= steps {
+            out.push(format!(
+                "warning: agent.initial_random_steps = {} is at least the whole train.env_steps = {steps} budget: \
+                 the run will act randomly throughout and never learn",
+                a.initial_random_steps
+            ));
+        }
+    }
+    out
 }
 
 /// A training session's state.
@@ -113,10 +204,13 @@ struct Session {
     warmup_episodes: u64,
     wall_before: f64,
     last_checkpoint: Option<PathBuf>,
+    /// Printed when the session starts, with the config's own ([`config_warnings`]).
+    warnings: Vec<String>,
 }
 
 impl Session {
     fn start(config: Config, run: PathBuf, resume_from: Option<PathBuf>) -> Result<Session> {
+        let stale = checkpoint::remove_stale_tmp(&run)?;
         let env = Env::new(&config.env)?;
         let shape = ObsShape {
             width: config.env.width,
@@ -140,7 +234,9 @@ impl Session {
                 (log, diag, state.diagnostics, rolling, (state.episodes, state.warmup_episodes), state.wall_time_s)
             }
         };
-        Ok(Session { config, run, env, agent, log, diag, block, rolling, episodes, warmup_episodes, wall_before, last_checkpoint: resume_from })
+        let mut warnings = config_warnings(&config);
+        warnings.extend(stale.iter().map(|p| format!("removed {}, an unfinished checkpoint of an earlier session", p.display())));
+        Ok(Session { config, run, env, agent, log, diag, block, rolling, episodes, warmup_episodes, wall_before, last_checkpoint: resume_from, warnings })
     }
 
     /// Episodes that count toward the `episodes` budget: all of them, or (by default) those
@@ -195,7 +291,7 @@ impl Session {
             diagnostics: self.block.clone(),
             warmup_episodes: self.warmup_episodes,
         };
-        let path = write_checkpoint(&self.run, &self.agent, &state, self.config.train.checkpoint_replay)?;
+        let path = write_checkpoint(&self.run, &self.agent, &state, self.config.train.checkpoint_replay, &self.config.to_toml()?)?;
         self.last_checkpoint = Some(path.clone());
         Ok(path)
     }
@@ -216,6 +312,14 @@ impl Session {
             self.run.display(),
             self.env.renderer_name()
         ));
+        for warning in &self.warnings {
+            // Warnings are shown even with --quiet: they say the run may be wasted.
+            if opts.quiet {
+                eprintln!("{warning}");
+            } else {
+                progress.println(warning);
+            }
+        }
         let clock = Instant::now();
         let wall = |s: &Session| s.wall_before + clock.elapsed().as_secs_f64();
         let stopped = |o: &TrainOptions| o.stop.as_ref().is_some_and(|f| f.load(Ordering::SeqCst));
@@ -350,7 +454,7 @@ impl Session {
         if !interrupted && !opts.skip_extras {
             notes.extend(self.extras()?);
         }
-        Ok(TrainOutcome { run_dir: self.run.clone(), summary, interrupted, checkpoint: ckpt.unwrap_or_default(), notes })
+        Ok(TrainOutcome { run_dir: self.run.clone(), summary, interrupted, checkpoint: ckpt.unwrap_or_default(), notes, warnings: self.warnings })
     }
 
     fn summary(&self, wall: f64, stopped: String) -> Summary {
