@@ -82,8 +82,9 @@ fn bad_eval_and_trajectory_files_are_named() {
     assert!(e.contains("field `collision_pct`: 150 is not a percentage"), "{e}");
     let eval = eval.replace("150.0", "50.0").replace("3.0}", "3.0, \"trajectories_csv\": \"t.csv\"}");
     std::fs::write(&json, eval).unwrap();
-    let e = err(&[], &[json.clone()], &out);
-    assert!(e.contains(&tmp.path().join("t.csv").display().to_string()), "missing trajectories named: {e}");
+    // A missing trajectories file (committed results keep only eval.json) is named in a note.
+    let s = write_report(&[], &[json.clone()], &out).unwrap();
+    assert!(s.notes.iter().any(|n| n.contains(&tmp.path().join("t.csv").display().to_string())), "missing trajectories named: {:?}", s.notes);
     let header = "episode,step,x,y,yaw,action,collided,goal_reached,goal_x,goal_y\n";
     std::fs::write(tmp.path().join("t.csv"), format!("{header}0,0,0,0,0,,0,0,,\n0,2,1,0,0,3,0,0,,\n")).unwrap();
     let e = err(&[], &[json.clone()], &out);
