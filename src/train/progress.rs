@@ -80,6 +80,25 @@ pub struct Progress {
     last_log: Instant,
     start: Instant,
     start_steps: u64,
+    total: u64,
+    start_position: u64,
+}
+
+/// Seconds left to reach `total` at the rate from `start` to `position` over `secs`
+/// (`None` before any progress).
+pub fn eta_secs(total: u64, start: u64, position: u64, secs: f64) -> Option<f64> {
+    let done = position.saturating_sub(start);
+    (done > 0 && secs > 0.0).then(|| total.saturating_sub(position) as f64 * secs / done as f64)
+}
+
+/// `1h02m`, `4m05s` or `37s`.
+pub fn format_duration(secs: f64) -> String {
+    let s = secs.max(0.0).round() as u64;
+    match (s / 3600, s % 3600 / 60, s % 60) {
+        (0, 0, sec) => format!("{sec}s"),
+        (0, m, sec) => format!("{m}m{sec:02}s"),
+        (h, m, _) => format!("{h}h{m:02}m"),
+    }
 }
 
 impl Progress {
@@ -90,13 +109,13 @@ impl Progress {
             let unit = if by_steps { "steps" } else { "episodes" };
             let bar = ProgressBar::new(total);
             bar.set_style(
-                ProgressStyle::with_template(&format!("{{elapsed_precise}} [{{bar:30}}] {{pos}}/{{len}} {unit} {{msg}}"))
+                ProgressStyle::with_template(&format!("{{elapsed_precise}} [{{bar:30}}] {{pos}}/{{len}} {unit} (ETA {{eta}}) {{msg}}"))
                     .unwrap_or_else(|_| ProgressStyle::default_bar()),
             );
             bar.set_position(done);
             bar
         });
-        Progress { bar, plain: !quiet && !terminal, every_s, last_log: Instant::now(), start: Instant::now(), start_steps }
+        Progress { bar, plain: !quiet && !terminal, every_s, last_log: Instant::now(), start: Instant::now(), start_steps, total, start_position: done }
     }
 
     /// Reports after an episode.
@@ -118,7 +137,8 @@ impl Progress {
             bar.set_message(msg);
         } else if self.plain && self.last_log.elapsed().as_secs_f64() >= self.every_s {
             self.last_log = Instant::now();
-            eprintln!("[{:>7.1}s] {msg}", secs);
+            let eta = eta_secs(self.total, self.start_position, position, secs).map_or_else(|| "?".into(), format_duration);
+            eprintln!("[{:>7.1}s] {position}/{} | ETA {eta} | {msg}", secs, self.total);
         }
     }
 
@@ -142,6 +162,15 @@ impl Progress {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn eta_extrapolates_this_session_rate() {
+        // Resumed at 100 of 1000; 50 more in 10 s: 850 left at 5 per second.
+        assert_eq!(eta_secs(1000, 100, 150, 10.0), Some(170.0));
+        assert_eq!(eta_secs(1000, 100, 100, 10.0), None);
+        assert_eq!(eta_secs(1000, 0, 1000, 3.0), Some(0.0));
+        assert_eq!((format_duration(37.4), format_duration(245.0), format_duration(3720.0)), ("37s".into(), "4m05s".into(), "1h02m".into()));
+    }
 
     #[test]
     fn rolling_window_forgets_old_episodes() {
