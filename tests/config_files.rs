@@ -1,5 +1,5 @@
 //! Every shipped agent config parses, resolves, and carries the paper's
-//! hyperparameters (SPEC §6/§7).
+//! hyperparameters.
 
 use std::path::Path;
 

@@ -1,4 +1,4 @@
-//! The environment: observations, rewards per SPEC §4 on real steps,
+//! The environment: observations, rewards per the paper's equations on real steps,
 //! termination vs truncation, determinism bit for bit, VecEnv = N Envs.
 
 use std::path::Path;

@@ -111,7 +111,7 @@ fn initialisation_follows_pytorch_and_noisy_net_rules() {
         };
         let bound = 1.0 / (fan_in as f32).sqrt();
         if e.name.ends_with("sigma") {
-            // σ = σ0/√in for weights and biases (Fortunato et al.; RL_TRAPS 19).
+            // σ = σ0/√in for weights and biases (Fortunato et al.).
             assert!(v.iter().all(|&s| (s - 0.5 * bound).abs() < 1e-7), "{}", e.name);
         } else {
             assert!(v.iter().all(|&w| w.abs() <= bound), "{} outside ±1/√{fan_in}", e.name);
@@ -134,7 +134,7 @@ fn noise_changes_only_on_reset_and_target_noise_every_bootstrap() {
     let (obs, goals) = batch_inputs(l.net(), 4, 3);
     let q1 = l.q_values(&obs, &goals, 4, true).to_vec();
     let q2 = l.q_values(&obs, &goals, 4, true).to_vec();
-    assert_eq!(q1, q2, "same noise between resets (RL_TRAPS 18)");
+    assert_eq!(q1, q2, "same noise between resets");
     let mean = l.q_values(&obs, &goals, 4, false).to_vec();
     assert_ne!(mean, q1, "μ-only differs from noisy");
     l.reset_noise();
@@ -143,7 +143,7 @@ fn noise_changes_only_on_reset_and_target_noise_every_bootstrap() {
     assert_eq!(mean, l.q_values(&obs, &goals, 4, false), "μ-only ignores the noise");
     let b1 = l.bootstrap(&obs, &goals, 4).to_vec();
     let b2 = l.bootstrap(&obs, &goals, 4).to_vec();
-    assert_ne!(b1, b2, "target noise resampled in every bootstrap (RL_TRAPS 17)");
+    assert_ne!(b1, b2, "target noise resampled in every bootstrap");
     for row in b1.chunks(5) {
         assert!((row.iter().sum::<f32>() - 1.0).abs() < 1e-5);
     }

@@ -1,4 +1,4 @@
-//! The prioritized n-step buffer end to end: RL_TRAPS 6–8 and 11–15 through
+//! The prioritized n-step buffer end to end: the known PER and n-step pitfalls through
 //! the real push/sample/update path, frame stacks, lanes, save/load.
 //!
 //! Frames are 1×1 (or small) images whose quantised value is a frame id, so
@@ -428,7 +428,7 @@ fn filled_buffer() -> PrioritizedReplay {
 }
 
 /// Whole-buffer checkpoint: save → load → save gives identical bytes, and the
-/// loaded buffer samples exactly as the original (RL_TRAPS 22).
+/// loaded buffer samples exactly as the original.
 #[test]
 fn save_load_round_trip_is_bit_exact() {
     let r = filled_buffer();

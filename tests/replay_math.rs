@@ -1,5 +1,5 @@
 //! Pure RL math of replay and agents: sum tree, C51 projection, n-step, schedules.
-//! Numbers quoted from /work/shared/RL_TRAPS.md (items in brackets).
+//! Each case is hand-computed; several pin bugs public DQN/Rainbow/PER code has shipped.
 
 use navrl::agent::projection::{
     cross_entropy, entropy, kl_divergence, kl_from_cross_entropy, log_softmax, project_batch, project_distribution, project_onto,

@@ -1,4 +1,4 @@
-//! World files: the five shipped worlds load, match SPEC §5 and are solvable;
+//! World files: the five shipped worlds load, match docs/WORLDS.md and are solvable;
 //! every validation error names the file, the line and what was expected.
 
 use std::collections::VecDeque;

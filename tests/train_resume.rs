@@ -1,5 +1,5 @@
 //! `--resume` continues bit-exactly: N episodes straight equal N/2, checkpoint,
-//! load, N/2 (RL_TRAPS 22) — weights, target, Adam, replay, counters, RNGs, the
+//! load, N/2 — weights, target, Adam, replay, counters, RNGs, the
 //! episodes.csv rows and diagnostics.csv byte for byte (its blocks straddle the
 //! split). A tiny network and image keep it to seconds.
 

@@ -52,7 +52,7 @@ impl ObsShape {
 }
 
 /// Everything of an agent that is not the network or the buffer: counters,
-/// schedules and RNG streams, serialised whole into checkpoints (RL_TRAPS 22).
+/// schedules and RNG streams, serialised whole into checkpoints.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AgentState {
     /// Env steps observed so far.
@@ -122,7 +122,7 @@ pub fn make_learner(cfg: &AgentConfig, shape: &ObsShape, seed: u64) -> Result<Le
 }
 
 /// Greedy actions for `n` stacked observations with the mean weights only
-/// (no noise: RL_TRAPS 20), written to `out [n]`.
+/// (no noise), written to `out [n]`.
 pub fn greedy_actions(learner: &mut Learner, obs: &[f32], goals: &[f32], n: usize, out: &mut [usize]) {
     let q = learner.q_values(obs, goals, n, false);
     let a = q.len() / n.max(1);

@@ -11,9 +11,9 @@
 /// `support` must be evenly spaced and increasing (as the C51 head's atoms
 /// are); `discount` is `γᵏ`, or 0 for a terminal transition, in which case
 /// every atom maps to `clamp(r)` and the result does not depend on
-/// `next_probs` beyond their sum (RL_TRAPS 2). Atoms falling on a support
-/// point keep their whole mass there (RL_TRAPS 1), values outside
-/// `[V_min, V_max]` are clamped to the end atoms (RL_TRAPS 5), and the output
+/// `next_probs` beyond their sum. Atoms falling on a support
+/// point keep their whole mass there, values outside
+/// `[V_min, V_max]` are clamped to the end atoms, and the output
 /// sums to the input's sum.
 ///
 /// ```
@@ -82,7 +82,7 @@ fn project_mapped(count: usize, atom: impl Fn(usize) -> (f64, f32), target: &[f3
 /// Log-softmax of `logits` into `out`: `z_i − max − ln Σ exp(z_j − max)`.
 ///
 /// Never takes log 0, so logits of ±1e4 give finite log-probabilities and a
-/// finite loss (RL_TRAPS 4); use it instead of `ln(softmax)`.
+/// finite loss; use it instead of `ln(softmax)`.
 pub fn log_softmax(logits: &[f32], out: &mut [f32]) {
     assert_eq!(logits.len(), out.len(), "log_softmax lengths");
     let max = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
@@ -109,7 +109,7 @@ pub fn entropy(p: &[f32]) -> f32 {
 ///
 /// navrl's Rainbow priorities use this KL (Hessel et al. 2018), not the
 /// cross-entropy: the two differ by the entropy of the target, which would
-/// make sharp targets look "easier" regardless of the prediction (RL_TRAPS 3).
+/// make sharp targets look "easier" regardless of the prediction.
 /// Given the learner's per-sample cross-entropy `ce`, the same value is
 /// [`kl_from_cross_entropy`]`(ce, m)`.
 pub fn kl_divergence(target: &[f32], log_probs: &[f32]) -> f32 {

@@ -1,5 +1,5 @@
 //! Exploration and importance-sampling schedules, as plain serde values so
-//! that checkpoints restore them exactly (RL_TRAPS 22).
+//! that checkpoints restore them exactly.
 
 use serde::{Deserialize, Serialize};
 
@@ -29,7 +29,7 @@ pub struct ExponentialEpsilon {
     pub decay: f64,
 }
 
-/// Default fraction of the training budget at which ε reaches ε_min (assumed, SPEC §6).
+/// Default fraction of the training budget at which ε reaches ε_min (assumed).
 pub const DEFAULT_EPSILON_FRACTION: f64 = 0.6;
 
 impl ExponentialEpsilon {

@@ -1,6 +1,6 @@
 //! The `[agent]` table of an agent config: the learning algorithm and its hyperparameters.
 //!
-//! Defaults are the paper's Table (SPEC §6); where the paper is silent the
+//! Defaults are the paper's Table; where the paper is silent the
 //! default is marked "assumed". `n_step` depends on the algorithm (1 for D3QN,
 //! 3 for Rainbow) when it is not written.
 
@@ -35,7 +35,7 @@ impl AlgoKind {
 ///
 /// The learner returns the per-sample cross-entropy CE(m, p) = −Σ m log p; the
 /// KL divergence is CE − H(m), i.e. it does not charge a transition for the
-/// entropy of its own target (RL_TRAPS 3). KL is the default.
+/// entropy of its own target. KL is the default.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum PriorityKind {

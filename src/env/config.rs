@@ -36,7 +36,7 @@ pub struct RawEnvConfig {
     pub no_return_far: Option<bool>,
     /// Frames per observation (4).
     pub frame_stack: Option<usize>,
-    /// Discrete actions as [v m/s, ω rad/s] (SPEC §3's ten).
+    /// Discrete actions as [v m/s, ω rad/s] (the paper's ten).
     pub actions: Option<Vec<[f32; 2]>>,
     /// c of eqs. 3–4 (0.3).
     pub turn_penalty: Option<f32>,
@@ -53,7 +53,7 @@ pub struct RawEnvConfig {
 pub struct EnvConfig {
     /// World name or path (see [`World::load`]).
     pub world: String,
-    /// Reward function (SPEC §4).
+    /// Reward function.
     pub reward: RewardKind,
     /// Depth image width, pixels (default 80).
     pub width: usize,
@@ -71,7 +71,7 @@ pub struct EnvConfig {
     pub no_return_far: bool,
     /// Frames per observation (default 4).
     pub frame_stack: usize,
-    /// Discrete actions (v m/s, ω rad/s); default SPEC §3's 2 × 5 product.
+    /// Discrete actions (v m/s, ω rad/s); default the paper's 2 × 5 product.
     pub actions: Vec<(f32, f32)>,
     /// c of eqs. 3–4 (default 0.3).
     pub turn_penalty: f32,
@@ -82,7 +82,7 @@ pub struct EnvConfig {
     pub collision_arc_deg: f32,
 }
 
-/// SPEC §3: v ∈ {0.2, 0.4} m/s × ω ∈ {π/6, π/12, 0, −π/12, −π/6} rad/s, v-major.
+/// The paper's actions: v ∈ {0.2, 0.4} m/s × ω ∈ {π/6, π/12, 0, −π/12, −π/6} rad/s, v-major.
 pub fn default_actions() -> Vec<(f32, f32)> {
     let omegas = [PI / 6.0, PI / 12.0, 0.0, -PI / 12.0, -PI / 6.0];
     [0.2f32, 0.4].iter().flat_map(|&v| omegas.iter().map(move |&w| (v, w))).collect()

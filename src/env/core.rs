@@ -114,7 +114,7 @@ impl EnvCore {
         self.laser.scan(pose);
     }
 
-    /// Fills every slot of the stack with the first frame (SPEC §2).
+    /// Fills every slot of the stack with the first frame.
     pub fn finish_reset(&mut self, raw: &mut [f32]) {
         if let Some(n) = &mut self.noise {
             n.apply(raw);
@@ -127,7 +127,7 @@ impl EnvCore {
     }
 
     /// Physics, laser and task for command (v m/s, ω rad/s); the reward sees
-    /// these commanded velocities (SPEC §4).
+    /// these commanded velocities.
     pub fn begin_step(&mut self, v: f32, omega: f32) -> StepOutcome {
         let t0 = Instant::now();
         if self.physics.step(v, omega) {

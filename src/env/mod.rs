@@ -1,4 +1,4 @@
-//! The RL environment: world + robot + depth camera + task + reward (SPEC §2–§4).
+//! The RL environment: world + robot + depth camera + task + reward.
 //!
 //! [`Env`] is one environment with its own renderer; [`VecEnv`] runs N of them
 //! with independent seeds, physics in parallel and every view rendered in one
@@ -81,7 +81,7 @@ pub struct StepInfo {
 /// A step's result without the observation (what [`VecEnv::step`] returns per env).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepOutcome {
-    /// Reward of the step (SPEC §4).
+    /// Reward of the step.
     pub reward: f32,
     /// The episode ended in a terminal state (collision with termination on, or goal reached).
     pub terminated: bool,
@@ -96,7 +96,7 @@ pub struct StepOutcome {
 pub struct Step<'a> {
     /// The observation after the step.
     pub obs: ObsRef<'a>,
-    /// Reward of the step (SPEC §4).
+    /// Reward of the step.
     pub reward: f32,
     /// Terminal state reached.
     pub terminated: bool,

@@ -1,8 +1,8 @@
-//! The four reward functions of SPEC §4, as pure functions of one control step.
+//! The paper's four reward functions, as pure functions of one control step.
 
 use serde::Deserialize;
 
-/// Which reward function an agent trains on (SPEC §4).
+/// Which reward function an agent trains on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum RewardKind {
@@ -102,7 +102,7 @@ mod tests {
         StepEvent { collided, goal_reached: goal, v, omega, theta }
     }
 
-    // Values by hand from SPEC §4 with c = 0.3, v_max = 0.4.
+    // Values by hand from the paper's equations with c = 0.3, v_max = 0.4.
     #[test]
     fn simple_eq1() {
         assert_eq!(reward(RewardKind::Simple, ev(true, false, 0.4, 0.0, 0.0), 0.3, 0.4), -10.0);

@@ -6,7 +6,7 @@
 //! evaluation stream, which training never draws from. With `k` envs, env `j`
 //! plays exactly episodes `j, j + k, j + 2k, ...` — a fixed share decided
 //! before anything runs, so short episodes cannot crowd out long ones
-//! (RL_TRAPS 23) and the results do not depend on the number of envs.
+//! and the results do not depend on the number of envs.
 //!
 //! Each episode also carries its start jitter: three uniform draws in [−1, 1]
 //! from its own sub-seed, which the world's `start_jitter_*` half-widths scale

@@ -1,4 +1,4 @@
-//! Evaluation: a world's protocol (SPEC §5/§8) played by an agent, the random
+//! Evaluation: a world's protocol (docs/WORLDS.md, docs/EVALUATION.md) played by an agent, the random
 //! policy, the oracle or the classical baseline on a fixed episode list.
 //!
 //! Every episode starts from its listed pose moved by a seeded jitter (the

@@ -3,7 +3,7 @@
 //! Per element: `m ← β1 m + (1−β1) g`, `v ← β2 v + (1−β2) g²`,
 //! `θ ← θ − (lr / (1−β1ᵗ)) · m / (√v / √(1−β2ᵗ) + ε)` — exactly `torch.optim.Adam`'s
 //! non-fused update, bias corrections computed in f64 as PyTorch does in Python — then
-//! `θ' ← τθ + (1−τ)θ'` (the soft update, SPEC §6). One pass reads g, m, v, θ, θ' once: for the
+//! `θ' ← τθ + (1−τ)θ'` (the soft update). One pass reads g, m, v, θ, θ' once: for the
 //! 25 M-parameter 160×128 Rainbow net this loop is memory-bound, so fusing is what matters.
 //! Only μ and σ are parameters; noise samples live elsewhere and are never copied.
 
@@ -12,13 +12,13 @@ use crate::tensor::{Par, Real, SharedMut};
 /// Adam's hyperparameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AdamConfig {
-    /// Learning rate (SPEC: 0.00025).
+    /// Learning rate (0.00025).
     pub lr: f64,
     /// β1 (0.9).
     pub beta1: f64,
     /// β2 (0.999).
     pub beta2: f64,
-    /// ε added to the denominator (SPEC assumes 1.5e-4, PyTorch's default is 1e-8).
+    /// ε added to the denominator (the paper's configs assume 1.5e-4; PyTorch's default is 1e-8).
     pub eps: f64,
 }
 

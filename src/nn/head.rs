@@ -6,7 +6,7 @@ use crate::tensor::Real;
 
 /// Dueling combine (Wang et al. 2016, eq. 9): `q[b,a,i] = v[b,i] + adv[b,a,i] − mean_a adv[b,·,i]`.
 ///
-/// The mean is over actions, per atom (never over the batch: RL_TRAPS 16).
+/// The mean is over actions, per atom (never over the batch, a bug public implementations have shipped).
 pub fn dueling_forward<T: Real>(v: &[T], adv: &[T], batch: usize, actions: usize, atoms: usize, q: &mut [T]) {
     let inv = T::ONE / T::from_f64(actions as f64);
     for b in 0..batch {
@@ -45,7 +45,7 @@ pub fn dueling_backward<T: Real>(dq: &[T], batch: usize, actions: usize, atoms: 
 }
 
 /// Log-softmax over each contiguous group of `atoms` values (max-shifted: logits of ±1e4 stay
-/// finite, RL_TRAPS 4).
+/// finite).
 pub fn log_softmax<T: Real>(x: &[T], atoms: usize, out: &mut [T]) {
     for (xr, or) in x.chunks_exact(atoms).zip(out.chunks_exact_mut(atoms)) {
         let mut m = xr[0];

@@ -35,11 +35,11 @@ use crate::tensor::{Par, SharedMut, ThreadPool};
 /// Optimiser and execution settings of a learner.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LearnerConfig {
-    /// Adam learning rate (SPEC: 0.00025).
+    /// Adam learning rate (0.00025).
     pub lr: f32,
-    /// Adam ε (SPEC assumes 1.5e-4).
+    /// Adam ε (the paper's configs: 1.5e-4, an assumption).
     pub adam_eps: f32,
-    /// Soft target update rate τ per learner step (SPEC: 0.001).
+    /// Soft target update rate τ per learner step (0.001).
     pub tau: f32,
     /// Training batch size (32); buffers are sized for it up front.
     pub batch: usize,
@@ -287,7 +287,7 @@ impl Learner {
 
     /// Q-values `[B, A]` for acting (Rainbow: the expectation `Σ_i z_i p_i` over atoms).
     ///
-    /// `noisy = false` uses μ only (greedy evaluation, RL_TRAPS 20); D3QN ignores it.
+    /// `noisy = false` uses μ only (greedy evaluation); D3QN ignores it.
     /// Panics if `obs`/`goals` do not hold `batch` samples (a programming error).
     pub fn q_values(&mut self, obs: &[f32], goals: &[f32], batch: usize, noisy: bool) -> &[f32] {
         self.check_obs("q_values", obs, goals, batch);
@@ -303,7 +303,7 @@ impl Learner {
     /// Double-DQN bootstrap from `s'`: D3QN → `[B]` = `Q_target(s', argmax_a Q_online(s', a))`;
     /// Rainbow → `[B, N]` = `p_target(s', a*)` with `a* = argmax_a E[Z_online(s', a)]`.
     ///
-    /// Rainbow resamples the target net's noise first (every bootstrap, RL_TRAPS 17); the online
+    /// Rainbow resamples the target net's noise first (every bootstrap); the online
     /// net uses its current noise (reset by the agent with [`Learner::reset_noise`]).
     pub fn bootstrap(&mut self, next_obs: &[f32], next_goals: &[f32], batch: usize) -> &[f32] {
         self.check_obs("bootstrap", next_obs, next_goals, batch);

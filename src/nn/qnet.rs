@@ -1,4 +1,4 @@
-//! The Q-networks of SPEC §6: Nature-DQN body, optional goal features, dueling heads.
+//! The paper's Q-networks: Nature-DQN body, optional goal features, dueling heads.
 //!
 //! `conv 4→32 8×8/4, ReLU; conv 32→64 4×4/2, ReLU; conv 64→64 3×3/1, ReLU; flatten (+ goal)`,
 //! then a value stream `F→512→N` and an advantage stream `F→512→A·N`, combined by the dueling
@@ -51,7 +51,7 @@ impl std::str::FromStr for Algo {
 pub struct QNetConfig {
     /// D3QN or Rainbow.
     pub algo: Algo,
-    /// Stacked frames (SPEC: 4).
+    /// Stacked frames (4).
     pub in_channels: usize,
     /// Image height in pixels (64 or 128).
     pub height: usize,
@@ -59,9 +59,9 @@ pub struct QNetConfig {
     pub width: usize,
     /// Extra features concatenated after flatten (0, or 2 for goal navigation).
     pub goal_features: usize,
-    /// Number of discrete actions (SPEC: 10).
+    /// Number of discrete actions (10).
     pub actions: usize,
-    /// Hidden units of each dueling stream (SPEC: 512).
+    /// Hidden units of each dueling stream (512).
     pub hidden: usize,
     /// C51 atoms (51); ignored by D3QN.
     pub atoms: usize,
@@ -74,7 +74,7 @@ pub struct QNetConfig {
 }
 
 impl QNetConfig {
-    /// SPEC §6 defaults for `algo` on `width × height` images with `actions` actions.
+    /// The paper's defaults for `algo` on `width × height` images with `actions` actions.
     pub fn new(algo: Algo, width: usize, height: usize, goal_features: usize, actions: usize) -> Self {
         QNetConfig {
             algo,

@@ -37,7 +37,7 @@
 //! with 1.7/0.01 in the Turtlebot envelope, and 1.7/0.01 is also the faster).
 //! sim_granularity 0.025 m and angular_sim_granularity 0.1 rad are
 //! dwa_local_planner's defaults. Speeds and accelerations are then clamped to
-//! what the simulated robot can do (SPEC §1: 0.7 m/s, 1.92 rad/s, 1.0 m/s²,
+//! what the simulated robot can do (0.7 m/s, 1.92 rad/s, 1.0 m/s²,
 //! 2.0 rad/s²), so acc_lim_x is effectively 1.0.
 
 use super::grid::{CostGrid, INSCRIBED};
@@ -80,11 +80,11 @@ pub struct DwaParams {
     pub forward_point_distance: f32,
     /// Distance the robot must move before an in-place turn may change direction, m.
     pub oscillation_reset_dist: f32,
-    /// The control period the window is computed for, s (SPEC: 0.2).
+    /// The control period the window is computed for, s (0.2).
     pub control_period: f32,
 }
 
-/// The robot's physical limits (SPEC §1), which every envelope is clamped to.
+/// The robot's physical limits, which every envelope is clamped to.
 pub const ROBOT_MAX_V: f32 = 0.7;
 /// Largest angular speed of the robot, rad/s (110°/s).
 pub const ROBOT_MAX_OMEGA: f32 = 1.92;

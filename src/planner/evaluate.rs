@@ -44,7 +44,7 @@ pub fn episode_list(world: &World, episodes: usize, seed: u64) -> Vec<EpisodeSpe
         .collect()
 }
 
-/// The agents' action set (SPEC §3): v ∈ {0.2, 0.4} × ω ∈ {π/6, π/12, 0, −π/12, −π/6},
+/// The agents' action set: v ∈ {0.2, 0.4} × ω ∈ {π/6, π/12, 0, −π/12, −π/6},
 /// index = 5·(v index) + (ω index).
 pub fn agent_actions() -> Vec<(f32, f32)> {
     use std::f32::consts::PI;

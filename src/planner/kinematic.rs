@@ -2,7 +2,7 @@
 //! the planner alone.
 //!
 //! The robot tracks velocity commands under the same acceleration limits as the
-//! rapier robot (SPEC §1) and is integrated in 0.02 s substeps; "collision" is
+//! rapier robot and is integrated in 0.02 s substeps; "collision" is
 //! the exact clearance of the grid's footprints falling below the world's
 //! collision distance. It has no contacts: the real evaluation drives
 //! [`crate::env::Env`] instead.

@@ -1,4 +1,4 @@
-//! The depth camera's geometry: a level pinhole mounted on the robot (SPEC §1–§2).
+//! The depth camera's geometry: a level pinhole mounted on the robot.
 //!
 //! Both renderers derive every ray from the numbers here, so that the GPU
 //! projection and the CPU ray caster cannot disagree about where a pixel looks.

@@ -1,4 +1,4 @@
-//! From metric z-depth to the network's input: range profiles, noise, normalisation (SPEC §1–§2).
+//! From metric z-depth to the network's input: range profiles, noise, normalisation.
 
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};

@@ -25,7 +25,7 @@ pub struct ReplayConfig {
     pub frame_height: usize,
     /// Frame width W in pixels (80 or 160).
     pub frame_width: usize,
-    /// Frames per observation stack; default 4 (SPEC §2).
+    /// Frames per observation stack; default 4.
     pub stack: usize,
     /// Goal features per step: 0 (obstacle avoidance) or 2 (navigation).
     pub goal_features: usize,

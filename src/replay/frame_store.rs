@@ -3,7 +3,7 @@
 //! A normalised depth frame `[H, W]` in [0, 1] is quantised to
 //! `round(x · 255)` (1/510 worst-case error, far below the depth noise) so
 //! 100 000 frames of 80×64 take 512 MB instead of 2 GB as f32, and 8× less
-//! again than storing the 4-frame stacks of s and s' (SPEC §6). Stacks are
+//! again than storing the 4-frame stacks of s and s'. Stacks are
 //! rebuilt from row indices by the replay buffer; this type only stores rows.
 
 /// Row-addressed storage of quantised frames and goal features.

@@ -6,12 +6,12 @@
 //! transition at step t stops at the first of:
 //! - n steps taken (`discount = γⁿ`);
 //! - a step that *terminated* the episode (`discount = 0`: nothing to bootstrap
-//!   from; RL_TRAPS 6, 7);
+//!   from);
 //! - a step that *truncated* it (step limit; `discount = γ^k`, bootstrap from
-//!   the final observation; RL_TRAPS 7);
+//!   the final observation);
 //! - the end of the recorded steps, i.e. the newest row of an episode still
 //!   running, which also covers the write head of a full buffer
-//!   (`discount = γ^k`; RL_TRAPS 8).
+//!   (`discount = γ^k`).
 
 /// One recorded step: the reward of `a_t` and how the episode continued.
 #[derive(Debug, Clone, Copy, PartialEq)]

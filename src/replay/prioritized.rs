@@ -239,7 +239,7 @@ impl PrioritizedReplay {
             f |= TRUNCATED;
         }
         self.flags[t] = f;
-        // New items enter at the max *tree* value: α is already in it (RL_TRAPS 12).
+        // New items enter at the max *tree* value: α is already in it.
         self.tree.set(t, self.max_priority);
         self.eligible += 1;
         let l = &mut self.lanes[lane];
@@ -396,7 +396,7 @@ impl PrioritizedReplay {
     /// found at `(i + U[0,1)) · total / batch`, so P(i) = p_i^α / Σ p^α.
     ///
     /// IS weights `w_i = (N·P(i))^-β` use N = the current number of
-    /// transitions, not the capacity (RL_TRAPS 11), and are divided by their
+    /// transitions, not the capacity, and are divided by their
     /// maximum over the batch (as dopamine and Kaixhin/Rainbow do), so they lie
     /// in (0, 1]. `beta` comes from a [`LinearBeta`](crate::agent::schedule::LinearBeta).
     pub fn sample<R: Rng + ?Sized>(&self, batch: usize, beta: f64, rng: &mut R, out: &mut SampledBatch) -> Result<()> {
@@ -470,8 +470,8 @@ impl PrioritizedReplay {
     ///
     /// Slots whose generation differs from `generations` were overwritten
     /// since they were sampled, and slots no longer sampleable, are skipped
-    /// (RL_TRAPS 15). A non-finite loss is rejected with
-    /// [`Error::NonFinite`] before anything changes (RL_TRAPS 14).
+    ///. A non-finite loss is rejected with
+    /// [`Error::NonFinite`] before anything changes.
     pub fn update_priorities(&mut self, indices: &[usize], generations: &[u32], losses: &[f32]) -> Result<()> {
         if indices.len() != generations.len() || indices.len() != losses.len() {
             return Err(Error::Shape {

@@ -3,8 +3,8 @@
 //! The tree is a complete binary tree over `capacity` leaves padded to the
 //! next power of two, stored as an implicit heap (`nodes[1]` is the root,
 //! node `i` has children `2i` and `2i + 1`, leaf `j` is node `P + j`). The
-//! padding leaves are 0 and can never be returned (RL_TRAPS 9: non-power-of-two
-//! capacities). Node sums are f64 (RL_TRAPS 10, 13) and each parent is always
+//! padding leaves are 0 and can never be returned (non-power-of-two
+//! capacities). Node sums are f64 and each parent is always
 //! recomputed as `left + right` from its children, never updated by deltas,
 //! so sums cannot drift and a rebuild from the leaves gives identical bits.
 
@@ -92,7 +92,7 @@ impl SumTree {
     /// empty), else subtracts the left sum and descends right — unless the
     /// right subtree is empty, which only rounding or a query ≥ total can
     /// cause; then it stays left. So a zero-value leaf is never returned while
-    /// `total() > 0` (RL_TRAPS 10). Returns 0 when the tree is empty.
+    /// `total() > 0`. Returns 0 when the tree is empty.
     pub fn find(&self, query: f64) -> usize {
         let mut node = 1;
         let mut q = query;

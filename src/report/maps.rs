@@ -175,7 +175,7 @@ impl Figure for MapFigure {
 /// Start poses: a neutral dark blue-grey, outside the agents' palette.
 const START: RGBColor = RGBColor(40, 55, 90);
 
-/// Turtlebot2 footprint radius, m (SPEC §1).
+/// Turtlebot2 footprint radius, m.
 const ROBOT_RADIUS: f64 = 0.176;
 
 /// Parts whose bottom is above this height (m) do not touch the floor: drawn lighter.
@@ -246,7 +246,7 @@ fn draw_world<DB: DrawingBackend>(chart: &mut Chart<'_, DB>, world: &MapWorld) -
         chart.draw_series(std::iter::once(Circle::new((g[0] as f64, g[1] as f64), 5, goal_colour.filled()))).map_err(de)?;
     }
     for p in &world.starts {
-        // The Turtlebot2's footprint (SPEC §1) to scale, and a heading line twice its radius long.
+        // The Turtlebot2's footprint to scale, and a heading line twice its radius long.
         let (x, y, yaw) = (p.x as f64, p.y as f64, p.yaw as f64);
         let mut body = circle((x, y), ROBOT_RADIUS, 32);
         body.push(body[0]);

@@ -8,7 +8,7 @@
 use super::data::Eval;
 use super::stats::{bootstrap_iqm_ci, iqm};
 
-/// One result the paper reports (Quiñones-Ramírez et al. 2023, its evaluation tables; SPEC §8).
+/// One result the paper reports (Quiñones-Ramírez et al. 2023, its evaluation tables).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PaperResult {
     /// navrl world name.
@@ -25,7 +25,7 @@ pub struct PaperResult {
 
 /// The paper's evaluation tables. "Navigation, same conditions" is
 /// `navigation_same` (the training world with collisions turned off, as the paper
-/// evaluated); "different initial conditions" is `navigation_eval` (SPEC §5).
+/// evaluated); "different initial conditions" is `navigation_eval`.
 pub const PAPER: [PaperResult; 12] = [
     PaperResult { world: "obstacles_eval", agent: "simple_rainbow", paper_name: "SimpleRainbow", pct: 43.16, avg_steps: 69.0 },
     PaperResult { world: "obstacles_eval", agent: "simple_rainbow_l", paper_name: "SimpleRainbowL", pct: 41.83, avg_steps: 71.0 },

@@ -3,7 +3,7 @@
 //!
 //! Each control step ([`CONTROL_PERIOD`]) is split into `substeps` physics
 //! steps. Before each, a velocity smoother moves the drive state (v, ω) toward
-//! the command by at most a·dt (SPEC §1: 1.0 m/s², 2.0 rad/s²) and sets the
+//! the command by at most a·dt (1.0 m/s², 2.0 rad/s²) and sets the
 //! body's velocity to v along its heading and ω about z; rapier then resolves
 //! contacts, so against an obstacle the robot stops or slides (zero friction)
 //! and never passes through. The body is locked to the floor plane (z
@@ -45,7 +45,7 @@ pub struct PhysicsConfig {
 }
 
 impl Default for PhysicsConfig {
-    /// 10 substeps (dt = 0.02 s, SPEC §1's coarsest allowed) and 1 solver
+    /// 10 substeps (dt = 0.02 s, the coarsest the design allows) and 1 solver
     /// iteration: the only dynamic body is the robot against static geometry,
     /// and rapier's TGS-soft solver resolves a single contact in one pass; more
     /// iterations change nothing measurable here but cost time.

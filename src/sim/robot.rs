@@ -1,4 +1,4 @@
-//! The Turtlebot2's dimensions and limits (SPEC §1), shared by the physics,
+//! The Turtlebot2's dimensions and limits, shared by the physics,
 //! the sensors, the world validation and the planner.
 
 /// Collision radius of the whole robot (Kobuki base), m.
@@ -20,7 +20,7 @@ pub const MAX_ANGULAR_SPEED: f32 = 1.92;
 pub const MAX_LINEAR_ACCEL: f32 = 1.0;
 /// Angular acceleration limit of the velocity smoother, rad/s².
 pub const MAX_ANGULAR_ACCEL: f32 = 2.0;
-/// Control period: one env step, s (assumed, SPEC §1).
+/// Control period: one env step, s (assumed).
 pub const CONTROL_PERIOD: f32 = 0.2;
 /// Height of the collision-sensing laser's scan plane above the floor, m
 /// (assumed: just above the base, so that every obstacle standing on the
