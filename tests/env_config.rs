@@ -46,3 +46,19 @@ fn errors_name_the_line() {
     let e = resolve("[env]\nworld = \"obstacles\"\nreward = \"fast\"\n").unwrap_err().to_string();
     assert!(e.starts_with("agent.toml:3:"), "{e}");
 }
+
+#[test]
+fn start_sampling_is_listed_by_default_and_free_needs_room() {
+    use navrl::env::StartSampling;
+    let c = resolve("[env]\nworld = \"obstacles\"\nreward = \"simple\"\n").unwrap();
+    assert_eq!((c.start_sampling, c.start_clearance_m), (StartSampling::Listed, 0.15));
+    let c = resolve("[env]\nworld = \"obstacles\"\nreward = \"simple\"\nstart_sampling = \"free\"\nstart_clearance_m = 0.3\n").unwrap();
+    assert_eq!((c.start_sampling, c.start_clearance_m), (StartSampling::Free, 0.3));
+    let e = resolve("[env]\nworld = \"obstacles\"\nreward = \"simple\"\nstart_sampling = \"anywhere\"\n").unwrap_err().to_string();
+    assert!(e.starts_with("agent.toml:4:") && e.contains("`listed` or `free`"), "{e}");
+    let e = resolve("[env]\nworld = \"obstacles\"\nreward = \"simple\"\nstart_clearance_m = -1\n").unwrap_err().to_string();
+    assert!(e.starts_with("agent.toml:4: field `env.start_clearance_m`"), "{e}");
+    // 2 m of clearance beyond robot + collision distance leaves no free pose in a 5 m room.
+    let e = resolve("[env]\nworld = \"obstacles\"\nreward = \"simple\"\nstart_sampling = \"free\"\nstart_clearance_m = 2.0\n").unwrap_err().to_string();
+    assert!(e.contains("env.start_clearance_m") && e.contains("no free pose"), "{e}");
+}

@@ -341,3 +341,62 @@ fn collision_point_names_the_nearest_obstacle_in_the_robot_frame() {
         assert_eq!(env.nearest_obstacle(), c, "{what}");
     }
 }
+
+#[test]
+fn free_starts_cover_the_room_keep_their_clearance_and_repeat_with_the_seed() {
+    use navrl::env::StartSampling;
+    let mut c = cfg("obstacles", RewardKind::Simple);
+    c.start_sampling = StartSampling::Free;
+    let mut env = Env::new(&c).unwrap();
+    let world = env.world().clone();
+    let need = c.free_start_need(&world);
+    let mut poses = Vec::new();
+    for seed in 0..200u64 {
+        env.reset(seed).unwrap();
+        let p = env.pose();
+        let [x0, y0, x1, y1] = world.scene.bounds;
+        assert!(p.x >= x0 + need && p.x <= x1 - need && p.y >= y0 + need && p.y <= y1 - need, "seed {seed}: {p:?} outside the arena's margin");
+        assert!(world.clearance([p.x, p.y]) >= need, "seed {seed}: {p:?} is {} m from a solid, need {need}", world.clearance([p.x, p.y]));
+        assert!(p.yaw > -std::f32::consts::PI && p.yaw <= std::f32::consts::PI);
+        // No collision at the start: the laser sees nothing within the collision distance.
+        let nearest = env.laser().iter().copied().fold(f32::INFINITY, f32::min);
+        assert!(nearest >= world.rules.collision_distance, "seed {seed}: nearest return {nearest} m at the start");
+        poses.push(p);
+    }
+    // Not the listed starts, and spread over the room: every quadrant, every heading quadrant.
+    assert!(poses.iter().all(|p| !world.starts.contains(p)), "a free start equals a listed one");
+    let (cx, cy) = ((world.scene.bounds[0] + world.scene.bounds[2]) / 2.0, (world.scene.bounds[1] + world.scene.bounds[3]) / 2.0);
+    for q in 0..4 {
+        let in_q = |p: &&navrl::sim::Pose2| ((p.x > cx) as usize) + 2 * ((p.y > cy) as usize) == q;
+        assert!(poses.iter().filter(in_q).count() >= 10, "room quadrant {q} has fewer than 10 of 200 starts");
+        let heading_q = |p: &&navrl::sim::Pose2| ((p.yaw + std::f32::consts::PI) / std::f32::consts::FRAC_PI_2) as usize % 4 == q;
+        assert!(poses.iter().filter(heading_q).count() >= 20, "heading quadrant {q} has fewer than 20 of 200 starts");
+    }
+    // Same seed, same pose; a fresh env agrees.
+    let mut other = Env::new(&c).unwrap();
+    other.reset(17).unwrap();
+    env.reset(17).unwrap();
+    assert_eq!(env.pose(), other.pose());
+    assert_eq!(poses[17], env.pose());
+    // Listed sampling still draws from the list.
+    let listed = Env::new(&cfg("obstacles", RewardKind::Simple)).map(|mut e| {
+        e.reset(17).unwrap();
+        e.pose()
+    });
+    assert!(world.starts.contains(&listed.unwrap()));
+}
+
+#[test]
+fn free_starts_keep_away_from_the_goal() {
+    use navrl::env::StartSampling;
+    let mut c = cfg("navigation", RewardKind::Negative);
+    c.start_sampling = StartSampling::Free;
+    let mut env = Env::new(&c).unwrap();
+    let r = env.world().rules.goal_radius;
+    for seed in 0..100u64 {
+        env.reset(seed).unwrap();
+        let (p, g) = (env.pose(), env.goal().unwrap());
+        let d = (p.x - g[0]).hypot(p.y - g[1]);
+        assert!(d >= r + 0.5, "seed {seed}: start {d} m from the goal");
+    }
+}

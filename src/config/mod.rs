@@ -234,6 +234,8 @@ fn env_table(e: &EnvConfig) -> toml::Table {
     t.insert("substeps".into(), Value::Integer(e.physics.substeps as i64));
     t.insert("solver_iterations".into(), Value::Integer(e.physics.solver_iterations as i64));
     t.insert("collision_arc_deg".into(), float(e.collision_arc_deg));
+    t.insert("start_sampling".into(), Value::String(e.start_sampling.name().into()));
+    t.insert("start_clearance_m".into(), float(e.start_clearance_m));
     t
 }
 

@@ -46,6 +46,32 @@ pub struct RawEnvConfig {
     pub solver_iterations: Option<usize>,
     /// Width of the laser arc, centred ahead, whose minimum range defines a collision, ° (360).
     pub collision_arc_deg: Option<f32>,
+    /// Where training episodes start: `listed` (the world's start list, the paper's) or `free`.
+    pub start_sampling: Option<StartSampling>,
+    /// With `free` starts: clearance beyond robot radius + collision distance, m (0.15).
+    pub start_clearance_m: Option<f32>,
+}
+
+/// Where [`Env::reset`](super::Env::reset) puts the robot (evaluation always plays its fixed list).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum StartSampling {
+    /// A start drawn uniformly from the world's list (the paper's protocol).
+    #[default]
+    Listed,
+    /// A pose drawn uniformly from the arena's free space with a random heading
+    /// ([`World::sample_free_pose`]): the agent sees the whole room, not 15 routes through it.
+    Free,
+}
+
+impl StartSampling {
+    /// The config's spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            StartSampling::Listed => "listed",
+            StartSampling::Free => "free",
+        }
+    }
 }
 
 /// Everything an [`Env`](super::Env) needs, with defaults filled in.
@@ -80,6 +106,11 @@ pub struct EnvConfig {
     /// Laser beams within ±arc/2 of straight ahead define a collision, ° (default 360: the
     /// whole ring, as the paper's openai_ros Turtlebot2; e.g. 180 for a Kobuki's front bumpers).
     pub collision_arc_deg: f32,
+    /// Where training episodes start (default `listed`, the paper's).
+    pub start_sampling: StartSampling,
+    /// With `free` starts, the clearance a start keeps beyond robot radius + collision
+    /// distance, m (default 0.15: room to turn away before the collision distance).
+    pub start_clearance_m: f32,
 }
 
 /// The paper's actions: v ∈ {0.2, 0.4} m/s × ω ∈ {π/6, π/12, 0, −π/12, −π/6} rad/s, v-major.
@@ -106,7 +137,14 @@ impl EnvConfig {
             turn_penalty: 0.3,
             physics: PhysicsConfig::default(),
             collision_arc_deg: 360.0,
+            start_sampling: StartSampling::Listed,
+            start_clearance_m: 0.15,
         }
+    }
+
+    /// How far a `free` start keeps from every solid in `world`, m.
+    pub fn free_start_need(&self, world: &World) -> f32 {
+        crate::sim::robot::ROBOT_RADIUS + world.rules.collision_distance + self.start_clearance_m
     }
 
     /// How frames are encoded for the network.
@@ -180,6 +218,22 @@ impl EnvConfig {
         cfg.collision_arc_deg = raw.collision_arc_deg.unwrap_or(cfg.collision_arc_deg);
         if !(cfg.collision_arc_deg.is_finite() && cfg.collision_arc_deg >= 1.0 && cfg.collision_arc_deg <= 360.0) {
             return Err(err("collision_arc_deg", format!("must lie in 1..=360 °, got {}", cfg.collision_arc_deg)));
+        }
+        cfg.start_sampling = raw.start_sampling.unwrap_or(cfg.start_sampling);
+        cfg.start_clearance_m = raw.start_clearance_m.unwrap_or(cfg.start_clearance_m);
+        if !(cfg.start_clearance_m.is_finite() && (0.0..=2.0).contains(&cfg.start_clearance_m)) {
+            return Err(err("start_clearance_m", format!("must lie in 0..=2 m, got {}", cfg.start_clearance_m)));
+        }
+        if cfg.start_sampling == StartSampling::Free {
+            // Fail here, not at the first reset: the world must have free space at this clearance.
+            let need = cfg.free_start_need(&w);
+            let mut rng = <rand_pcg::Pcg64Mcg as rand::SeedableRng>::seed_from_u64(0);
+            if w.sample_free_pose(&mut rng, need, None).is_none() {
+                return Err(err(
+                    "start_clearance_m",
+                    format!("world `{}` has no free pose {need:.3} m from every solid and wall ({} tries); lower the clearance", w.name, crate::sim::world::FREE_POSE_TRIES),
+                ));
+            }
         }
         Ok(cfg)
     }

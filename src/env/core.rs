@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 
-use super::config::EnvConfig;
+use super::config::{EnvConfig, StartSampling};
 use super::reward::{reward, terminates, StepEvent};
 use super::{StageTimes, StepInfo, StepOutcome};
 use crate::render::{encode_depth, DepthNoise};
@@ -91,12 +91,24 @@ impl EnvCore {
     }
 
     /// Draws a start (and a goal, for goal-seeking rewards) from `seed`.
-    pub fn draw(&self, seed: u64) -> (usize, Option<usize>) {
+    /// With `free` start sampling the start is a free pose of the arena instead, at
+    /// least a goal radius + 0.5 m from the goal; the listed start drawn first stays the
+    /// fallback if the sampler finds none (so `listed` draws exactly as before).
+    pub fn draw(&self, seed: u64) -> (Pose2, Option<usize>) {
         let mut rng = Pcg64Mcg::seed_from_u64(seed);
         let start = rng.random_range(0..self.world.starts.len());
         let goal = (self.cfg.reward.needs_goal() && !self.world.goals.is_empty())
             .then(|| rng.random_range(0..self.world.goals.len()));
-        (start, goal)
+        let listed = self.world.starts[start];
+        let pose = match self.cfg.start_sampling {
+            StartSampling::Listed => listed,
+            StartSampling::Free => {
+                let need = self.cfg.free_start_need(&self.world);
+                let avoid = goal.map(|g| (self.world.goals[g], self.world.rules.goal_radius + 0.5));
+                self.world.sample_free_pose(&mut rng, need, avoid).unwrap_or(listed)
+            }
+        };
+        (pose, goal)
     }
 
     pub fn drive(&self) -> (f32, f32) {

@@ -29,7 +29,7 @@ mod vec;
 use std::time::{Duration, Instant};
 
 pub use collision::{collision_point, CollisionPoint};
-pub use config::{default_actions, EnvConfig, RawEnvConfig};
+pub use config::{default_actions, EnvConfig, RawEnvConfig, StartSampling};
 pub use reward::{reward, terminates, RewardKind, StepEvent, COLLISION_REWARD, GOAL_REWARD, SIMPLE_STEP_REWARD};
 pub use vec::VecEnv;
 
@@ -155,10 +155,11 @@ impl Env {
         Ok(Env { core: EnvCore::new(cfg, world), renderer, camera, raw: vec![0.0; cfg.width * cfg.height] })
     }
 
-    /// Starts an episode from a start (and goal) drawn uniformly from the world's lists with `seed`.
+    /// Starts an episode from a start (and goal) drawn uniformly from the world's lists with
+    /// `seed`, or, with `start_sampling = "free"`, from a free pose of the arena.
     pub fn reset(&mut self, seed: u64) -> Result<Observation> {
-        let (start, goal) = self.core.draw(seed);
-        self.reset_to(start, goal, seed)
+        let (pose, goal) = self.core.draw(seed);
+        self.reset_at(pose, goal, seed)
     }
 
     /// Starts an episode from start index `start` and goal index `goal`

@@ -68,8 +68,7 @@ impl VecEnv {
             return Err(Error::Argument(format!("reset_all: {} seeds for {} envs", seeds.len(), self.len())));
         }
         for (c, &s) in self.cores.iter_mut().zip(seeds) {
-            let (start, goal) = c.draw(s);
-            let pose = c.world.starts[start];
+            let (pose, goal) = c.draw(s);
             c.begin_reset(pose, goal, s);
         }
         self.render_all()?;
@@ -83,18 +82,24 @@ impl VecEnv {
     /// Resets env `i` alone with `seed` (renders its one view).
     pub fn reset(&mut self, i: usize, seed: u64) -> Result<()> {
         let c = self.cores.get_mut(i).ok_or_else(|| Error::Argument(format!("reset: env {i} out of range")))?;
-        let (start, goal) = c.draw(seed);
-        self.reset_to(i, start, goal, seed)
+        let (pose, goal) = c.draw(seed);
+        self.reset_at(i, pose, goal, seed)
     }
 
     /// Resets env `i` to start `start` and goal `goal` (fixed episode lists).
     pub fn reset_to(&mut self, i: usize, start: usize, goal: Option<usize>, seed: u64) -> Result<()> {
-        let p = self.camera.pixels();
         let c = self.cores.get_mut(i).ok_or_else(|| Error::Argument(format!("reset_to: env {i} out of range")))?;
         if start >= c.world.starts.len() || goal.is_some_and(|g| g >= c.world.goals.len()) {
             return Err(Error::Argument(format!("reset_to: start {start} / goal {goal:?} out of range for world `{}`", c.world.name)));
         }
         let pose = c.world.starts[start];
+        self.reset_at(i, pose, goal, seed)
+    }
+
+    /// Resets env `i` to `pose` with goal `goal`.
+    pub fn reset_at(&mut self, i: usize, pose: Pose2, goal: Option<usize>, seed: u64) -> Result<()> {
+        let p = self.camera.pixels();
+        let c = self.cores.get_mut(i).ok_or_else(|| Error::Argument(format!("reset_at: env {i} out of range")))?;
         c.begin_reset(pose, goal, seed);
         let raw = &mut self.raw[i * p..(i + 1) * p];
         self.renderer.render(&self.camera, &[c.pose()], raw)?;

@@ -96,7 +96,33 @@ impl World {
     pub fn clearance(&self, p: [f32; 2]) -> f32 {
         self.scene.clearance(p, 0.0, ROBOT_HEIGHT)
     }
+
+    /// A pose drawn uniformly from the arena's free space: position uniform over the
+    /// points at least `need` m from every solid and from the arena's bounds (and at least
+    /// `avoid.1` m from `avoid.0`, e.g. a goal), yaw uniform in (−π, π]. Rejection
+    /// sampling with `rng`, at most [`FREE_POSE_TRIES`] tries; `None` if none was free.
+    pub fn sample_free_pose(&self, rng: &mut impl rand::Rng, need: f32, avoid: Option<([f32; 2], f32)>) -> Option<Pose2> {
+        use std::f32::consts::PI;
+        let [x0, y0, x1, y1] = self.scene.bounds;
+        let (lo_x, hi_x, lo_y, hi_y) = (x0 + need, x1 - need, y0 + need, y1 - need);
+        if !(lo_x < hi_x && lo_y < hi_y) {
+            return None;
+        }
+        for _ in 0..FREE_POSE_TRIES {
+            let p = [rng.random_range(lo_x..hi_x), rng.random_range(lo_y..hi_y)];
+            let yaw = PI - rng.random_range(0.0..2.0 * PI); // (−π, π]
+            let near_avoided = avoid.is_some_and(|(q, r)| (p[0] - q[0]).hypot(p[1] - q[1]) < r);
+            if !near_avoided && self.clearance(p) >= need {
+                return Some(Pose2 { x: p[0], y: p[1], yaw });
+            }
+        }
+        None
+    }
 }
+
+/// Rejection-sampling tries of [`World::sample_free_pose`]: with a free area of at least
+/// 1 % of the arena, all of them miss with probability (0.99)^1000 ≈ 4e-5.
+pub const FREE_POSE_TRIES: usize = 1000;
 
 impl Scene {
     /// Smallest signed distance from `p` to the footprint of any solid in the
