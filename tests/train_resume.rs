@@ -170,3 +170,64 @@ fn an_episode_budget_counts_learning_episodes_unless_told_otherwise() {
         }
     }
 }
+
+/// `navrl train ARGS` in `dir`, quiet; returns (success, stderr).
+fn navrl_train(dir: &Path, args: &[&str]) -> (bool, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_navrl")).arg("train").args(args).arg("--quiet").current_dir(dir).output().unwrap();
+    (out.status.success(), String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+fn summary_counts(run: &Path) -> (u64, u64) {
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    (s["episodes"].as_u64().unwrap(), s["env_steps"].as_u64().unwrap())
+}
+
+/// A real SIGINT to a real `navrl train` lands mid-episode; the run finishes that episode,
+/// checkpoints, and its resume equals the straight run byte for byte (rows and checkpoint).
+#[test]
+fn ctrl_c_mid_episode_resumes_bit_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    // The budget is far away: only the interrupt and the session limits end these runs.
+    let text = TINY.replace("ALGO", "rainbow").replace("env_steps = 240", "env_steps = 10000000");
+    std::fs::write(dir.path().join("tiny.toml"), &text).unwrap();
+    let mut landed_mid_episode = None;
+    for attempt in 0..6u64 {
+        let run = format!("interrupted{attempt}");
+        let child = std::process::Command::new(env!("CARGO_BIN_EXE_navrl"))
+            .args(["train", "--config", "tiny.toml", "--out", &run, "--quiet"])
+            .current_dir(dir.path())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Past the warm-up and into learning, at a moment that differs per attempt.
+        std::thread::sleep(std::time::Duration::from_millis(1500 + 137 * attempt));
+        let killed = std::process::Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+        assert!(killed.success());
+        let out = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert!(out.status.success(), "interrupted run failed: {stderr}");
+        if stderr.contains("interrupt: finishing episode") && !stderr.contains("(0 steps in)") {
+            landed_mid_episode = Some((dir.path().join(&run), stderr));
+            break;
+        }
+    }
+    let (run, stderr) = landed_mid_episode.expect("no interrupt of 6 landed mid-episode");
+    let (episodes, env_steps) = summary_counts(&run);
+    assert!(episodes >= 2, "interrupted too early to test anything: {episodes} episodes; {stderr}");
+    let lengths: u64 = rows(&run).iter().skip(1).map(|r| r.split(',').nth(3).unwrap().parse::<u64>().unwrap()).sum();
+    assert_eq!(lengths, env_steps, "no env step may be dropped: sum of episode lengths vs env_steps");
+    // Resume for 3 more episodes; a straight run of the same total must equal it.
+    let (ok, err) = navrl_train(&run, &["--resume", ".", "--session-episodes", "3"]);
+    assert!(ok, "resume failed: {err}");
+    let total = (episodes + 3).to_string();
+    let (ok, err) = navrl_train(dir.path(), &["--config", "tiny.toml", "--out", "straight", "--session-episodes", &total]);
+    assert!(ok, "straight run failed: {err}");
+    let straight = dir.path().join("straight");
+    assert_eq!(summary_counts(&run), summary_counts(&straight));
+    assert_eq!(rows(&run), rows(&straight), "episodes.csv differs after a mid-episode Ctrl-C and resume");
+    let (fa, fb) = (checkpoint_files(&straight), checkpoint_files(&run));
+    assert_eq!(fa.keys().collect::<Vec<_>>(), fb.keys().collect::<Vec<_>>());
+    for (k, v) in &fa {
+        assert!(v == &fb[k], "checkpoint file {k} differs after a mid-episode Ctrl-C and resume");
+    }
+}

@@ -45,13 +45,13 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
     }
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
-    // First Ctrl-C: checkpoint and exit cleanly; a second one exits at once.
+    // First Ctrl-C: finish the episode, checkpoint and exit cleanly (the resume is exact);
+    // a second one exits at once, leaving the last periodic checkpoint.
     let _ = ctrlc::set_handler(move || {
         if flag.swap(true, Ordering::SeqCst) {
-            eprintln!("second interrupt: exiting without a checkpoint");
+            eprintln!("second interrupt: exiting without a new checkpoint (--resume continues from the last one written)");
             std::process::exit(130);
         }
-        eprintln!("interrupt: writing a checkpoint and stopping (Ctrl-C again to abort)");
     });
     let opts = TrainOptions {
         out: args.out,

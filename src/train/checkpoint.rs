@@ -39,8 +39,9 @@ pub struct LoopState {
     pub recent: Vec<(bool, bool)>,
     /// Returns of those episodes.
     pub recent_returns: Vec<f64>,
-    /// The checkpoint was written mid-episode (Ctrl-C): resuming starts a new
-    /// episode, so it is not bit-identical to an uninterrupted run.
+    /// Written mid-episode: only by versions before session 6, whose Ctrl-C dropped the
+    /// episode in progress. Now a Ctrl-C finishes the episode first, so this is always false.
+    #[serde(default)]
     pub mid_episode: bool,
     /// The `diagnostics.csv` block in progress (empty in checkpoints of older versions).
     #[serde(default)]

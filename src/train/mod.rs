@@ -277,7 +277,7 @@ impl Session {
         Ok(())
     }
 
-    fn checkpoint(&mut self, wall: f64, mid_episode: bool) -> Result<PathBuf> {
+    fn checkpoint(&mut self, wall: f64) -> Result<PathBuf> {
         self.log.sync()?;
         self.diag.sync()?;
         let (recent, recent_returns) = self.rolling.parts();
@@ -287,7 +287,7 @@ impl Session {
             wall_time_s: wall,
             recent,
             recent_returns,
-            mid_episode,
+            mid_episode: false,
             diagnostics: self.block.clone(),
             warmup_episodes: self.warmup_episodes,
         };
@@ -325,7 +325,7 @@ impl Session {
         let stopped = |o: &TrainOptions| o.stop.as_ref().is_some_and(|f| f.load(Ordering::SeqCst));
         let mut session_eps = 0u64;
         let mut interrupted = false;
-        let mut mid_episode_checkpoint = false;
+        let mut finishing = false;
         let mut failure: Option<Error> = None;
         let gf = goal_features(&self.config.env);
         let (mut obs, mut goal) = (Vec::<f32>::new(), vec![0.0f32; gf]);
@@ -380,14 +380,16 @@ impl Session {
                 if terminated || truncated {
                     break (hit, info.goal_reached);
                 }
-                if stopped(opts) {
-                    // Ctrl-C mid-episode: checkpoint now; the episode is dropped from the CSV.
-                    interrupted = true;
-                    mid_episode_checkpoint = true;
-                    let w = wall(&self);
-                    let path = self.checkpoint(w, true)?;
-                    progress.println(&format!("interrupted mid-episode: checkpoint {}", path.display()));
-                    break 'episodes;
+                if stopped(opts) && !finishing {
+                    // Ctrl-C mid-episode: play the episode to its end, then checkpoint at the
+                    // boundary, so the resumed run is the straight run bit for bit.
+                    finishing = true;
+                    let note = format!("interrupt: finishing episode {ep} ({len} steps in), then writing a checkpoint (Ctrl-C again exits at once)");
+                    if opts.quiet {
+                        eprintln!("{note}");
+                    } else {
+                        progress.println(&note);
+                    }
                 }
             };
             self.episodes += 1;
@@ -411,7 +413,7 @@ impl Session {
             self.log.write(&row)?;
             progress.update(position(&self), ep, row.env_steps, &self.rolling, row.exploration);
             if t.checkpoint_every > 0 && self.episodes % t.checkpoint_every == 0 && !self.budget_spent() {
-                if let Err(e) = self.checkpoint(wall(&self), false) {
+                if let Err(e) = self.checkpoint(wall(&self)) {
                     match e {
                         Error::NonFinite { .. } => {
                             failure = Some(e);
@@ -435,10 +437,10 @@ impl Session {
             self.flush_diagnostics()?;
         }
         let w = wall(&self);
-        let ckpt = if failure.is_some() || mid_episode_checkpoint {
+        let ckpt = if failure.is_some() {
             self.last_checkpoint.clone()
         } else {
-            Some(self.checkpoint(w, false)?)
+            Some(self.checkpoint(w)?)
         };
         let summary = self.summary(w, stop_reason);
         summary.write(&self.run.join("summary.json"))?;
