@@ -73,12 +73,17 @@ fn auto_says_which_renderer_it_picked() {
     println!("auto picked: {name}");
     assert!(name.starts_with("cpu (auto: ") || name.starts_with("wgpu ("), "{name}");
     match navrl::render::WgpuRenderer::new() {
-        // auto prefers the CPU renderer over a software adapter, and says why.
-        Ok(gpu) if gpu.is_software() => assert!(name.contains(&gpu.name()), "{name}"),
+        // auto prefers the CPU renderer over a software adapter, says so in a few words,
+        // and names the adapter in the detail.
+        Ok(gpu) if gpu.is_software() => {
+            assert_eq!(name, "cpu (auto: software GPU adapter only)");
+            assert!(r.detail().unwrap().contains(&gpu.name()), "{:?}", r.detail());
+        }
         Ok(gpu) => assert_eq!(name, gpu.name()),
         Err(_) => {
             assert!(std::env::var("NAVRL_REQUIRE_WGPU").as_deref() != Ok("1"), "NAVRL_REQUIRE_WGPU=1 but no adapter");
-            assert!(name.contains("no wgpu adapter"), "{name}");
+            assert_eq!(name, "cpu (auto: no GPU adapter)");
+            assert!(r.detail().unwrap().contains("no adapter"), "{:?}", r.detail());
         }
     }
     assert_eq!(make_renderer(RendererKind::Cpu).unwrap().name(), "cpu");

@@ -36,6 +36,14 @@ fn render_xtion_profile_and_auto_renderer() {
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("renderer cpu") || stdout.contains("renderer wgpu ("), "{stdout}");
     assert!(tmp.path().join("x.png").exists());
+    // The renderer is one short line; the long reason for `auto`'s choice only with --verbose.
+    let line = stdout.lines().find(|l| l.contains("renderer ")).unwrap();
+    assert!(line.len() < 120 && !line.contains("rasteriser"), "{line}");
+    let out = navrl(tmp.path(), &["render", "--world", "circuit", "--size", "40x32", "--out", "x.png", "--verbose"]);
+    let verbose = String::from_utf8_lossy(&out.stdout);
+    if verbose.contains("renderer cpu (auto") {
+        assert!(verbose.lines().any(|l| l.starts_with("renderer: ") && l.contains("wgpu")), "{verbose}");
+    }
 }
 
 #[test]

@@ -41,6 +41,9 @@ pub struct RenderArgs {
     /// Map resolution, pixels per metre.
     #[arg(long, default_value_t = 80.0)]
     pub map_scale: f32,
+    /// Also say why `auto` picked the renderer it did (the adapters it found).
+    #[arg(long)]
+    pub verbose: bool,
 }
 
 /// Parses `WIDTHxHEIGHT`.
@@ -106,6 +109,9 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         pose.yaw.to_degrees(),
         renderer.name()
     );
+    if let (true, Some(detail)) = (args.verbose, renderer.detail()) {
+        println!("renderer: {detail}");
+    }
     if hits.is_empty() {
         println!("depth: no returns");
     } else {

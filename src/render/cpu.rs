@@ -97,8 +97,9 @@ pub struct CpuRenderer {
     parallel: bool,
     /// Column-major depth scratch, one `[W, H]` image per view of the largest batch so far.
     scratch: Vec<f32>,
-    /// Why this renderer was chosen, when `auto` chose it over an adapter (shown by `name`).
-    note: Option<String>,
+    /// Why this renderer was chosen, when `auto` chose it over an adapter: a few words
+    /// (shown by `name`) and the long reason (`detail`).
+    note: Option<(String, String)>,
 }
 
 impl CpuRenderer {
@@ -113,18 +114,23 @@ impl CpuRenderer {
         self.parallel = parallel;
     }
 
-    /// A renderer whose [`DepthRenderer::name`] also says why it was picked.
-    pub fn with_note(note: impl Into<String>) -> Self {
-        CpuRenderer { note: Some(note.into()), ..Self::new() }
+    /// A renderer whose [`DepthRenderer::name`] also says in a few words why it was picked,
+    /// and [`DepthRenderer::detail`] at length.
+    pub fn with_note(note: impl Into<String>, detail: impl Into<String>) -> Self {
+        CpuRenderer { note: Some((note.into(), detail.into())), ..Self::new() }
     }
 }
 
 impl DepthRenderer for CpuRenderer {
     fn name(&self) -> String {
         match &self.note {
-            Some(note) => format!("cpu ({note})"),
+            Some((note, _)) => format!("cpu ({note})"),
             None => "cpu".to_string(),
         }
+    }
+
+    fn detail(&self) -> Option<String> {
+        self.note.as_ref().map(|(_, d)| d.clone())
     }
 
     fn set_scene(&mut self, scene: &Scene) -> Result<()> {

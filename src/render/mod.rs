@@ -80,6 +80,11 @@ impl std::fmt::Display for RendererKind {
 pub trait DepthRenderer: Send {
     /// What renders, e.g. `"cpu"` or `"wgpu (llvmpipe (LLVM 15.0.6, 256 bits), Vulkan)"`.
     fn name(&self) -> String;
+    /// The long story behind [`DepthRenderer::name`], if any (e.g. why `auto` did not take
+    /// an adapter); `navrl render --verbose` prints it.
+    fn detail(&self) -> Option<String> {
+        None
+    }
     /// Uploads the static geometry; call once per world (again if it changes).
     fn set_scene(&mut self, scene: &Scene) -> Result<()>;
     /// z-depth (metres along the optical axis) for each pose; `out.len()` must be
@@ -99,11 +104,11 @@ pub fn make_renderer(kind: RendererKind) -> Result<Box<dyn DepthRenderer>> {
         // on a real GPU; `renderer = "wgpu"` still forces it.
         RendererKind::Auto => match WgpuRenderer::new() {
             Ok(r) if !r.is_software() => Ok(Box::new(r)),
-            Ok(r) => Ok(Box::new(CpuRenderer::with_note(format!(
-                "auto: the only adapter, {}, is a software rasteriser, slower than the CPU renderer",
-                r.name()
-            )))),
-            Err(e) => Ok(Box::new(CpuRenderer::with_note(format!("auto: no wgpu adapter: {e}")))),
+            Ok(r) => Ok(Box::new(CpuRenderer::with_note(
+                "auto: software GPU adapter only",
+                format!("the only wgpu adapter, {}, is a software rasteriser, slower than the CPU renderer; renderer = \"wgpu\" forces it", r.name()),
+            ))),
+            Err(e) => Ok(Box::new(CpuRenderer::with_note("auto: no GPU adapter", format!("wgpu found no adapter: {e}")))),
         },
     }
 }
