@@ -52,10 +52,12 @@ class QNet(nn.Module):
     """Nature-DQN body + dueling heads. algo="d3qn": Q [B, A]; algo="rainbow": log p [B, A, atoms]."""
 
     def __init__(self, algo, in_channels=4, height=64, width=80, goal_features=0, actions=10,
-                 hidden=512, atoms=51, sigma0=0.5):
+                 hidden=512, atoms=51, sigma0=0.5, v_min=-10.0, v_max=10.0):
         super().__init__()
         self.algo, self.actions, self.goal_features = algo, actions, goal_features
         self.n = atoms if algo == "rainbow" else 1
+        # The C51 support (Rainbow's q_values): not a parameter, so not in the state_dict.
+        self.register_buffer("support", torch.linspace(v_min, v_max, atoms, dtype=torch.float64).float(), persistent=False)
         self.conv1 = nn.Conv2d(in_channels, 32, 8, stride=4)
         self.conv2 = nn.Conv2d(32, 64, 4, stride=2)
         self.conv3 = nn.Conv2d(64, 64, 3, stride=1)
@@ -97,6 +99,15 @@ class QNet(nn.Module):
         if self.algo == "rainbow":
             return F.log_softmax(q, dim=2)
         return q.squeeze(2)
+
+    @torch.no_grad()
+    def q_values(self, obs, goals=None):
+        """The Q-values navrl acts on in evaluation: mu weights only; Rainbow's are the
+        expectation of the C51 distribution over the support."""
+        out = self(obs, goals, noisy=False)
+        if self.algo == "rainbow":
+            return (out.exp() * self.support).sum(dim=2)
+        return out
 
 
 def loss_fn(net, out, actions, targets, weights):

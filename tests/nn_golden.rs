@@ -11,7 +11,11 @@ use navrl::nn::{Algo, Learner, LearnerConfig, QNetConfig};
 use safetensors::SafeTensors;
 
 fn read(path: &str) -> HashMap<String, (Vec<usize>, Vec<f32>)> {
-    let bytes = std::fs::read(format!("{}/tests/golden/{path}", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    read_file(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden").join(path))
+}
+
+fn read_file(path: &std::path::Path) -> HashMap<String, (Vec<usize>, Vec<f32>)> {
+    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let st = SafeTensors::deserialize(&bytes).unwrap();
     st.tensors()
         .into_iter()
@@ -116,4 +120,44 @@ fn pytorch_loading_a_navrl_checkpoint_reproduces_navrl() {
     let want: Vec<f32> = g["out_mean"].1.chunks(51).map(|lp| lp.iter().zip(l.support()).map(|(&x, &z)| x.exp() * z).sum()).collect();
     let q = l.q_values(obs, goals, 2, false).to_vec();
     close("q_values of PyTorch-loaded navrl weights", &q, &want);
+}
+
+/// docs/PYTORCH.md's example program, `benches/load_checkpoint.py`, run by the Python named in
+/// `NAVRL_PYTHON` (one with torch and safetensors) on navrl-written run directories of both
+/// algorithms: `QNet(**learner.json's net)`, a strict `load_state_dict` and its `q_values`
+/// equal navrl's μ-only Q-values. Without `NAVRL_PYTHON` it says so and passes, unless
+/// `NAVRL_REQUIRE_TORCH=1` (which `.ci/run` sets, with a venv it builds).
+#[test]
+fn pytorch_doc_example_loads_a_run_and_reproduces_navrl() {
+    let Ok(python) = std::env::var("NAVRL_PYTHON") else {
+        assert!(std::env::var("NAVRL_REQUIRE_TORCH").as_deref() != Ok("1"), "NAVRL_REQUIRE_TORCH=1 but NAVRL_PYTHON is not set");
+        eprintln!("skipped: set NAVRL_PYTHON to a Python with torch and safetensors to run docs/PYTORCH.md's example");
+        return;
+    };
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/load_checkpoint.py");
+    for (algo, goals) in [(Algo::Rainbow, 2), (Algo::D3qn, 0)] {
+        let dir = tempfile::tempdir().unwrap();
+        let run = dir.path().join("run");
+        let mut l = Learner::new(QNetConfig::new(algo, 36, 36, goals, 4), LearnerConfig { batch: 2, seed: 11, ..Default::default() }).unwrap();
+        l.save(&run.join("checkpoints/latest/agent/learner")).unwrap();
+        let out_file = dir.path().join("q.safetensors");
+        let out = std::process::Command::new(&python).arg(&script).arg(&run).arg("--out").arg(&out_file).output().unwrap();
+        assert!(out.status.success(), "{algo:?}: {}", String::from_utf8_lossy(&out.stderr));
+        let g = read_file(&out_file);
+        let (obs, goal) = (&g["obs"].1, &g["goals"].1);
+        assert_eq!(g["q"].0, vec![3, 4], "{algo:?}: Q is [batch, actions]");
+        let q = l.q_values(obs, goal, 3, false).to_vec();
+        close(&format!("{algo:?} Q-values of docs/PYTORCH.md's example"), &q, &g["q"].1);
+    }
+}
+
+/// docs/PYTORCH.md carries the example and the module verbatim, so the page cannot drift.
+#[test]
+fn pytorch_doc_carries_both_python_files_verbatim() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let doc = std::fs::read_to_string(root.join("docs/PYTORCH.md")).unwrap();
+    for file in ["benches/load_checkpoint.py", "benches/navrl_torch.py"] {
+        let text = std::fs::read_to_string(root.join(file)).unwrap();
+        assert!(doc.contains(&format!("```python\n{text}```")), "docs/PYTORCH.md lacks an exact copy of {file}");
+    }
 }
