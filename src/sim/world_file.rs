@@ -159,6 +159,15 @@ fn positive(x: f32) -> bool {
     x.is_finite() && x > 0.0
 }
 
+/// The largest obstacle dimension a world may give, m: far beyond any room, and small enough
+/// that squared distances stay finite in f32 (a 1e30 m box made every clearance NaN).
+const MAX_OBSTACLE_M: f32 = 10_000.0;
+
+/// A positive obstacle dimension no larger than [`MAX_OBSTACLE_M`].
+fn dimension(x: f32) -> bool {
+    positive(x) && x <= MAX_OBSTACLE_M
+}
+
 /// Checks `raw` and builds the [`World`]; `path`/`text` are for messages.
 pub(super) fn resolve(raw: RawWorld, path: &Path, text: &str) -> Result<World> {
     let cx = Ctx { path, text };
@@ -266,7 +275,7 @@ pub(super) fn resolve(raw: RawWorld, path: &Path, text: &str) -> Result<World> {
         }
         inside_arena(&cx, line, &field, bounds, [x, y], "start")?;
         if let Some((d, who)) = nearest(&scene, &owners, [x, y]) {
-            if d < need {
+            if !(d >= need) {
                 return Err(cx.err(
                     line,
                     field,
@@ -293,7 +302,7 @@ pub(super) fn resolve(raw: RawWorld, path: &Path, text: &str) -> Result<World> {
         }
         inside_arena(&cx, line, &field, bounds, [x, y], "goal")?;
         if let Some((d, who)) = nearest(&scene, &owners, [x, y]) {
-            if d < goal_need {
+            if !(d >= goal_need) {
                 return Err(cx.err(
                     line,
                     field,
@@ -375,16 +384,16 @@ fn expand(cx: &Ctx, span: &Range<usize>, label: &str, o: &RawObstacle) -> Result
         }
     }
     let check = |key: &str, v: f32| -> Result<f32> {
-        if positive(v) {
+        if dimension(v) {
             Ok(v)
         } else {
-            Err(cx.err(at_line(key), format!("{label}.{key}"), format!("must be > 0 m, got {v}")))
+            Err(cx.err(at_line(key), format!("{label}.{key}"), format!("must be > 0 m and at most {MAX_OBSTACLE_M} m, got {v}")))
         }
     };
     let size = match o.size {
         Some(s) => {
-            if !s.iter().all(|&v| positive(v)) {
-                return Err(cx.err(at_line("size"), format!("{label}.size"), format!("every size must be > 0 m, got {s:?}")));
+            if !s.iter().all(|&v| dimension(v)) {
+                return Err(cx.err(at_line("size"), format!("{label}.size"), format!("every size must be > 0 m and at most {MAX_OBSTACLE_M} m, got {s:?}")));
             }
             s
         }
@@ -424,8 +433,8 @@ fn expand(cx: &Ctx, span: &Range<usize>, label: &str, o: &RawObstacle) -> Result
             let height = check("height", o.height.unwrap_or(WALL_HEIGHT))?;
             let (dx, dy) = (t[0] - f[0], t[1] - f[1]);
             let len = (dx * dx + dy * dy).sqrt();
-            if !positive(len) {
-                return Err(cx.err(at_line("to"), format!("{label}.to"), "must differ from `from` (a wall needs a length > 0 m)"));
+            if !dimension(len) {
+                return Err(cx.err(at_line("to"), format!("{label}.to"), format!("must differ from `from`, at most {MAX_OBSTACLE_M} m away (a wall needs a length > 0 m), got {len} m")));
             }
             // The wall extends by half its thickness past both ends, so walls meeting at a corner close it.
             let h = [len / 2.0 + thickness / 2.0, thickness / 2.0, height / 2.0];
