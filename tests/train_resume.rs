@@ -231,3 +231,34 @@ fn ctrl_c_mid_episode_resumes_bit_exactly() {
         assert!(v == &fb[k], "checkpoint file {k} differs after a mid-episode Ctrl-C and resume");
     }
 }
+
+/// A procedural world draws a layout per episode from the run seed and the episode index,
+/// so a split run still equals the straight one.
+#[test]
+fn procedural_world_resume_is_bit_exact() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = TINY.replace("ALGO", "rainbow").replace("world = \"obstacles\"", "world = \"procedural_obstacles\"");
+    let path = dir.path().join("tiny_procedural.toml");
+    std::fs::write(&path, &text).unwrap();
+    let cfg = Config::load(&path).unwrap();
+    let (a, b) = (dir.path().join("straight"), dir.path().join("split"));
+    let full = train::train(&cfg, &opts(a.clone(), None)).unwrap();
+    assert!(full.summary.episodes >= 4, "{:?}", full.summary);
+    train::train(&cfg, &opts(b.clone(), Some(full.summary.episodes / 2))).unwrap();
+    train::resume(&b, &opts(b.clone(), None)).unwrap();
+    assert_eq!(rows(&a), rows(&b), "CSV rows differ");
+    let (fa, fb) = (checkpoint_files(&a), checkpoint_files(&b));
+    for (k, v) in &fa {
+        assert!(v == &fb[k], "checkpoint file {k} differs between straight and resumed procedural runs");
+    }
+    // And the layouts matter: the fixed world's run is another run.
+    let fixed = Config::load(&{
+        let p = dir.path().join("tiny_fixed.toml");
+        std::fs::write(&p, TINY.replace("ALGO", "rainbow")).unwrap();
+        p
+    })
+    .unwrap();
+    let c = dir.path().join("fixed");
+    train::train(&fixed, &opts(c.clone(), None)).unwrap();
+    assert_ne!(rows(&a), rows(&c));
+}

@@ -156,6 +156,8 @@ pub mod streams {
     pub const TRAIN_ENV: u64 = 4;
     /// Evaluation env resets (index = episode); never used by training.
     pub const EVAL_ENV: u64 = 5;
+    /// Training layouts of a procedural world (index = episode / resample_every).
+    pub const TRAIN_LAYOUT: u64 = 6;
 }
 
 impl Agent {

@@ -44,6 +44,12 @@ pub struct RenderArgs {
     /// Also say why `auto` picked the renderer it did (the adapters it found).
     #[arg(long)]
     pub verbose: bool,
+    /// Procedural worlds: draw the layout of this seed (any u64; training draws seeds below 2^62).
+    #[arg(long, conflicts_with = "layout")]
+    pub layout_seed: Option<u64>,
+    /// Procedural worlds: draw layout I of the file's fixed evaluation list (default 0).
+    #[arg(long)]
+    pub layout: Option<u64>,
 }
 
 /// Parses `WIDTHxHEIGHT`.
@@ -72,7 +78,21 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         anyhow::bail!("{msg}");
     }
     crate::render::wgpu::ensure_xdg_runtime_dir();
-    let world = World::load(&args.world)?;
+    let mut world = World::load(&args.world)?;
+    if let Some(l) = world.procedural.clone() {
+        let seed = match (args.layout_seed, args.layout) {
+            (Some(seed), _) => seed,
+            (None, Some(i)) => {
+                anyhow::ensure!(i < l.spec.layouts, "--layout {i}: world `{}` lists {} evaluation layouts (0..{})", world.name, l.spec.layouts, l.spec.layouts);
+                l.spec.eval_layout_seed(i)
+            }
+            (None, None) => l.seed,
+        };
+        world = l.spec.layout(seed)?;
+        println!("world {}: layout seed {seed} ({} solids with the walls, {} starts, {} goals)", world.name, world.scene.solids.len(), world.starts.len(), world.goals.len());
+    } else if args.layout_seed.is_some() || args.layout.is_some() {
+        anyhow::bail!("--layout-seed / --layout: world `{}` is not procedural (it has one layout)", world.name);
+    }
     if args.map.is_some() {
         let [x0, y0, x1, y1] = world.scene.bounds.map(f64::from);
         let side = |a: f64, b: f64| ((b - a) * args.map_scale as f64).ceil();

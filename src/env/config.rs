@@ -167,6 +167,9 @@ impl EnvConfig {
         let reward = raw.reward.ok_or_else(|| err("reward", "is required: simple, behaviour, negative or positive".into()))?;
         let mut cfg = EnvConfig::new(&world, reward);
         let w = World::load(&world).map_err(|e| err("world", format!("{e}")))?;
+        if w.procedural.as_ref().is_some_and(|l| l.spec.split == crate::sim::procedural::Split::Test) {
+            return Err(err("world", format!("`{}` is a test suite (split = \"test\"): evaluation only, never trained on; train on its training distribution", w.name)));
+        }
         if reward.needs_goal() && w.goals.is_empty() {
             return Err(err("reward", format!("`{}` needs a world with goals; world `{}` has none", reward.name(), w.name)));
         }

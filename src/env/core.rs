@@ -86,6 +86,12 @@ impl EnvCore {
         self.physics.pose()
     }
 
+    /// Replaces the world (a new procedural layout); the next reset builds its physics.
+    pub fn set_world(&mut self, world: World) {
+        self.laser = Laser::new(&world.scene);
+        self.world = world;
+    }
+
     pub fn laser(&self) -> &[f32] {
         self.laser.ranges()
     }

@@ -189,6 +189,19 @@ impl Env {
         Ok(Observation { frames: self.core.frames.clone(), goal: self.core.goal_features() })
     }
 
+    /// For a procedural world: switches to layout `seed` before the next reset (nothing
+    /// happens if it is the current layout, or the world is fixed).
+    pub fn use_layout(&mut self, seed: u64) -> Result<()> {
+        let Some(l) = &self.core.world.procedural else { return Ok(()) };
+        if l.seed == seed {
+            return Ok(());
+        }
+        let world = l.spec.layout(seed)?;
+        self.renderer.set_scene(&world.scene)?;
+        self.core.set_world(world);
+        Ok(())
+    }
+
     /// One control step with discrete action `action` (index into the config's actions).
     pub fn step(&mut self, action: usize) -> Result<Step<'_>> {
         let Some(&(v, w)) = self.core.cfg.actions.get(action) else {

@@ -79,6 +79,21 @@ impl VecEnv {
         Ok(())
     }
 
+    /// For a procedural world: every env switches to layout `seed` (they share one renderer,
+    /// hence one scene); nothing happens for a fixed world or the current layout.
+    pub fn use_layout(&mut self, seed: u64) -> Result<()> {
+        let Some(l) = &self.cores[0].world.procedural else { return Ok(()) };
+        if l.seed == seed {
+            return Ok(());
+        }
+        let world = l.spec.layout(seed)?;
+        self.renderer.set_scene(&world.scene)?;
+        for c in &mut self.cores {
+            c.set_world(world.clone());
+        }
+        Ok(())
+    }
+
     /// Resets env `i` alone with `seed` (renders its one view).
     pub fn reset(&mut self, i: usize, seed: u64) -> Result<()> {
         let c = self.cores.get_mut(i).ok_or_else(|| Error::Argument(format!("reset: env {i} out of range")))?;

@@ -128,7 +128,18 @@ impl Slot {
             self.current = None;
             return Ok(false);
         };
-        let start_pose = world.rules.start_jitter.apply(world.starts[spec.start], spec.jitter);
+        // A procedural suite's start index runs over layouts × starts per layout.
+        let local = match &world.procedural {
+            Some(l) => {
+                let per = l.spec.starts_per_layout();
+                self.env.use_layout(l.spec.eval_layout_seed((spec.start / per) as u64))?;
+                spec.start % per
+            }
+            None => spec.start,
+        };
+        let w = self.env.world();
+        let start_pose = w.rules.start_jitter.apply(w.starts[local], spec.jitter);
+        let goal = spec.goal.map(|g| w.goals[g]);
         let o = self.env.reset_at(start_pose, spec.goal, spec.seed)?;
         self.rng = Pcg64::seed_from_u64(crate::agent::derive_seed(spec.seed, crate::agent::streams::EVAL_ENV, RANDOM_POLICY_SUBSTREAM));
         self.discount = 1.0;
@@ -136,7 +147,6 @@ impl Slot {
         self.obs.extend_from_slice(&o.frames);
         set_goal(&mut self.goal, o.goal);
         let start = self.env.pose();
-        let goal = spec.goal.map(|g| world.goals[g]);
         let shortest = goal.map(|g| ((g[0] - start.x).hypot(g[1] - start.y)) as f64);
         let first = TrajPoint { pose: start, action: None, collided: false, goal_reached: false };
         let outcome = EpisodeOutcome {
@@ -204,6 +214,26 @@ fn make_slots(env_cfg: &EnvConfig, list: &[EpisodeSpec], envs: usize, goal_featu
             })
         })
         .collect()
+}
+
+/// The oracle and the baseline plan on one known map; a procedural suite has one per layout.
+fn refuse_procedural(world: &World, who: &str) -> Result<()> {
+    match &world.procedural {
+        Some(_) => Err(Error::Argument(format!(
+            "{who} does not play procedural worlds yet (world {} draws a layout per episode); use --policy agent or random",
+            world.name
+        ))),
+        None => Ok(()),
+    }
+}
+
+/// Start poses the episode list runs over: the world's, or for a procedural world every
+/// start of every layout of its fixed evaluation list.
+fn start_count(world: &World) -> usize {
+    match &world.procedural {
+        Some(l) => l.spec.layouts as usize * l.spec.starts_per_layout(),
+        None => world.starts.len(),
+    }
 }
 
 fn episode_count(world: &World, opts: &EvalOptions) -> Result<usize> {
@@ -295,6 +325,7 @@ pub fn evaluate_random(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<EvalRe
 /// read beside the random floor, on the same episode list as the agents.
 pub fn evaluate_oracle(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<EvalReport> {
     let world = World::load(&opts.world)?;
+    refuse_procedural(&world, "the oracle")?;
     let oracle = Oracle::new(&world, &env_cfg.actions, env_cfg.physics.substeps)?;
     evaluate_discrete(&with_world(env_cfg, &opts.world), "oracle", "oracle", "", Driver::Oracle(Box::new(oracle)), opts)
 }
@@ -353,7 +384,7 @@ fn evaluate_discrete(env_cfg: &EnvConfig, agent: &str, policy: &str, checkpoint:
         return Err(Error::Argument(format!("agent {agent} needs goals; world {} has none", world.name)));
     }
     let na = env_cfg.actions.len();
-    let list = episode_list(world.starts.len(), goal_count, n, opts.seed);
+    let list = episode_list(start_count(&world), goal_count, n, opts.seed);
     let mut slots = make_slots(env_cfg, &list, opts.envs, gf)?;
     let renderer = slots[0].env.renderer_name();
     let gamma = match &driver {
@@ -452,6 +483,7 @@ pub fn evaluate_baseline(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<Eval
     use crate::planner::evaluate as pe;
     let clock = Instant::now();
     let world = World::load(&opts.world)?;
+    refuse_procedural(&world, "the baseline")?;
     if world.goals.is_empty() {
         return Err(Error::Argument(format!("the baseline plans to a goal; world {} has none", world.name)));
     }
@@ -508,16 +540,31 @@ pub fn evaluate_baseline(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<Eval
 /// the goal radius, or the straight line when the grid has none.
 fn shortest_lengths(world: &World, outcomes: &[EpisodeOutcome]) -> Result<Vec<f64>> {
     use crate::planner::grid::{CostGrid, GridConfig};
-    let grid = CostGrid::for_world(world, GridConfig::default())?;
-    Ok(outcomes
-        .iter()
-        .map(|o| {
-            let s = o.start_pose;
-            let Some(g) = o.goal else { return 0.0 };
-            let straight = ((g[0] - s.x).hypot(g[1] - s.y)) as f64;
-            crate::planner::evaluate::shortest_path_length(&grid, [s.x, s.y], g, world.rules.goal_radius).map_or(straight, |l| l as f64)
-        })
-        .collect())
+    // One grid per layout (a fixed world has one).
+    let mut grids: std::collections::HashMap<usize, (World, CostGrid)> = std::collections::HashMap::new();
+    let mut out = Vec::with_capacity(outcomes.len());
+    for o in outcomes {
+        let s = o.start_pose;
+        let Some(g) = o.goal else {
+            out.push(0.0);
+            continue;
+        };
+        let (layout, w) = match &world.procedural {
+            Some(l) => {
+                let i = o.start / l.spec.starts_per_layout();
+                (i, if grids.contains_key(&i) { None } else { Some(l.spec.layout(l.spec.eval_layout_seed(i as u64))?) })
+            }
+            None => (0, if grids.contains_key(&0) { None } else { Some(world.clone()) }),
+        };
+        if let Some(w) = w {
+            let grid = CostGrid::for_world(&w, GridConfig::default())?;
+            grids.insert(layout, (w, grid));
+        }
+        let (w, grid) = &grids[&layout];
+        let straight = ((g[0] - s.x).hypot(g[1] - s.y)) as f64;
+        out.push(crate::planner::evaluate::shortest_path_length(grid, [s.x, s.y], g, w.rules.goal_radius).map_or(straight, |l| l as f64));
+    }
+    Ok(out)
 }
 
 /// Straight-line start→goal distance of `spec` (SPL's ℓ when the grid has no path).

@@ -308,7 +308,8 @@ pub fn aggregate(
         } else {
             Vec::new()
         },
-        per_start: per_start(&world.starts, outcomes),
+        // A procedural suite's starts differ per layout: no per-start table (trajectories.csv has every episode).
+        per_start: if world.procedural.is_some() { Vec::new() } else { per_start(&world.starts, outcomes) },
         calibration: None,
         trajectories_csv: "trajectories.csv".into(),
         envs: 0,

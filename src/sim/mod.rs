@@ -2,6 +2,7 @@
 
 pub mod laser;
 pub mod physics;
+pub mod procedural;
 pub mod robot;
 pub mod scene;
 pub mod section;

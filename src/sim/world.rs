@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use super::robot::ROBOT_HEIGHT;
+use super::procedural::Layout;
 use super::scene::{Pose2, Scene};
 use super::world_file::{resolve, RawWorld};
 use crate::config::parse_toml;
@@ -68,6 +69,8 @@ pub struct World {
     pub goals: Vec<[f32; 2]>,
     /// Episode rules.
     pub rules: EpisodeRules,
+    /// For a layout of a procedural world: its generator and seed (`None`: a fixed world).
+    pub procedural: Option<Layout>,
 }
 
 impl World {
@@ -83,6 +86,11 @@ impl World {
     pub fn parse(path: &Path, text: &str) -> Result<World> {
         let raw: RawWorld = parse_toml(path, text)?;
         resolve(raw, path, text)
+    }
+
+    /// This world's layout `seed` (a procedural world's; `None` for a fixed world).
+    pub fn with_layout(&self, seed: u64) -> Option<Result<World>> {
+        self.procedural.as_ref().map(|l| l.spec.layout(seed))
     }
 
     /// Length of the arena's diagonal, m (normalises the goal distance).

@@ -30,14 +30,16 @@ pub(super) struct RawWorld {
     rules: RawRules,
     #[serde(default)]
     obstacle: Vec<Spanned<RawObstacle>>,
-    starts: Spanned<Vec<Spanned<[f32; 3]>>>,
+    starts: Option<Spanned<Vec<Spanned<[f32; 3]>>>>,
     #[serde(default)]
     goals: Vec<Spanned<[f32; 2]>>,
+    /// A distribution of layouts instead of one (docs/WORLDS.md, "Procedural worlds").
+    procedural: Option<super::procedural::RawProcedural>,
 }
 
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct RawArena {
+pub(super) struct RawArena {
     size: [f32; 2],
     walls: Option<bool>,
     wall_height: Option<f32>,
@@ -59,26 +61,26 @@ struct RawRules {
 
 /// One `[[obstacle]]`: a flat record whose meaningful keys depend on `kind`
 /// (checked in [`expand`], so that a key that does not apply is an error too).
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct RawObstacle {
-    kind: String,
-    name: Option<String>,
-    at: Option<[f32; 2]>,
-    yaw_deg: Option<f32>,
-    z: Option<f32>,
-    size: Option<[f32; 3]>,
-    radius: Option<f32>,
-    height: Option<f32>,
-    from: Option<[f32; 2]>,
-    to: Option<[f32; 2]>,
-    thickness: Option<f32>,
-    top_thickness: Option<f32>,
-    leg: Option<f32>,
+pub(super) struct RawObstacle {
+    pub kind: String,
+    pub name: Option<String>,
+    pub at: Option<[f32; 2]>,
+    pub yaw_deg: Option<f32>,
+    pub z: Option<f32>,
+    pub size: Option<[f32; 3]>,
+    pub radius: Option<f32>,
+    pub height: Option<f32>,
+    pub from: Option<[f32; 2]>,
+    pub to: Option<[f32; 2]>,
+    pub thickness: Option<f32>,
+    pub top_thickness: Option<f32>,
+    pub leg: Option<f32>,
 }
 
 /// Obstacle kinds: (kind, required keys, optional keys).
-const KINDS: &[(&str, &[&str], &[&str])] = &[
+pub(super) const KINDS: &[(&str, &[&str], &[&str])] = &[
     ("box", &["at", "size"], &["yaw_deg", "z"]),
     ("cylinder", &["at", "radius", "height"], &["z"]),
     ("sphere", &["at", "radius"], &["z"]),
@@ -119,9 +121,9 @@ impl RawObstacle {
 }
 
 /// Error context for one file.
-struct Ctx<'a> {
-    path: &'a Path,
-    text: &'a str,
+pub(super) struct Ctx<'a> {
+    pub path: &'a Path,
+    pub text: &'a str,
 }
 
 impl Ctx<'_> {
@@ -147,15 +149,15 @@ impl Ctx<'_> {
         }
         self.line(start)
     }
-    fn err(&self, line: Option<usize>, field: impl Into<String>, message: impl Into<String>) -> Error {
+    pub fn err(&self, line: Option<usize>, field: impl Into<String>, message: impl Into<String>) -> Error {
         Error::Invalid { path: self.path.to_path_buf(), line, field: field.into(), message: message.into() }
     }
-    fn top(&self, field: &str, message: impl Into<String>) -> Error {
+    pub fn top(&self, field: &str, message: impl Into<String>) -> Error {
         crate::config::invalid(self.path, self.text, field, message)
     }
 }
 
-fn positive(x: f32) -> bool {
+pub(super) fn positive(x: f32) -> bool {
     x.is_finite() && x > 0.0
 }
 
@@ -187,7 +189,8 @@ pub(super) fn resolve(raw: RawWorld, path: &Path, text: &str) -> Result<World> {
     if r.eval_episodes == 0 {
         return Err(cx.top("rules.eval_episodes", "must be at least 1 episode"));
     }
-    let goal_radius = match (r.goal_radius, raw.goals.is_empty()) {
+    let has_goals = !raw.goals.is_empty() || raw.procedural.as_ref().is_some_and(|p| p.goals.unwrap_or(0) > 0);
+    let goal_radius = match (r.goal_radius, !has_goals) {
         (Some(g), _) if !positive(g) => return Err(cx.top("rules.goal_radius", format!("must be > 0 m, got {g}"))),
         (Some(g), _) => g,
         (None, true) => 0.0,
@@ -223,23 +226,22 @@ pub(super) fn resolve(raw: RawWorld, path: &Path, text: &str) -> Result<World> {
     if !positive(wall_t) {
         return Err(cx.top("arena.wall_thickness", format!("must be > 0 m, got {wall_t}")));
     }
-    let (hx, hy) = (a.size[0] / 2.0, a.size[1] / 2.0);
-    let bounds = [-hx, -hy, hx, hy];
-    let mut solids = Vec::new();
-    let mut owners: Vec<String> = Vec::new();
-    if a.walls.unwrap_or(true) {
-        // Inner faces on the bounds; the walls overlap at the corners so that no gap shows.
-        let t = wall_t / 2.0;
-        let hz = wall_h / 2.0;
-        for (c, h) in [
-            ([hx + t, 0.0], [t, hy + wall_t]),
-            ([-hx - t, 0.0], [t, hy + wall_t]),
-            ([0.0, hy + t], [hx + wall_t, t]),
-            ([0.0, -hy - t], [hx + wall_t, t]),
-        ] {
-            solids.push(Solid { shape: Shape::Cuboid { half_extents: [h[0], h[1], hz] }, center: [c[0], c[1], hz], yaw: 0.0 });
-            owners.push("the arena wall".into());
+    let (bounds, mut solids, mut owners) = arena_solids(a.size, a.walls.unwrap_or(true), wall_h, wall_t);
+
+    if let Some(p) = &raw.procedural {
+        // Everything but the arena and the rules is drawn per layout.
+        if let Some(st) = &raw.starts {
+            return Err(cx.err(Some(cx.line(st.span().start)), "starts", "a procedural world samples its starts per layout; remove `starts` (see [procedural] starts)"));
         }
+        if let Some(g) = raw.goals.first() {
+            return Err(cx.err(Some(cx.line(g.span().start)), "goals", "a procedural world samples its goals per layout; remove `goals` (see [procedural] goals)"));
+        }
+        if let Some(o) = raw.obstacle.first() {
+            return Err(cx.err(Some(cx.line(o.span().start)), "obstacle", "a procedural world draws its obstacles; remove the [[obstacle]] tables (see [procedural] obstacles)"));
+        }
+        let arena = super::procedural::ArenaSpec { size: a.size, walls: a.walls.unwrap_or(true), wall_height: wall_h, wall_thickness: wall_t, floor: a.floor.unwrap_or(true) };
+        let spec = super::procedural::resolve(&cx, p, arena, rules)?;
+        return spec.into_world(name, path);
     }
 
     // Obstacles.
@@ -259,14 +261,17 @@ pub(super) fn resolve(raw: RawWorld, path: &Path, text: &str) -> Result<World> {
     let scene = Scene { bounds, solids, floor: a.floor.unwrap_or(true) };
 
     // Starts.
-    if raw.starts.get_ref().is_empty() {
-        return Err(cx.err(Some(cx.line(raw.starts.span().start)), "starts", "the start list is empty; expected at least one [x, y, yaw_deg]"));
+    let Some(raw_starts) = &raw.starts else {
+        return Err(cx.top("starts", "is required: a list of [x m, y m, yaw °] (or a [procedural] table that samples them)"));
+    };
+    if raw_starts.get_ref().is_empty() {
+        return Err(cx.err(Some(cx.line(raw_starts.span().start)), "starts", "the start list is empty; expected at least one [x, y, yaw_deg]"));
     }
     // A jittered start may sit anywhere in its ±start_jitter_m square: the corners are √2·j away.
     let jitter_reach = rules.start_jitter.position_m * std::f32::consts::SQRT_2;
     let need = ROBOT_RADIUS + rules.collision_distance + jitter_reach;
     let mut starts = Vec::new();
-    for (i, s) in raw.starts.get_ref().iter().enumerate() {
+    for (i, s) in raw_starts.get_ref().iter().enumerate() {
         let line = Some(cx.line(s.span().start));
         let [x, y, yaw_deg] = *s.get_ref();
         let field = format!("starts[{i}]");
@@ -313,7 +318,30 @@ pub(super) fn resolve(raw: RawWorld, path: &Path, text: &str) -> Result<World> {
         goals.push([x, y]);
     }
 
-    Ok(World { name, path: path.to_path_buf(), scene, starts, goals, rules })
+    Ok(World { name, path: path.to_path_buf(), scene, starts, goals, rules, procedural: None })
+}
+
+/// The arena's bounds and its four walls (when `walls`): inner faces on the bounds, the walls
+/// overlapping at the corners so that no gap shows.
+pub(super) fn arena_solids(size: [f32; 2], walls: bool, wall_h: f32, wall_t: f32) -> ([f32; 4], Vec<Solid>, Vec<String>) {
+    let (hx, hy) = (size[0] / 2.0, size[1] / 2.0);
+    let bounds = [-hx, -hy, hx, hy];
+    let mut solids = Vec::new();
+    let mut owners: Vec<String> = Vec::new();
+    if walls {
+        let t = wall_t / 2.0;
+        let hz = wall_h / 2.0;
+        for (c, h) in [
+            ([hx + t, 0.0], [t, hy + wall_t]),
+            ([-hx - t, 0.0], [t, hy + wall_t]),
+            ([0.0, hy + t], [hx + wall_t, t]),
+            ([0.0, -hy - t], [hx + wall_t, t]),
+        ] {
+            solids.push(Solid { shape: Shape::Cuboid { half_extents: [h[0], h[1], hz] }, center: [c[0], c[1], hz], yaw: 0.0 });
+            owners.push("the arena wall".into());
+        }
+    }
+    (bounds, solids, owners)
 }
 
 /// Yaw in degrees -> radians in (−π, π].
@@ -362,7 +390,7 @@ fn nearest<'a>(scene: &Scene, owners: &'a [String], p: [f32; 2]) -> Option<(f32,
 }
 
 /// Expands one obstacle into solids (world frame), checking its keys and sizes.
-fn expand(cx: &Ctx, span: &Range<usize>, label: &str, o: &RawObstacle) -> Result<Vec<Solid>> {
+pub(super) fn expand(cx: &Ctx, span: &Range<usize>, label: &str, o: &RawObstacle) -> Result<Vec<Solid>> {
     let at_line = |key: &str| Some(cx.key_line(span, key));
     let Some(&(kind, required, optional)) = KINDS.iter().find(|k| k.0 == o.kind) else {
         let names: Vec<&str> = KINDS.iter().map(|k| k.0).collect();

@@ -338,6 +338,11 @@ impl Session {
             let ep = self.episodes;
             let began_in_warmup = self.agent.warming_up();
             let ep_clock = Instant::now();
+            if let Some(every) = self.env.world().procedural.as_ref().map(|l| l.spec.resample_every) {
+                // A procedural world's layout is a function of the run seed and the episode index.
+                let hash = derive_seed(t.seed, streams::TRAIN_LAYOUT, ep / every);
+                self.env.use_layout(crate::sim::procedural::train_layout_seed(hash))?;
+            }
             let first = self.env.reset(derive_seed(t.seed, streams::TRAIN_ENV, ep))?;
             obs.clear();
             obs.extend_from_slice(&first.frames);

@@ -131,6 +131,10 @@ fn measure(cfg: &EnvConfig, args: &BenchEnvArgs) -> anyhow::Result<(String, Stag
             }
             for i in 0..n {
                 if done[i] {
+                    if n == 1 {
+                        // A procedural world draws a new layout for every episode, as training does.
+                        venv.use_layout(crate::sim::procedural::train_layout_seed(episode_seed))?;
+                    }
                     venv.reset(i, episode_seed)?;
                     episode_seed += 1;
                 }
