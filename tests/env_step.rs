@@ -400,3 +400,66 @@ fn free_starts_keep_away_from_the_goal() {
         assert!(d >= r + 0.5, "seed {seed}: start {d} m from the goal");
     }
 }
+
+/// Domain randomisation: off is the plain env bit for bit; each switch changes what it says and
+/// only that; the same seed gives the same randomised episode.
+#[test]
+fn domain_randomisation_is_seeded_switchable_and_does_what_it_says() {
+    use navrl::env::Randomisation;
+    let plain = cfg("obstacles", RewardKind::Simple);
+    let mut zero = plain.clone();
+    zero.randomise = Randomisation::default();
+    assert_eq!(trace(&mut Env::new(&plain).unwrap(), 5), trace(&mut Env::new(&zero).unwrap(), 5));
+    let with = |f: &dyn Fn(&mut Randomisation)| {
+        let mut c = plain.clone();
+        f(&mut c.randomise);
+        c
+    };
+    // Dropout: about that fraction of the first frame's pixels more read no return.
+    let c = with(&|r| r.depth_dropout = 0.2);
+    let zeros = |c: &EnvConfig| {
+        let mut e = Env::new(c).unwrap();
+        let o = e.reset(3).unwrap();
+        let p = c.width * c.height;
+        o.frames[..p].iter().filter(|&&z| z == 0.0).count() as f32 / p as f32
+    };
+    let (base, dropped) = (zeros(&plain), zeros(&c));
+    assert!((dropped - (base + 0.2 * (1.0 - base))).abs() < 0.03, "no-return share {base} -> {dropped}");
+    assert_eq!(trace(&mut Env::new(&c).unwrap(), 9), trace(&mut Env::new(&c).unwrap(), 9), "seeded");
+    // Edge holes: only pixels next to a depth step go.
+    let c = with(&|r| r.depth_edge_holes = 1.0);
+    assert!(zeros(&c) > base, "edges dropped");
+    // Delay: with delay 1 on every episode the first step executes a stop (the robot stays put).
+    let c = with(&|r| r.control_delay_max = 1);
+    let mut moved = Vec::new();
+    for seed in 0..16u64 {
+        let mut e = Env::new(&c).unwrap();
+        e.reset(seed).unwrap();
+        let p0 = e.pose();
+        let p1 = e.step(7).unwrap().info.pose;
+        moved.push((p1.x - p0.x).hypot(p1.y - p0.y) > 1e-4);
+    }
+    assert!(moved.iter().any(|&m| m) && moved.iter().any(|&m| !m), "delays 0 and 1 both drawn: {moved:?}");
+    // Velocity noise: the same action moves the robot by different distances per episode.
+    let c = with(&|r| r.velocity_noise = 0.3);
+    let step_len = |seed: u64| {
+        let mut e = Env::new(&c).unwrap();
+        e.reset(seed).unwrap();
+        let p0 = e.pose();
+        for _ in 0..5 {
+            e.step(7).unwrap();
+        }
+        let p = e.pose();
+        (p.x - p0.x).hypot(p.y - p0.y)
+    };
+    let lens: Vec<f32> = (0..6).map(step_len).collect();
+    let spread = lens.iter().cloned().fold(f32::MIN, f32::max) - lens.iter().cloned().fold(f32::MAX, f32::min);
+    assert!(spread > 0.02, "scaled speeds: {lens:?}");
+    // Camera height: the first frame differs from the plain one, the laser and pose do not.
+    let c = with(&|r| r.camera_height_jitter_m = 0.05);
+    let (mut a, mut b) = (Env::new(&plain).unwrap(), Env::new(&c).unwrap());
+    let (oa, ob) = (a.reset(4).unwrap(), b.reset(4).unwrap());
+    assert_ne!(oa.frames, ob.frames);
+    assert_eq!(a.pose(), b.pose());
+    assert!(VecEnv::new(&c, 1).is_err(), "VecEnv refuses per-episode cameras");
+}

@@ -236,6 +236,12 @@ fn env_table(e: &EnvConfig) -> toml::Table {
     t.insert("collision_arc_deg".into(), float(e.collision_arc_deg));
     t.insert("start_sampling".into(), Value::String(e.start_sampling.name().into()));
     t.insert("start_clearance_m".into(), float(e.start_clearance_m));
+    let dr = &e.randomise;
+    t.insert("depth_dropout".into(), float(dr.depth_dropout));
+    t.insert("depth_edge_holes".into(), float(dr.depth_edge_holes));
+    t.insert("camera_height_jitter_m".into(), float(dr.camera_height_jitter_m));
+    t.insert("control_delay_max".into(), Value::Integer(dr.control_delay_max as i64));
+    t.insert("velocity_noise".into(), float(dr.velocity_noise));
     t
 }
 

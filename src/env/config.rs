@@ -50,6 +50,16 @@ pub struct RawEnvConfig {
     pub start_sampling: Option<StartSampling>,
     /// With `free` starts: clearance beyond robot radius + collision distance, m (0.15).
     pub start_clearance_m: Option<f32>,
+    /// Domain randomisation: fraction of depth pixels dropped (no return) per frame (0).
+    pub depth_dropout: Option<f32>,
+    /// Domain randomisation: probability that a pixel at a depth edge reads no return (0).
+    pub depth_edge_holes: Option<f32>,
+    /// Domain randomisation: per-episode camera height offset, uniform in ±this, m (0).
+    pub camera_height_jitter_m: Option<f32>,
+    /// Domain randomisation: per-episode control delay, uniform in 0..=this, steps (0).
+    pub control_delay_max: Option<usize>,
+    /// Domain randomisation: per-episode scales of v and ω, each uniform in 1 ± this (0).
+    pub velocity_noise: Option<f32>,
 }
 
 /// Where [`Env::reset`](super::Env::reset) puts the robot (evaluation always plays its fixed list).
@@ -111,6 +121,32 @@ pub struct EnvConfig {
     /// With `free` starts, the clearance a start keeps beyond robot radius + collision
     /// distance, m (default 0.15: room to turn away before the collision distance).
     pub start_clearance_m: f32,
+    /// Domain randomisation (all off by default, and in the paper's configs).
+    pub randomise: Randomisation,
+}
+
+/// Domain randomisation of the sensor and the actuation, drawn from each episode's seed
+/// (docs/CONFIG.md). All zero: the env is exactly the unrandomised one, bit for bit.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Randomisation {
+    /// Fraction of depth pixels that read no return, drawn anew every frame.
+    pub depth_dropout: f32,
+    /// Probability that a pixel on a depth edge (a step of more than 0.1 m to a neighbour)
+    /// reads no return, as structured-light cameras lose edges.
+    pub depth_edge_holes: f32,
+    /// The camera's mount height moves by a uniform offset in ±this per episode, m.
+    pub camera_height_jitter_m: f32,
+    /// Each episode delays the commands by a number of control steps uniform in 0..=this.
+    pub control_delay_max: usize,
+    /// Each episode scales the executed v and ω by factors uniform in 1 ± this.
+    pub velocity_noise: f32,
+}
+
+impl Randomisation {
+    /// Whether anything is randomised.
+    pub fn any(&self) -> bool {
+        *self != Randomisation::default()
+    }
 }
 
 /// The paper's actions: v ∈ {0.2, 0.4} m/s × ω ∈ {π/6, π/12, 0, −π/12, −π/6} rad/s, v-major.
@@ -139,6 +175,7 @@ impl EnvConfig {
             collision_arc_deg: 360.0,
             start_sampling: StartSampling::Listed,
             start_clearance_m: 0.15,
+            randomise: Randomisation::default(),
         }
     }
 
@@ -226,6 +263,25 @@ impl EnvConfig {
         cfg.start_clearance_m = raw.start_clearance_m.unwrap_or(cfg.start_clearance_m);
         if !(cfg.start_clearance_m.is_finite() && (0.0..=2.0).contains(&cfg.start_clearance_m)) {
             return Err(err("start_clearance_m", format!("must lie in 0..=2 m, got {}", cfg.start_clearance_m)));
+        }
+        let dr = &mut cfg.randomise;
+        dr.depth_dropout = raw.depth_dropout.unwrap_or(0.0);
+        dr.depth_edge_holes = raw.depth_edge_holes.unwrap_or(0.0);
+        dr.camera_height_jitter_m = raw.camera_height_jitter_m.unwrap_or(0.0);
+        dr.control_delay_max = raw.control_delay_max.unwrap_or(0);
+        dr.velocity_noise = raw.velocity_noise.unwrap_or(0.0);
+        for (k, v, hi) in [
+            ("depth_dropout", dr.depth_dropout, 0.5),
+            ("depth_edge_holes", dr.depth_edge_holes, 1.0),
+            ("camera_height_jitter_m", dr.camera_height_jitter_m, 0.1),
+            ("velocity_noise", dr.velocity_noise, 0.5),
+        ] {
+            if !(v.is_finite() && (0.0..=hi).contains(&v)) {
+                return Err(err(k, format!("must lie in 0..={hi}, got {v}")));
+            }
+        }
+        if dr.control_delay_max > 3 {
+            return Err(err("control_delay_max", format!("must lie in 0..=3 control steps, got {}", dr.control_delay_max)));
         }
         if cfg.start_sampling == StartSampling::Free {
             // Fail here, not at the first reset: the world must have free space at this clearance.

@@ -56,6 +56,8 @@ pub(super) struct EnvCore {
     physics: Physics,
     laser: Laser,
     noise: Option<DepthNoise>,
+    /// This episode's domain randomisation (`None` when the config randomises nothing).
+    dr: Option<EpisodeRandomisation>,
     /// [stack, H, W], oldest first.
     pub frames: Vec<f32>,
     pub goal: Option<[f32; 2]>,
@@ -72,6 +74,7 @@ impl EnvCore {
             physics: Physics::new(&world.scene, start, cfg.physics),
             laser: Laser::new(&world.scene),
             noise: None,
+            dr: None,
             frames: vec![0.0; cfg.frame_stack * pixels],
             goal: None,
             steps: 0,
@@ -129,13 +132,22 @@ impl EnvCore {
         self.steps = 0;
         // Noise gets its own stream derived from the episode seed.
         self.noise = self.cfg.depth_noise.then(|| DepthNoise::new(seed ^ 0x9E37_79B9_7F4A_7C15));
+        self.dr = self.cfg.randomise.any().then(|| EpisodeRandomisation::new(&self.cfg.randomise, seed ^ 0xD1B5_4A32_D192_ED03));
         self.laser.scan(pose);
+    }
+
+    /// This episode's camera height offset, m (0 without randomisation).
+    pub fn camera_height_offset(&self) -> f32 {
+        self.dr.as_ref().map_or(0.0, |d| d.camera_dz)
     }
 
     /// Fills every slot of the stack with the first frame.
     pub fn finish_reset(&mut self, raw: &mut [f32]) {
         if let Some(n) = &mut self.noise {
             n.apply(raw);
+        }
+        if let Some(d) = &mut self.dr {
+            d.degrade(&self.cfg.randomise, raw, self.cfg.width);
         }
         let p = self.pixels;
         encode_depth(self.cfg.depth_encoding(), raw, &mut self.frames[..p]);
@@ -148,7 +160,12 @@ impl EnvCore {
     /// these commanded velocities.
     pub fn begin_step(&mut self, v: f32, omega: f32) -> StepOutcome {
         let t0 = Instant::now();
-        if self.physics.step(v, omega) {
+        // The reward sees the commands the agent chose; the wheels get them late or scaled.
+        let (wv, wo) = match &mut self.dr {
+            Some(d) => d.actuate(v, omega),
+            None => (v, omega),
+        };
+        if self.physics.step(wv, wo) {
             self.times.rapier_steps += 1;
         }
         let pose = self.physics.pose();
@@ -179,6 +196,9 @@ impl EnvCore {
         if let Some(n) = &mut self.noise {
             n.apply(raw);
         }
+        if let Some(d) = &mut self.dr {
+            d.degrade(&self.cfg.randomise, raw, self.cfg.width);
+        }
         let p = self.pixels;
         let len = self.frames.len();
         self.frames.copy_within(p..len, 0);
@@ -199,6 +219,60 @@ impl EnvCore {
 
     pub fn add_render_time(&mut self, d: Duration) {
         self.times.render += d;
+    }
+}
+
+/// One episode's draws of the domain randomisation, and its stream for the per-frame ones.
+struct EpisodeRandomisation {
+    rng: Pcg64Mcg,
+    camera_dz: f32,
+    /// Commands not yet executed, oldest first (length = this episode's delay).
+    queue: std::collections::VecDeque<(f32, f32)>,
+    scale: (f32, f32),
+}
+
+impl EpisodeRandomisation {
+    fn new(r: &super::config::Randomisation, seed: u64) -> Self {
+        let mut rng = Pcg64Mcg::seed_from_u64(seed);
+        let mut sym = |h: f32| if h > 0.0 { rng.random_range(-h..=h) } else { 0.0 };
+        let camera_dz = sym(r.camera_height_jitter_m);
+        let scale = (1.0 + sym(r.velocity_noise), 1.0 + sym(r.velocity_noise));
+        let delay = if r.control_delay_max > 0 { rng.random_range(0..=r.control_delay_max) } else { 0 };
+        // The robot starts at rest: a delayed episode first executes stops.
+        EpisodeRandomisation { rng, camera_dz, queue: std::iter::repeat_n((0.0, 0.0), delay).collect(), scale }
+    }
+
+    /// The command the wheels execute this step for the chosen (v, ω).
+    fn actuate(&mut self, v: f32, omega: f32) -> (f32, f32) {
+        self.queue.push_back((v, omega));
+        let (v, w) = self.queue.pop_front().expect("just pushed");
+        (v * self.scale.0, w * self.scale.1)
+    }
+
+    /// Drops pixels of `raw` (z-depth, m; 0 = no return; rows of `width`): on depth edges
+    /// with the edge probability, anywhere with the dropout fraction.
+    fn degrade(&mut self, r: &super::config::Randomisation, raw: &mut [f32], width: usize) {
+        if r.depth_edge_holes > 0.0 {
+            let h = raw.len() / width;
+            let edge = |raw: &[f32], i: usize| {
+                let (x, y, z) = (i % width, i / width, raw[i]);
+                let far = |j: usize| (raw[j] - z).abs() > 0.1;
+                (x > 0 && far(i - 1)) || (x + 1 < width && far(i + 1)) || (y > 0 && far(i - width)) || (y + 1 < h && far(i + width))
+            };
+            let edges: Vec<usize> = (0..raw.len()).filter(|&i| raw[i] > 0.0 && edge(raw, i)).collect();
+            for i in edges {
+                if self.rng.random::<f32>() < r.depth_edge_holes {
+                    raw[i] = 0.0;
+                }
+            }
+        }
+        if r.depth_dropout > 0.0 {
+            for z in raw.iter_mut() {
+                if self.rng.random::<f32>() < r.depth_dropout {
+                    *z = 0.0;
+                }
+            }
+        }
     }
 }
 

@@ -29,7 +29,7 @@ mod vec;
 use std::time::{Duration, Instant};
 
 pub use collision::{collision_point, CollisionPoint};
-pub use config::{default_actions, EnvConfig, RawEnvConfig, StartSampling};
+pub use config::{default_actions, EnvConfig, Randomisation, RawEnvConfig, StartSampling};
 pub use reward::{reward, terminates, RewardKind, StepEvent, COLLISION_REWARD, GOAL_REWARD, SIMPLE_STEP_REWARD};
 pub use vec::VecEnv;
 
@@ -135,6 +135,8 @@ pub struct Env {
     core: EnvCore,
     renderer: Box<dyn DepthRenderer>,
     camera: CameraModel,
+    /// The camera's mount height without randomisation, m.
+    base_mount_height: f32,
     raw: Vec<f32>,
 }
 
@@ -152,7 +154,8 @@ impl Env {
         let mut renderer = make_renderer(cfg.renderer)?;
         renderer.set_scene(&world.scene)?;
         let camera = CameraModel::turtlebot(cfg.width, cfg.height);
-        Ok(Env { core: EnvCore::new(cfg, world), renderer, camera, raw: vec![0.0; cfg.width * cfg.height] })
+        let base_mount_height = camera.mount_height;
+        Ok(Env { core: EnvCore::new(cfg, world), renderer, camera, base_mount_height, raw: vec![0.0; cfg.width * cfg.height] })
     }
 
     /// Starts an episode from a start (and goal) drawn uniformly from the world's lists with
@@ -184,6 +187,7 @@ impl Env {
             return Err(Error::Argument(format!("reset_at: pose {pose:?} / goal {goal:?} invalid for world `{}`", self.core.world.name)));
         }
         self.core.begin_reset(pose, goal, seed);
+        self.camera.mount_height = self.base_mount_height + self.core.camera_height_offset();
         self.renderer.render(&self.camera, &[self.core.pose()], &mut self.raw)?;
         self.core.finish_reset(&mut self.raw);
         Ok(Observation { frames: self.core.frames.clone(), goal: self.core.goal_features() })
