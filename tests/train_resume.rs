@@ -232,12 +232,17 @@ fn ctrl_c_mid_episode_resumes_bit_exactly() {
     }
 }
 
-/// A procedural world draws a layout per episode from the run seed and the episode index,
-/// so a split run still equals the straight one.
+/// A procedural world draws a layout per episode from the run seed and the episode index, and
+/// the domain randomisation its draws from each episode's seed, so a split run still equals
+/// the straight one.
 #[test]
 fn procedural_world_resume_is_bit_exact() {
     let dir = tempfile::tempdir().unwrap();
-    let text = TINY.replace("ALGO", "rainbow").replace("world = \"obstacles\"", "world = \"procedural_obstacles\"");
+    // With every domain randomisation on: each is drawn from the episode's seed.
+    let text = TINY.replace("ALGO", "rainbow").replace(
+        "world = \"obstacles\"",
+        "world = \"procedural_obstacles\"\ndepth_dropout = 0.05\ndepth_edge_holes = 0.5\ncamera_height_jitter_m = 0.03\ncontrol_delay_max = 1\nvelocity_noise = 0.2",
+    );
     let path = dir.path().join("tiny_procedural.toml");
     std::fs::write(&path, &text).unwrap();
     let cfg = Config::load(&path).unwrap();
