@@ -34,14 +34,46 @@ fn bench(c: &mut Criterion) {
         g.bench_function(BenchmarkId::new("gemm_crate", name), |bch| {
             bch.iter(|| unsafe {
                 ::gemm::gemm(
-                    m, n, k, cbuf.as_mut_ptr(), 1, n as isize, false, a.as_ptr(), 1, k as isize, b.as_ptr(), 1, n as isize,
-                    0.0, 1.0, false, false, false, ::gemm::Parallelism::Rayon(threads),
+                    m,
+                    n,
+                    k,
+                    cbuf.as_mut_ptr(),
+                    1,
+                    n as isize,
+                    false,
+                    a.as_ptr(),
+                    1,
+                    k as isize,
+                    b.as_ptr(),
+                    1,
+                    n as isize,
+                    0.0,
+                    1.0,
+                    false,
+                    false,
+                    false,
+                    ::gemm::Parallelism::Rayon(threads),
                 )
             })
         });
         g.bench_function(BenchmarkId::new("matrixmultiply", name), |bch| {
             bch.iter(|| unsafe {
-                matrixmultiply::sgemm(m, k, n, 1.0, a.as_ptr(), k as isize, 1, b.as_ptr(), n as isize, 1, 0.0, cbuf.as_mut_ptr(), n as isize, 1)
+                matrixmultiply::sgemm(
+                    m,
+                    k,
+                    n,
+                    1.0,
+                    a.as_ptr(),
+                    k as isize,
+                    1,
+                    b.as_ptr(),
+                    n as isize,
+                    1,
+                    0.0,
+                    cbuf.as_mut_ptr(),
+                    n as isize,
+                    1,
+                )
             })
         });
         std::hint::black_box(&cbuf);

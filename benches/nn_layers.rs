@@ -43,10 +43,13 @@ fn bench(c: &mut Criterion) {
         let (bias, ein, eout) = (vec![0f32; out], vec![0.3f32; inp], vec![0.2f32; out]);
         let p = DenseParams { w: &w, b: &bias, noise: noisy.then_some((&sw[..], &bias[..], &ein[..], &eout[..])) };
         let (mut y, mut xe, mut t) = (vec![0f32; b * out], vec![0f32; b * inp], vec![0f32; b * out]);
-        let (mut dw, mut db, mut dsw, mut dsb, mut dx) = (vec![0f32; w.len()], vec![0f32; out], vec![0f32; w.len()], vec![0f32; out], vec![0f32; b * inp]);
+        let (mut dw, mut db, mut dsw, mut dsb, mut dx) =
+            (vec![0f32; w.len()], vec![0f32; out], vec![0f32; w.len()], vec![0f32; out], vec![0f32; b * inp]);
         let (mut dye, mut t2) = (vec![0f32; b * out], vec![0f32; b * inp]);
         g.throughput(Throughput::Elements((2 * inp * out * b) as u64));
-        g.bench_function(BenchmarkId::new("forward", name), |bch| bch.iter(|| dense_forward(par, inp, out, b, &x, p, true, &mut y, &mut xe, &mut t)));
+        g.bench_function(BenchmarkId::new("forward", name), |bch| {
+            bch.iter(|| dense_forward(par, inp, out, b, &x, p, true, &mut y, &mut xe, &mut t))
+        });
         g.bench_function(BenchmarkId::new("backward", name), |bch| {
             bch.iter(|| {
                 let gr = DenseGrads { w: &mut dw, b: &mut db, sigma: noisy.then_some((&mut dsw[..], &mut dsb[..])) };
@@ -67,7 +70,9 @@ fn bench(c: &mut Criterion) {
         let name = format!("{algo:?}_80x64");
         g.bench_function(BenchmarkId::new("net_forward", &name), |bch| bch.iter(|| net.forward(par, &params, nz, &obs, &[], b, &mut acts)));
         net.forward(par, &params, nz, &obs, &[], b, &mut acts);
-        g.bench_function(BenchmarkId::new("net_backward", &name), |bch| bch.iter(|| net.backward(par, &params, nz, &acts, &dout, &mut grads, &mut ws)));
+        g.bench_function(BenchmarkId::new("net_backward", &name), |bch| {
+            bch.iter(|| net.backward(par, &params, nz, &acts, &dout, &mut grads, &mut ws))
+        });
     }
     g.finish();
 }

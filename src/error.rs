@@ -106,7 +106,9 @@ impl Error {
 /// person, in field-name order: "`hidden` is 512 in the file, 16 here; `width` is 80 in the file, 36 here"
 /// (instead of two Debug dumps to compare by eye).
 pub fn differences<T: serde::Serialize>(found: &T, expected: &T) -> String {
-    let (Ok(serde_json::Value::Object(f)), Ok(serde_json::Value::Object(e))) = (serde_json::to_value(found), serde_json::to_value(expected)) else {
+    let (Ok(serde_json::Value::Object(f)), Ok(serde_json::Value::Object(e))) =
+        (serde_json::to_value(found), serde_json::to_value(expected))
+    else {
         return "the records differ".into();
     };
     let show = |v: Option<&serde_json::Value>| v.map_or("absent".to_string(), |v| v.to_string().trim_matches('"').to_string());

@@ -35,7 +35,12 @@ fn parse_meminfo(text: &str) -> Option<Memory> {
 pub fn exceeds_memory(need: u64, what: &str) -> Option<String> {
     let mem = memory()?;
     (need > mem.total).then(|| {
-        format!("{what} would need about {}; this machine has {} of RAM ({} available now)", bytes(need), bytes(mem.total), bytes(mem.available))
+        format!(
+            "{what} would need about {}; this machine has {} of RAM ({} available now)",
+            bytes(need),
+            bytes(mem.total),
+            bytes(mem.available)
+        )
     })
 }
 

@@ -129,7 +129,7 @@ fn per_beta_runs_on_the_budget_or_on_env_steps() {
     let mut agent = Agent::new(&config("rainbow", "per_beta0 = 0.4"), shape(), 0).unwrap();
     agent.set_progress(0.5);
     assert!((agent.beta() - 0.7).abs() < 1e-6, "{}", agent.beta()); // β0 is stored as f32
-    // Over 100 env steps: 0.4 + 0.6 · 25/100 after 25 steps, whatever the progress says.
+                                                                    // Over 100 env steps: 0.4 + 0.6 · 25/100 after 25 steps, whatever the progress says.
     let mut agent = Agent::new(&config("rainbow", "per_beta0 = 0.4\nper_beta_steps = 100"), shape(), 0).unwrap();
     agent.set_progress(0.9);
     for _ in 0..25 {

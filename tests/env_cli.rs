@@ -27,9 +27,7 @@ fn bench_env_prints_json_last() {
 
 #[test]
 fn bench_env_rejects_bad_arguments() {
-    let run = |args: &[&str]| {
-        Command::new(env!("CARGO_BIN_EXE_navrl")).args(["bench", "env"]).args(args).output().unwrap()
-    };
+    let run = |args: &[&str]| Command::new(env!("CARGO_BIN_EXE_navrl")).args(["bench", "env"]).args(args).output().unwrap();
     let out = run(&["--size", "80by64"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--size"));

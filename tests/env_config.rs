@@ -59,6 +59,8 @@ fn start_sampling_is_listed_by_default_and_free_needs_room() {
     let e = resolve("[env]\nworld = \"obstacles\"\nreward = \"simple\"\nstart_clearance_m = -1\n").unwrap_err().to_string();
     assert!(e.starts_with("agent.toml:4: field `env.start_clearance_m`"), "{e}");
     // 2 m of clearance beyond robot + collision distance leaves no free pose in a 5 m room.
-    let e = resolve("[env]\nworld = \"obstacles\"\nreward = \"simple\"\nstart_sampling = \"free\"\nstart_clearance_m = 2.0\n").unwrap_err().to_string();
+    let e = resolve("[env]\nworld = \"obstacles\"\nreward = \"simple\"\nstart_sampling = \"free\"\nstart_clearance_m = 2.0\n")
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("env.start_clearance_m") && e.contains("no free pose"), "{e}");
 }

@@ -109,8 +109,7 @@ fn collision_terminates_only_when_the_rules_say_so() {
 
 #[test]
 fn goal_reached_terminates_with_plus_ten_and_shaping_matches_eq3() {
-    let mut env =
-        Env::with_world(&cfg("unused", RewardKind::Negative), wall_world(100, true, Some([-1.0, 0.0]))).unwrap();
+    let mut env = Env::with_world(&cfg("unused", RewardKind::Negative), wall_world(100, true, Some([-1.0, 0.0]))).unwrap();
     env.reset(0).unwrap();
     // Circle left (radius 0.38 m) until within 0.8 m of the goal behind: every non-terminal
     // step's reward is (v − 0.3|ω|)·cos θ − 0.4 with θ after the step.
@@ -286,7 +285,8 @@ fn obstacles_eval_is_not_passed_by_circling() {
     let mut env = Env::new(&c).unwrap();
     let w = World::load("obstacles_eval").unwrap();
     // Always turning left collides from some starts.
-    let circling = (0..w.starts.len()).filter(|&s| two_phase_survival(&mut env, s, (0, 0, 0), w.rules.max_steps) < w.rules.max_steps).count();
+    let circling =
+        (0..w.starts.len()).filter(|&s| two_phase_survival(&mut env, s, (0, 0, 0), w.rules.max_steps) < w.rules.max_steps).count();
     assert!(circling >= 3, "circling left collides from only {circling} starts");
 }
 
@@ -355,7 +355,10 @@ fn free_starts_cover_the_room_keep_their_clearance_and_repeat_with_the_seed() {
         env.reset(seed).unwrap();
         let p = env.pose();
         let [x0, y0, x1, y1] = world.scene.bounds;
-        assert!(p.x >= x0 + need && p.x <= x1 - need && p.y >= y0 + need && p.y <= y1 - need, "seed {seed}: {p:?} outside the arena's margin");
+        assert!(
+            p.x >= x0 + need && p.x <= x1 - need && p.y >= y0 + need && p.y <= y1 - need,
+            "seed {seed}: {p:?} outside the arena's margin"
+        );
         assert!(world.clearance([p.x, p.y]) >= need, "seed {seed}: {p:?} is {} m from a solid, need {need}", world.clearance([p.x, p.y]));
         assert!(p.yaw > -std::f32::consts::PI && p.yaw <= std::f32::consts::PI);
         // No collision at the start: the laser sees nothing within the collision distance.

@@ -35,7 +35,8 @@ static A: Counting = Counting;
 fn learner_steps_allocate_nothing_after_warm_up() {
     for algo in [Algo::D3qn, Algo::Rainbow] {
         let b = 8;
-        let mut l = Learner::new(QNetConfig::new(algo, 80, 64, 2, 10), LearnerConfig { batch: b, threads: 2, ..Default::default() }).unwrap();
+        let mut l =
+            Learner::new(QNetConfig::new(algo, 80, 64, 2, 10), LearnerConfig { batch: b, threads: 2, ..Default::default() }).unwrap();
         let obs = vec![0.5f32; b * l.net().obs_len()];
         let goals = vec![0.1f32; b * 2];
         let actions: Vec<usize> = (0..b).collect();

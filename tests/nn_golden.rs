@@ -138,7 +138,8 @@ fn pytorch_doc_example_loads_a_run_and_reproduces_navrl() {
     for (algo, goals) in [(Algo::Rainbow, 2), (Algo::D3qn, 0)] {
         let dir = tempfile::tempdir().unwrap();
         let run = dir.path().join("run");
-        let mut l = Learner::new(QNetConfig::new(algo, 36, 36, goals, 4), LearnerConfig { batch: 2, seed: 11, ..Default::default() }).unwrap();
+        let mut l =
+            Learner::new(QNetConfig::new(algo, 36, 36, goals, 4), LearnerConfig { batch: 2, seed: 11, ..Default::default() }).unwrap();
         l.save(&run.join("checkpoints/latest/agent/learner")).unwrap();
         let out_file = dir.path().join("q.safetensors");
         let out = std::process::Command::new(&python).arg(&script).arg(&run).arg("--out").arg(&out_file).output().unwrap();

@@ -268,11 +268,16 @@ fn run_pair_steps(algo: Algo, width: usize, height: usize, pair: bool) -> (Vec<u
     let mut out = Vec::new();
     for s in 0..3 {
         l.reset_noise();
-        let boot = if pair { l.bootstrap_pair(&obs, &goals, &next, &next_goals, 6).to_vec() } else { l.bootstrap(&next, &next_goals, 6).to_vec() };
+        let boot =
+            if pair { l.bootstrap_pair(&obs, &goals, &next, &next_goals, 6).to_vec() } else { l.bootstrap(&next, &next_goals, 6).to_vec() };
         out.extend(boot.iter().map(|v| v.to_bits()));
         let targets: Vec<f32> = if n == 1 { boot.iter().map(|b| 0.99 * b + 0.1).collect() } else { boot.clone() };
         let actions: Vec<usize> = (0..6).map(|i| (i + s) % 10).collect();
-        let losses = if pair { l.train_prepared(&actions, &targets, &[0.7; 6]).unwrap() } else { l.train(&obs, &goals, &actions, &targets, &[0.7; 6]).unwrap() };
+        let losses = if pair {
+            l.train_prepared(&actions, &targets, &[0.7; 6]).unwrap()
+        } else {
+            l.train(&obs, &goals, &actions, &targets, &[0.7; 6]).unwrap()
+        };
         out.extend(losses.iter().map(|v| v.to_bits()));
     }
     (out, l.online_params().iter().chain(l.target_params()).map(|v| v.to_bits()).collect())
@@ -401,7 +406,10 @@ fn clipping_scales_the_gradient_before_adam_exactly() {
         let (mut m, mut v) = (vec![0f32; p.len()], vec![0f32; p.len()]);
         let cfg = AdamConfig::new(fresh.config().lr as f64, fresh.config().adam_eps as f64);
         adam_step(Par::Seq, &cfg, 1, 0.5, AdamState { params: &mut p, grads: &want, m: &mut m, v: &mut v, target: Some(&mut t) });
-        assert!(clipped.online_params() == &p[..] && clipped.target_params() == &t[..], "{algo:?}: the clipped step is not Adam on the scaled gradient");
+        assert!(
+            clipped.online_params() == &p[..] && clipped.target_params() == &t[..],
+            "{algo:?}: the clipped step is not Adam on the scaled gradient"
+        );
         assert_ne!(clipped.online_params(), plain.online_params(), "{algo:?}: clipping changed nothing");
     }
 }

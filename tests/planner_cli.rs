@@ -27,8 +27,7 @@ fn plan_draws_png_and_all_writes_eval_json() {
     let last: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
     assert_eq!(last["episodes"], 3);
     assert_eq!(last["policy"], "baseline");
-    let written: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.path().join("eval.json")).unwrap()).unwrap();
+    let written: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("eval.json")).unwrap()).unwrap();
     assert_eq!(written["trajectories_csv"], "trajectories.csv");
     let csv = std::fs::read_to_string(dir.path().join("trajectories.csv")).unwrap();
     assert!(csv.starts_with("episode,step,x,y,yaw,action,collided,goal_reached,goal_x,goal_y\n"));

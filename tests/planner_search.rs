@@ -30,7 +30,11 @@ fn astar_matches_dijkstra_on_random_grids() {
         let costs: Vec<u8> = (0..w * h)
             .map(|_| {
                 if rng.random_bool(block) {
-                    if rng.random_bool(0.5) { LETHAL } else { INSCRIBED }
+                    if rng.random_bool(0.5) {
+                        LETHAL
+                    } else {
+                        INSCRIBED
+                    }
                 } else if rng.random_bool(0.3) {
                     rng.random_range(1..INSCRIBED)
                 } else {

@@ -32,8 +32,10 @@ fn wgpu_agrees_with_cpu_on_hand_made_scenes() {
             let cam = CameraModel::turtlebot(w, h);
             let poses = free_poses(&scene, views, 0.2, 42);
             let (bad, n, median) = compare(&mut CpuRenderer::new(), &mut gpu, &scene, &cam, &poses, 0.01);
-            println!("{name} {w}x{h}: {bad} of {n} pixels off by > 1 cm ({:.4} %), median error {median:.2e} m",
-                100.0 * bad as f64 / n as f64);
+            println!(
+                "{name} {w}x{h}: {bad} of {n} pixels off by > 1 cm ({:.4} %), median error {median:.2e} m",
+                100.0 * bad as f64 / n as f64
+            );
             assert!(bad as f64 <= 1e-3 * n as f64, "{name} {w}x{h}: {bad} of {n} pixels off by > 1 cm");
             assert!(median < 1e-3, "{name} {w}x{h}: median error {median} m");
         }

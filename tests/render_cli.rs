@@ -12,8 +12,23 @@ fn render_writes_depth_and_map_pngs() {
     let world = concat!(env!("CARGO_MANIFEST_DIR"), "/worlds/obstacles.toml");
     let out = navrl(
         tmp.path(),
-        &["render", "--world", world, "--start", "2", "--renderer", "cpu", "--size", "80x64", "--scale", "3",
-          "--out", "d/depth.png", "--map", "map.png"],
+        &[
+            "render",
+            "--world",
+            world,
+            "--start",
+            "2",
+            "--renderer",
+            "cpu",
+            "--size",
+            "80x64",
+            "--scale",
+            "3",
+            "--out",
+            "d/depth.png",
+            "--map",
+            "map.png",
+        ],
     );
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "stderr: {}", String::from_utf8_lossy(&out.stderr));

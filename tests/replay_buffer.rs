@@ -154,8 +154,7 @@ fn check_stream(lanes: usize, capacity: usize, stack: usize, n: usize, episode_l
             assert_eq!(batch.returns[b], ret as f32, "return of lane {lane} frame {kt}, window {m}");
             assert_eq!(batch.discounts[b], disc as f32, "discount of lane {lane} frame {kt}, window {m}");
             let knext = kt + m;
-            let want_next: Vec<usize> =
-                (0..stack).map(|c| lane * stride + (knext + c + 1).saturating_sub(stack).max(ep_start)).collect();
+            let want_next: Vec<usize> = (0..stack).map(|c| lane * stride + (knext + c + 1).saturating_sub(stack).max(ep_start)).collect();
             assert_eq!(next, want_next, "next stack of lane {lane} frame {kt}");
             assert_eq!(batch.actions[b], (kt + 1) % 10);
             assert!(batch.weights[b] > 0.0 && batch.weights[b] <= 1.0);
@@ -414,8 +413,7 @@ fn filled_buffer() -> PrioritizedReplay {
             if step % 13 == 0 {
                 r.start_episode(lane, &f, &g).unwrap();
             } else {
-                r.push_step(lane, step % 4, step as f32 * 0.1, &f, &g, step % 13 == 12 && lane == 0, step % 13 == 12 && lane == 1)
-                    .unwrap();
+                r.push_step(lane, step % 4, step as f32 * 0.1, &f, &g, step % 13 == 12 && lane == 0, step % 13 == 12 && lane == 1).unwrap();
             }
         }
         if step > 10 && step % 5 == 0 {

@@ -32,12 +32,7 @@ fn hundred_thousand_80x64_transitions_fit_well_under_a_gigabyte() {
     let mut batch = SampledBatch::default();
     r.sample(32, 0.4, &mut rand_pcg::Pcg64::seed_from_u64(0), &mut batch).unwrap();
     let after = rss_bytes();
-    println!(
-        "replay: {} transitions in {} rows of 80x64; heap {:.1} MB",
-        r.len(),
-        r.config().capacity,
-        r.memory_bytes() as f64 / 1e6
-    );
+    println!("replay: {} transitions in {} rows of 80x64; heap {:.1} MB", r.len(), r.config().capacity, r.memory_bytes() as f64 / 1e6);
     assert!(r.len() > 99_000);
     assert!(r.memory_bytes() < 560_000_000, "{}", r.memory_bytes());
     if std::env::var_os("NAVRL_REPLAY_SAVE_TIMING").is_some() {

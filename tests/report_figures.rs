@@ -30,22 +30,14 @@ fn synthetic_scene() -> Scene {
         Solid { shape: Shape::Cuboid { half_extents: [0.45, 0.3, 0.02] }, center: [-1.2, -1.2, 0.7], yaw: 0.0 },
     ];
     for (dx, dy) in [(-0.4, -0.25), (0.4, -0.25), (-0.4, 0.25), (0.4, 0.25)] {
-        solids.push(Solid {
-            shape: Shape::Cylinder { radius: 0.03, half_height: 0.34 },
-            center: [-1.2 + dx, -1.2 + dy, 0.34],
-            yaw: 0.0,
-        });
+        solids.push(Solid { shape: Shape::Cylinder { radius: 0.03, half_height: 0.34 }, center: [-1.2 + dx, -1.2 + dy, 0.34], yaw: 0.0 });
     }
     Scene { bounds: [-2.6, -2.6, 2.6, 2.6], solids, floor: true }
 }
 
 /// The world loader handed to the report in tests (instead of world files).
 fn synthetic_world(name: &str) -> navrl::Result<MapWorld> {
-    let starts = vec![
-        Pose2 { x: -2.0, y: 0.0, yaw: 0.0 },
-        Pose2 { x: 0.0, y: -2.0, yaw: 1.57 },
-        Pose2 { x: 2.0, y: 0.2, yaw: 3.14 },
-    ];
+    let starts = vec![Pose2 { x: -2.0, y: 0.0, yaw: 0.0 }, Pose2 { x: 0.0, y: -2.0, yaw: 1.57 }, Pose2 { x: 2.0, y: 0.2, yaw: 3.14 }];
     let goals = if name.starts_with("navigation") { vec![[1.8, 1.9], [-1.9, 1.9]] } else { vec![] };
     Ok(MapWorld { name: name.into(), scene: synthetic_scene(), starts, goals, goal_radius: 0.4 })
 }
@@ -56,9 +48,7 @@ fn write_run(root: &Path, config: &str, seed: u64, episodes: usize, reward: &str
     let dir = root.join(format!("{config}-2026121{seed}T000000"));
     std::fs::create_dir_all(&dir).unwrap();
     let mut rng = Pcg64::seed_from_u64(seed * 1000 + config.len() as u64);
-    let mut csv = String::from(
-        "episode,env_steps,return,length,collided,goal_reached,mean_loss,exploration,wall_time_s,steps_per_s\n",
-    );
+    let mut csv = String::from("episode,env_steps,return,length,collided,goal_reached,mean_loss,exploration,wall_time_s,steps_per_s\n");
     let mut steps = 0u64;
     let skill = if config.contains("rainbow") { 1.0 } else { 0.6 };
     for i in 0..episodes {
@@ -215,9 +205,10 @@ fn assert_well_formed_xml(text: &str, what: &Path) {
 fn every_figure_is_written_non_empty_and_of_its_declared_size() {
     let f = fixture();
     let s = build(&f);
-    let stems: Vec<String> =
-        s.figures.iter().map(|x| x.png.file_stem().unwrap().to_string_lossy().into_owned()).collect();
-    for want in ["training_overview", "train_return", "train_loss", "train_collision", "train_steps", "map_obstacles_eval", "map_navigation_eval"] {
+    let stems: Vec<String> = s.figures.iter().map(|x| x.png.file_stem().unwrap().to_string_lossy().into_owned()).collect();
+    for want in
+        ["training_overview", "train_return", "train_loss", "train_collision", "train_steps", "map_obstacles_eval", "map_navigation_eval"]
+    {
         assert!(stems.iter().any(|s| s == want), "no figure {want} in {stems:?}");
     }
     // One bar chart per (world, agent) with discrete actions (seeds pooled); none for the baseline.
@@ -254,10 +245,8 @@ fn png_text_is_rendered_with_the_embedded_font() {
     let (w, _) = img.dimensions();
     let dark = (0..30).flat_map(|y| (0..w - 300).map(move |x| (x, y))).filter(|&(x, y)| img.get_pixel(x, y).0[0] < 100).count();
     assert!(dark > 200, "only {dark} dark pixels where the title should be");
-    let grey = (0..30)
-        .flat_map(|y| (0..w - 300).map(move |x| (x, y)))
-        .filter(|&(x, y)| (100..230).contains(&img.get_pixel(x, y).0[0]))
-        .count();
+    let grey =
+        (0..30).flat_map(|y| (0..w - 300).map(move |x| (x, y))).filter(|&(x, y)| (100..230).contains(&img.get_pixel(x, y).0[0])).count();
     assert!(grey > 20, "no anti-aliased edge pixels: {grey}");
 }
 
@@ -456,9 +445,14 @@ fn diagnostics_collision_bearings_and_calibration_are_drawn() {
     ] {
         assert!(stems.iter().any(|s| s == want), "no figure {want} in {stems:?}");
     }
-    assert!(!stems.iter().any(|s| s.contains("simple_d3qn-") && (s.starts_with("diagnostics_") || s.starts_with("collision_"))), "{stems:?}");
+    assert!(
+        !stems.iter().any(|s| s.contains("simple_d3qn-") && (s.starts_with("diagnostics_") || s.starts_with("collision_"))),
+        "{stems:?}"
+    );
     assert!(!stems.iter().any(|s| s == "calibration_obstacles_eval_simple_d3qn"), "{stems:?}");
-    for fig in s.figures.iter().filter(|f| ["diagnostics_", "collision_", "calibration_"].iter().any(|p| f.png.file_name().unwrap().to_string_lossy().starts_with(p))) {
+    for fig in s.figures.iter().filter(|f| {
+        ["diagnostics_", "collision_", "calibration_"].iter().any(|p| f.png.file_name().unwrap().to_string_lossy().starts_with(p))
+    }) {
         let (w, h) = image::image_dimensions(&fig.png).unwrap();
         assert_eq!((w, h), fig.size, "{}", fig.png.display());
         let img = image::open(&fig.png).unwrap().to_rgb8();

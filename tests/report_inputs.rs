@@ -13,18 +13,23 @@ fn run_dir(root: &Path, name: &str, csv: &str) -> PathBuf {
     let dir = root.join(name);
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("episodes.csv"), csv).unwrap();
-    std::fs::write(
-        dir.join("summary.json"),
-        r#"{"config": "quick", "algo": "d3qn", "reward": "simple", "world": "obstacles", "seed": 3}"#,
-    )
-    .unwrap();
+    std::fs::write(dir.join("summary.json"), r#"{"config": "quick", "algo": "d3qn", "reward": "simple", "world": "obstacles", "seed": 3}"#)
+        .unwrap();
     dir
 }
 
 fn good_csv() -> String {
     let mut s = HEADER.to_string();
     for i in 0..120 {
-        s += &format!("{i},{},{},{},{},0,{},0.5,{},100.0\n", (i + 1) * 50, -5.0 + i as f64 * 0.1, 50, i % 2, if i < 10 { "".into() } else { format!("{:.3}", 1.0 / (i as f64)) }, i);
+        s += &format!(
+            "{i},{},{},{},{},0,{},0.5,{},100.0\n",
+            (i + 1) * 50,
+            -5.0 + i as f64 * 0.1,
+            50,
+            i % 2,
+            if i < 10 { "".into() } else { format!("{:.3}", 1.0 / (i as f64)) },
+            i
+        );
     }
     s
 }
@@ -84,7 +89,11 @@ fn bad_eval_and_trajectory_files_are_named() {
     std::fs::write(&json, eval).unwrap();
     // A missing trajectories file (committed results keep only eval.json) is named in a note.
     let s = write_report(&[], &[json.clone()], &out).unwrap();
-    assert!(s.notes.iter().any(|n| n.contains(&tmp.path().join("t.csv").display().to_string())), "missing trajectories named: {:?}", s.notes);
+    assert!(
+        s.notes.iter().any(|n| n.contains(&tmp.path().join("t.csv").display().to_string())),
+        "missing trajectories named: {:?}",
+        s.notes
+    );
     let header = "episode,step,x,y,yaw,action,collided,goal_reached,goal_x,goal_y\n";
     std::fs::write(tmp.path().join("t.csv"), format!("{header}0,0,0,0,0,,0,0,,\n0,2,1,0,0,3,0,0,,\n")).unwrap();
     let e = err(&[], &[json.clone()], &out);

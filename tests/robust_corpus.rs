@@ -9,7 +9,8 @@ use std::process::Command;
 
 fn corpus(kind: &str) -> Vec<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/corpus").join(kind);
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|x| x == "toml")).collect();
+    let mut files: Vec<PathBuf> =
+        std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|x| x == "toml")).collect();
     files.sort();
     files
 }
@@ -89,7 +90,20 @@ fn every_bad_world_is_refused_with_its_file_and_line() {
 #[test]
 fn hostile_values_in_every_shipped_key_never_panic() {
     const HOSTILE: [&str; 14] = [
-        "-1", "0", "1e39", "-1e39", "nan", "inf", "-inf", "\"x\"", "[]", "[1e30, 1e30, 1e30]", "18446744073709551615", "true", "{}", "0.0000001",
+        "-1",
+        "0",
+        "1e39",
+        "-1e39",
+        "nan",
+        "inf",
+        "-inf",
+        "\"x\"",
+        "[]",
+        "[1e30, 1e30, 1e30]",
+        "18446744073709551615",
+        "true",
+        "{}",
+        "0.0000001",
     ];
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut cases = 0;
@@ -116,7 +130,11 @@ fn hostile_values_in_every_shipped_key_never_panic() {
                     });
                     assert!(result.is_ok(), "{}: line {} `{key} = {v}` panicked", path.display(), i + 1);
                     if let Ok(Err(e)) = result {
-                        assert!(e.contains(&path.display().to_string()), "{}: `{key} = {v}`: the error does not name the file: {e}", path.display());
+                        assert!(
+                            e.contains(&path.display().to_string()),
+                            "{}: `{key} = {v}`: the error does not name the file: {e}",
+                            path.display()
+                        );
                     }
                     cases += 1;
                 }

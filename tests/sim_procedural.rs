@@ -53,7 +53,10 @@ fn navigation_goals_are_far_from_every_start_and_reachable_from_it() {
         for s in &w.starts {
             for g in &w.goals {
                 assert!((s.x - g[0]).hypot(s.y - g[1]) >= 2.0, "layout {i}: goal {g:?} near start {s:?}");
-                assert!(shortest_path_length(&grid, [s.x, s.y], *g, w.rules.goal_radius).is_some(), "layout {i}: goal {g:?} unreachable from {s:?}");
+                assert!(
+                    shortest_path_length(&grid, [s.x, s.y], *g, w.rules.goal_radius).is_some(),
+                    "layout {i}: goal {g:?} unreachable from {s:?}"
+                );
             }
         }
     }
@@ -110,9 +113,13 @@ fn navrl(dir: &std::path::Path, args: &[&str]) -> std::process::Output {
 fn a_test_suite_evaluates_its_fixed_layouts_reproducibly() {
     let tmp = tempfile::tempdir().unwrap();
     let run = |out: &str| {
-        let o = navrl(tmp.path(), &["eval", "--world", "procedural_obstacles_test", "--policy", "random", "--episodes", "18", "--envs", "2", "--out", out]);
+        let o = navrl(
+            tmp.path(),
+            &["eval", "--world", "procedural_obstacles_test", "--policy", "random", "--episodes", "18", "--envs", "2", "--out", out],
+        );
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        let mut j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(tmp.path().join(out).join("eval.json")).unwrap()).unwrap();
+        let mut j: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(tmp.path().join(out).join("eval.json")).unwrap()).unwrap();
         j.as_object_mut().unwrap().remove("wall_time_s");
         j.as_object_mut().unwrap().remove("envs");
         (j, std::fs::read_to_string(tmp.path().join(out).join("trajectories.csv")).unwrap())

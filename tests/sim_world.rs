@@ -151,8 +151,15 @@ fn shipped_worlds_match_spec() {
     let n = World::load("navigation").unwrap();
     let ne = World::load("navigation_eval").unwrap();
     let ns = World::load("navigation_same").unwrap();
-    assert_eq!((ns.scene.clone(), ns.starts.clone(), ns.goals.clone()), (n.scene.clone(), n.starts.clone(), n.goals.clone()), "navigation_same is navigation");
-    assert_eq!((ns.rules.max_steps, ns.rules.collision_distance, ns.rules.collision_ends_episode, ns.rules.eval_episodes), (350, 0.2, false, 1000));
+    assert_eq!(
+        (ns.scene.clone(), ns.starts.clone(), ns.goals.clone()),
+        (n.scene.clone(), n.starts.clone(), n.goals.clone()),
+        "navigation_same is navigation"
+    );
+    assert_eq!(
+        (ns.rules.max_steps, ns.rules.collision_distance, ns.rules.collision_ends_episode, ns.rules.eval_episodes),
+        (350, 0.2, false, 1000)
+    );
     assert_eq!((o.starts.len(), o.goals.len()), (15, 0));
     assert_eq!((oe.starts.len(), oe.goals.len()), (12, 0));
     assert_eq!((c.starts.len(), c.goals.len()), (4, 0));
@@ -174,8 +181,7 @@ fn shipped_worlds_match_spec() {
     // Six visibly different obstacle kinds in the obstacle worlds.
     let text = std::fs::read_to_string(&o.path).unwrap();
     let v: toml::Value = toml::from_str(&text).unwrap();
-    let mut kinds: Vec<&str> =
-        v["obstacle"].as_array().unwrap().iter().map(|o| o["kind"].as_str().unwrap()).collect();
+    let mut kinds: Vec<&str> = v["obstacle"].as_array().unwrap().iter().map(|o| o["kind"].as_str().unwrap()).collect();
     kinds.sort();
     kinds.dedup();
     assert_eq!(kinds.len(), 6, "{kinds:?}");
@@ -231,10 +237,18 @@ impl Grid {
                     q.push_back(n);
                 }
             };
-            if i > 0 { push(c - 1) }
-            if i + 1 < self.nx { push(c + 1) }
-            if j > 0 { push(c - self.nx) }
-            if j + 1 < self.ny { push(c + self.nx) }
+            if i > 0 {
+                push(c - 1)
+            }
+            if i + 1 < self.nx {
+                push(c + 1)
+            }
+            if j > 0 {
+                push(c - self.nx)
+            }
+            if j + 1 < self.ny {
+                push(c + self.nx)
+            }
         }
         seen
     }

@@ -88,7 +88,8 @@ fn bad_config_names_file_line_and_field() {
 #[test]
 fn eval_without_runs_says_so() {
     let dir = tempfile::tempdir().unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_navrl")).args(["eval", "--world", "obstacles_eval"]).current_dir(dir.path()).output().unwrap();
+    let out =
+        Command::new(env!("CARGO_BIN_EXE_navrl")).args(["eval", "--world", "obstacles_eval"]).current_dir(dir.path()).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("no run with a checkpoint"));
 }

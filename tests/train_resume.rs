@@ -93,7 +93,8 @@ fn straight_equals_split(algo: &str) {
     assert_eq!(second.summary.learner_steps, full.summary.learner_steps);
     assert_eq!(rows(&a), rows(&b), "CSV rows differ");
     assert!(rows(&a).iter().skip(1).any(|r| r.ends_with(",1") || r.ends_with(",0")), "collision columns filled: {:?}", rows(&a));
-    let (da, db) = (std::fs::read_to_string(a.join("diagnostics.csv")).unwrap(), std::fs::read_to_string(b.join("diagnostics.csv")).unwrap());
+    let (da, db) =
+        (std::fs::read_to_string(a.join("diagnostics.csv")).unwrap(), std::fs::read_to_string(b.join("diagnostics.csv")).unwrap());
     assert_eq!(da, db, "diagnostics.csv differs between straight and resumed runs");
     let steps: Vec<u64> = da.lines().skip(1).map(|l| l.split(',').next().unwrap().parse().unwrap()).collect();
     assert_eq!(steps.len() as u64, full.summary.learner_steps.div_ceil(5), "{da}");
@@ -144,7 +145,10 @@ fn checkpoint_keeps_previous_and_resume_refuses_a_used_out_dir() {
 fn an_episode_budget_counts_learning_episodes_unless_told_otherwise() {
     // The paper's 1500 episodes are learning episodes: its warm-up only fills the buffer.
     let tmp = tempfile::tempdir().unwrap();
-    let text = TINY.replace("ALGO", "d3qn").replace("env_steps = 240", "episodes = 6").replace("initial_random_steps = 40", "initial_random_steps = 150");
+    let text = TINY
+        .replace("ALGO", "d3qn")
+        .replace("env_steps = 240", "episodes = 6")
+        .replace("initial_random_steps = 40", "initial_random_steps = 150");
     for (counts, name) in [(false, "learning"), (true, "all")] {
         let path = tmp.path().join(format!("{name}.toml"));
         let text = if counts { text.replace("[train]", "[train]\nbudget_counts_warmup = true") } else { text.clone() };
@@ -173,7 +177,8 @@ fn an_episode_budget_counts_learning_episodes_unless_told_otherwise() {
 
 /// `navrl train ARGS` in `dir`, quiet; returns (success, stderr).
 fn navrl_train(dir: &Path, args: &[&str]) -> (bool, String) {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_navrl")).arg("train").args(args).arg("--quiet").current_dir(dir).output().unwrap();
+    let out =
+        std::process::Command::new(env!("CARGO_BIN_EXE_navrl")).arg("train").args(args).arg("--quiet").current_dir(dir).output().unwrap();
     (out.status.success(), String::from_utf8_lossy(&out.stderr).into_owned())
 }
 

@@ -394,7 +394,10 @@ impl Agent {
             if replay.config() != self.replay.config() {
                 return Err(Error::Checkpoint {
                     path: rpath,
-                    message: format!("the replay buffer differs from the config's: {}", crate::error::differences(replay.config(), self.replay.config())),
+                    message: format!(
+                        "the replay buffer differs from the config's: {}",
+                        crate::error::differences(replay.config(), self.replay.config())
+                    ),
                 });
             }
             self.replay = replay;

@@ -114,12 +114,7 @@ pub fn entropy(p: &[f32]) -> f32 {
 /// [`kl_from_cross_entropy`]`(ce, m)`.
 pub fn kl_divergence(target: &[f32], log_probs: &[f32]) -> f32 {
     assert_eq!(target.len(), log_probs.len(), "kl_divergence lengths");
-    target
-        .iter()
-        .zip(log_probs)
-        .filter(|(&m, _)| m > 0.0)
-        .map(|(&m, &lp)| m as f64 * ((m as f64).ln() - lp as f64))
-        .sum::<f64>() as f32
+    target.iter().zip(log_probs).filter(|(&m, _)| m > 0.0).map(|(&m, &lp)| m as f64 * ((m as f64).ln() - lp as f64)).sum::<f64>() as f32
 }
 
 /// `KL(m ‖ p) = CE(m, p) − H(m)`, clamped at 0 against rounding.

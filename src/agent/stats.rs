@@ -43,7 +43,15 @@ pub fn taken_action_q(out: &[f32], actions: &[usize], n_actions: usize, support:
 
 /// [`LearnStats`] from a step's values: the mean loss, Rainbow's mean KL, `q [B]` the taken
 /// actions' Q, `weights [B]` the IS weights, `discounts [B]` the bootstrap discounts.
-pub fn batch_stats(loss: f32, loss_kl: Option<f64>, q: &[f32], weights: &[f32], discounts: &[f32], grad_norm: f64, beta: f64) -> LearnStats {
+pub fn batch_stats(
+    loss: f32,
+    loss_kl: Option<f64>,
+    q: &[f32],
+    weights: &[f32],
+    discounts: &[f32],
+    grad_norm: f64,
+    beta: f64,
+) -> LearnStats {
     let mean = |x: &[f32]| x.iter().map(|&v| v as f64).sum::<f64>() / x.len().max(1) as f64;
     LearnStats {
         loss,

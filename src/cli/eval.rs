@@ -86,7 +86,14 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
                 eprintln!("{w}");
             }
             let out = args.out.clone().unwrap_or_else(|| loaded.run_dir.join(format!("eval-{}", world_stem(&args.world))));
-            let opts = EvalOptions { world: args.world.clone(), episodes: args.episodes, seed: args.seed, envs, out_dir: out.clone(), act: args.act };
+            let opts = EvalOptions {
+                world: args.world.clone(),
+                episodes: args.episodes,
+                seed: args.seed,
+                envs,
+                out_dir: out.clone(),
+                act: args.act,
+            };
             let mut learner = loaded.learner;
             let report = eval::evaluate_agent(&loaded.config, &mut learner, &loaded.checkpoint, &opts)?;
             eprintln!("wrote {}", out.join("eval.json").display());
@@ -104,7 +111,14 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
                 _ => "oracle",
             };
             let out = args.out.clone().unwrap_or_else(|| args.runs.join(name).join(format!("eval-{}", world_stem(&args.world))));
-            let opts = EvalOptions { world: args.world.clone(), episodes: args.episodes, seed: args.seed, envs, out_dir: out.clone(), act: args.act };
+            let opts = EvalOptions {
+                world: args.world.clone(),
+                episodes: args.episodes,
+                seed: args.seed,
+                envs,
+                out_dir: out.clone(),
+                act: args.act,
+            };
             let report = match args.policy {
                 PolicyArg::Baseline => eval::evaluate_baseline(&env_cfg, &opts)?,
                 PolicyArg::Oracle => eval::evaluate_oracle(&env_cfg, &opts)?,

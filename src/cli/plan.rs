@@ -88,8 +88,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
     // The grid the baseline planned on, for the drawing.
     let cfg = crate::planner::BaselineConfig::for_collision_distance(args.envelope, world.rules.collision_distance, 0.05);
     let grid = crate::planner::CostGrid::for_world(&world, cfg.grid)?;
-    let grid_pts: Vec<[f32; 2]> =
-        plan.grid_path.iter().flat_map(|p| p.cells.iter().map(|&c| grid.cell_center(c))).collect();
+    let grid_pts: Vec<[f32; 2]> = plan.grid_path.iter().flat_map(|p| p.cells.iter().map(|&c| grid.cell_center(c))).collect();
     let outcome = if rec.goal_reached {
         "goal"
     } else if rec.any_collision() && world.rules.collision_ends_episode {

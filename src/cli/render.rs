@@ -1,11 +1,11 @@
 //! `navrl render`: one depth image from a world's start pose, and a top-down map.
 
-use anyhow::Context;
-use clap::Args;
 use crate::render::map::{depth_image, draw_map, MapMarks};
 use crate::render::{make_renderer, normalise_depth, CameraModel, DepthProfile, RendererKind};
 use crate::sim::robot::ROBOT_RADIUS;
 use crate::sim::World;
+use anyhow::Context;
+use clap::Args;
 use std::path::PathBuf;
 
 /// Arguments of `navrl render`.
@@ -83,13 +83,25 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         let seed = match (args.layout_seed, args.layout) {
             (Some(seed), _) => seed,
             (None, Some(i)) => {
-                anyhow::ensure!(i < l.spec.layouts, "--layout {i}: world `{}` lists {} evaluation layouts (0..{})", world.name, l.spec.layouts, l.spec.layouts);
+                anyhow::ensure!(
+                    i < l.spec.layouts,
+                    "--layout {i}: world `{}` lists {} evaluation layouts (0..{})",
+                    world.name,
+                    l.spec.layouts,
+                    l.spec.layouts
+                );
                 l.spec.eval_layout_seed(i)
             }
             (None, None) => l.seed,
         };
         world = l.spec.layout(seed)?;
-        println!("world {}: layout seed {seed} ({} solids with the walls, {} starts, {} goals)", world.name, world.scene.solids.len(), world.starts.len(), world.goals.len());
+        println!(
+            "world {}: layout seed {seed} ({} solids with the walls, {} starts, {} goals)",
+            world.name,
+            world.scene.solids.len(),
+            world.starts.len(),
+            world.goals.len()
+        );
     } else if args.layout_seed.is_some() || args.layout.is_some() {
         anyhow::bail!("--layout-seed / --layout: world `{}` is not procedural (it has one layout)", world.name);
     }
@@ -98,7 +110,8 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         let side = |a: f64, b: f64| ((b - a) * args.map_scale as f64).ceil();
         // RGB pixels, and as much again while encoding.
         let map_bytes = 6.0 * side(x0, x1) * side(y0, y1);
-        let what = format!("a map of the {:.0} × {:.0} m arena of world `{}` at --map-scale {}", x1 - x0, y1 - y0, world.name, args.map_scale);
+        let what =
+            format!("a map of the {:.0} × {:.0} m arena of world `{}` at --map-scale {}", x1 - x0, y1 - y0, world.name, args.map_scale);
         if let Some(msg) = crate::resources::exceeds_memory(map_bytes.min(u64::MAX as f64) as u64, &what) {
             anyhow::bail!("{msg}; lower --map-scale");
         }

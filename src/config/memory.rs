@@ -74,7 +74,12 @@ pub fn check(config: &Config, path: &Path, text: &str) -> Result<()> {
     let (e, a) = (&config.env, &config.agent);
     for (field, v) in [("width", e.width), ("height", e.height)] {
         if v < 36 {
-            return Err(invalid(path, text, &format!("env.{field}"), format!("must be at least 36 pixels for the network (its convolutions need 36×36), got {v}")));
+            return Err(invalid(
+                path,
+                text,
+                &format!("env.{field}"),
+                format!("must be at least 36 pixels for the network (its convolutions need 36×36), got {v}"),
+            ));
         }
     }
     let replay = replay_bytes(config);

@@ -37,8 +37,7 @@ pub fn line_column(text: &str, offset: usize) -> (usize, usize) {
 /// header that names the earlier segments. Array indices (`starts[3]`) are
 /// ignored. Returns `None` when the key is not written in the file (a default).
 pub fn locate_key(text: &str, field: &str) -> Option<usize> {
-    let segments: Vec<&str> =
-        field.split('.').map(|s| s.split('[').next().unwrap_or(s)).filter(|s| !s.is_empty()).collect();
+    let segments: Vec<&str> = field.split('.').map(|s| s.split('[').next().unwrap_or(s)).filter(|s| !s.is_empty()).collect();
     let key = *segments.last()?;
     let mut table = String::new();
     let mut fallback = None;
@@ -75,12 +74,7 @@ pub fn written(text: &str, field: &str) -> Option<String> {
 
 /// An [`Error::Invalid`] for `field` of the file at `path` whose text is `text`.
 pub fn invalid(path: &Path, text: &str, field: &str, message: impl Into<String>) -> Error {
-    Error::Invalid {
-        path: path.to_path_buf(),
-        line: locate_key(text, field),
-        field: field.to_string(),
-        message: message.into(),
-    }
+    Error::Invalid { path: path.to_path_buf(), line: locate_key(text, field), field: field.to_string(), message: message.into() }
 }
 
 pub mod agent;

@@ -205,7 +205,13 @@ impl EnvConfig {
         let mut cfg = EnvConfig::new(&world, reward);
         let w = World::load(&world).map_err(|e| err("world", format!("{e}")))?;
         if w.procedural.as_ref().is_some_and(|l| l.spec.split == crate::sim::procedural::Split::Test) {
-            return Err(err("world", format!("`{}` is a test suite (split = \"test\"): evaluation only, never trained on; train on its training distribution", w.name)));
+            return Err(err(
+                "world",
+                format!(
+                    "`{}` is a test suite (split = \"test\"): evaluation only, never trained on; train on its training distribution",
+                    w.name
+                ),
+            ));
         }
         if reward.needs_goal() && w.goals.is_empty() {
             return Err(err("reward", format!("`{}` needs a world with goals; world `{}` has none", reward.name(), w.name)));
@@ -222,7 +228,10 @@ impl EnvConfig {
         cfg.depth_noise = raw.depth_noise.unwrap_or(cfg.depth_noise);
         cfg.depth_far_m = raw.depth_far_m.unwrap_or(cfg.depth_profile.far());
         if !(cfg.depth_far_m.is_finite() && cfg.depth_far_m > cfg.depth_profile.near() && cfg.depth_far_m <= 100.0) {
-            return Err(err("depth_far_m", format!("must lie in ({}, 100] m for the {} profile, got {}", cfg.depth_profile.near(), cfg.depth_profile, cfg.depth_far_m)));
+            return Err(err(
+                "depth_far_m",
+                format!("must lie in ({}, 100] m for the {} profile, got {}", cfg.depth_profile.near(), cfg.depth_profile, cfg.depth_far_m),
+            ));
         }
         cfg.no_return_far = raw.no_return_far.unwrap_or(cfg.no_return_far);
         cfg.frame_stack = raw.frame_stack.unwrap_or(cfg.frame_stack);
@@ -290,7 +299,11 @@ impl EnvConfig {
             if w.sample_free_pose(&mut rng, need, None).is_none() {
                 return Err(err(
                     "start_clearance_m",
-                    format!("world `{}` has no free pose {need:.3} m from every solid and wall ({} tries); lower the clearance", w.name, crate::sim::world::FREE_POSE_TRIES),
+                    format!(
+                        "world `{}` has no free pose {need:.3} m from every solid and wall ({} tries); lower the clearance",
+                        w.name,
+                        crate::sim::world::FREE_POSE_TRIES
+                    ),
                 ));
             }
         }

@@ -106,8 +106,7 @@ impl EnvCore {
     pub fn draw(&self, seed: u64) -> (Pose2, Option<usize>) {
         let mut rng = Pcg64Mcg::seed_from_u64(seed);
         let start = rng.random_range(0..self.world.starts.len());
-        let goal = (self.cfg.reward.needs_goal() && !self.world.goals.is_empty())
-            .then(|| rng.random_range(0..self.world.goals.len()));
+        let goal = (self.cfg.reward.needs_goal() && !self.world.goals.is_empty()).then(|| rng.random_range(0..self.world.goals.len()));
         let listed = self.world.starts[start];
         let pose = match self.cfg.start_sampling {
             StartSampling::Listed => listed,

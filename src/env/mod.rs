@@ -299,11 +299,7 @@ fn check(cfg: &EnvConfig, world: &World) -> Result<()> {
         return Err(Error::Argument("env config: frame_stack must be at least 1".into()));
     }
     if cfg.reward.needs_goal() && world.goals.is_empty() {
-        return Err(Error::Argument(format!(
-            "reward `{}` needs a world with goals; world `{}` has none",
-            cfg.reward.name(),
-            world.name
-        )));
+        return Err(Error::Argument(format!("reward `{}` needs a world with goals; world `{}` has none", cfg.reward.name(), world.name)));
     }
     Ok(())
 }

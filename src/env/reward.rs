@@ -41,9 +41,7 @@ impl std::str::FromStr for RewardKind {
             "behaviour" => Ok(RewardKind::Behaviour),
             "negative" => Ok(RewardKind::Negative),
             "positive" => Ok(RewardKind::Positive),
-            _ => Err(crate::Error::Argument(format!(
-                "reward `{s}`: expected `simple`, `behaviour`, `negative` or `positive`"
-            ))),
+            _ => Err(crate::Error::Argument(format!("reward `{s}`: expected `simple`, `behaviour`, `negative` or `positive`"))),
         }
     }
 }

@@ -33,7 +33,9 @@ impl VecEnv {
         check(cfg, &world)?;
         if cfg.randomise.camera_height_jitter_m > 0.0 {
             // One camera renders every env's view in one call.
-            return Err(Error::Argument("VecEnv renders every view with one camera: camera_height_jitter_m needs Env (training and evaluation use it)".into()));
+            return Err(Error::Argument(
+                "VecEnv renders every view with one camera: camera_height_jitter_m needs Env (training and evaluation use it)".into(),
+            ));
         }
         let mut renderer = make_renderer(cfg.renderer)?;
         renderer.set_scene(&world.scene)?;

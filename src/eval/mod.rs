@@ -64,7 +64,8 @@ impl std::str::FromStr for ActMode {
             "greedy" => Ok(ActMode::Greedy),
             "noisy" => Ok(ActMode::Noisy),
             _ => {
-                let bad = || Error::Argument(format!("act mode `{s}`: expected greedy, noisy or epsilon=E with 0 ≤ E ≤ 1 (e.g. epsilon=0.01)"));
+                let bad =
+                    || Error::Argument(format!("act mode `{s}`: expected greedy, noisy or epsilon=E with 0 ≤ E ≤ 1 (e.g. epsilon=0.01)"));
                 let e: f32 = s.strip_prefix("epsilon=").ok_or_else(bad)?.parse().map_err(|_| bad())?;
                 if (0.0..=1.0).contains(&e) {
                     Ok(ActMode::Epsilon(e))
@@ -338,7 +339,15 @@ fn best_action(q: &[f32]) -> (usize, f32) {
 
 /// An agent's actions for the live slots `live` (observations `obs`, goals `goals`), and
 /// each one's greedy value V(s) = max_a Q(s, a) under the mode's weights.
-fn agent_actions(learner: &mut Learner, act: ActMode, slots: &mut [Slot], live: &[usize], obs: &[f32], goals: &[f32], out: &mut [(usize, f32)]) {
+fn agent_actions(
+    learner: &mut Learner,
+    act: ActMode,
+    slots: &mut [Slot],
+    live: &[usize],
+    obs: &[f32],
+    goals: &[f32],
+    out: &mut [(usize, f32)],
+) {
     let n = live.len();
     match act {
         ActMode::Greedy | ActMode::Epsilon(_) => {
@@ -371,7 +380,14 @@ fn agent_actions(learner: &mut Learner, act: ActMode, slots: &mut [Slot], live: 
 }
 
 /// The agent, the random policy or the oracle on `opts.world`.
-fn evaluate_discrete(env_cfg: &EnvConfig, agent: &str, policy: &str, checkpoint: &str, mut driver: Driver<'_>, opts: &EvalOptions) -> Result<EvalReport> {
+fn evaluate_discrete(
+    env_cfg: &EnvConfig,
+    agent: &str,
+    policy: &str,
+    checkpoint: &str,
+    mut driver: Driver<'_>,
+    opts: &EvalOptions,
+) -> Result<EvalReport> {
     let clock = Instant::now();
     let world = World::load(&opts.world)?;
     let n = episode_count(&world, opts)?;
@@ -495,7 +511,8 @@ pub fn evaluate_baseline(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<Eval
     let results: Vec<Result<(Vec<EpisodeSpec>, pe::BaselineEval)>> = shares
         .into_par_iter()
         .map(|mine| {
-            let specs: Vec<pe::EpisodeSpec> = mine.iter().map(|e| pe::EpisodeSpec { start: e.start, goal: e.goal, seed: e.seed, jitter: e.jitter }).collect();
+            let specs: Vec<pe::EpisodeSpec> =
+                mine.iter().map(|e| pe::EpisodeSpec { start: e.start, goal: e.goal, seed: e.seed, jitter: e.jitter }).collect();
             Ok((mine, pe::evaluate_baseline(&world, &specs, &popts)?))
         })
         .collect();

@@ -155,7 +155,9 @@ pub fn wilson_pct(k: usize, n: usize) -> [f64; 2] {
 pub fn calibration(gamma: f64, outcomes: &[EpisodeOutcome]) -> Option<Calibration> {
     let episodes: Vec<CalibrationPoint> = outcomes
         .iter()
-        .filter_map(|o| o.start_value.map(|v| CalibrationPoint { episode: o.index, start: o.start, predicted: v, realised: o.discounted_return }))
+        .filter_map(|o| {
+            o.start_value.map(|v| CalibrationPoint { episode: o.index, start: o.start, predicted: v, realised: o.discounted_return })
+        })
         .collect();
     if episodes.is_empty() {
         return None;
@@ -386,7 +388,15 @@ impl EvalReport {
             let total = self.actions.iter().map(|a| a.count).sum::<u64>().max(1);
             let _ = writeln!(s, "actions      (v m/s, omega rad/s): count");
             for a in &self.actions {
-                let _ = writeln!(s, "  {:2} ({:.2}, {:+.3}): {:7} ({:4.1} %)", a.index, a.v, a.omega, a.count, 100.0 * a.count as f64 / total as f64);
+                let _ = writeln!(
+                    s,
+                    "  {:2} ({:.2}, {:+.3}): {:7} ({:4.1} %)",
+                    a.index,
+                    a.v,
+                    a.omega,
+                    a.count,
+                    100.0 * a.count as f64 / total as f64
+                );
             }
         }
         if self.per_start.len() > 1 {
@@ -395,7 +405,15 @@ impl EvalReport {
                 let _ = writeln!(
                     s,
                     "  {:2} ({:5.2}, {:5.2}, {:6.1}): {:4}, {:5.1} {}, {:5.1}, {:5.1}",
-                    p.start, p.x, p.y, p.yaw_deg, p.episodes, p.collision_pct, ci(p.collision_ci95), p.goal_pct, p.avg_steps
+                    p.start,
+                    p.x,
+                    p.y,
+                    p.yaw_deg,
+                    p.episodes,
+                    p.collision_pct,
+                    ci(p.collision_ci95),
+                    p.goal_pct,
+                    p.avg_steps
                 );
             }
         }
@@ -416,7 +434,8 @@ mod tests {
     use super::*;
 
     fn outcome(index: usize, collided: bool, goal: bool, path: f64) -> EpisodeOutcome {
-        let p = |x: f32, a: Option<usize>| TrajPoint { pose: Pose2 { x, y: 0.0, yaw: 0.0 }, action: a, collided: false, goal_reached: false };
+        let p =
+            |x: f32, a: Option<usize>| TrajPoint { pose: Pose2 { x, y: 0.0, yaw: 0.0 }, action: a, collided: false, goal_reached: false };
         EpisodeOutcome {
             index,
             start: index % 2,
@@ -464,7 +483,8 @@ mod tests {
 
     #[test]
     fn aggregate_counts_and_spl() {
-        let outs = [outcome(0, false, true, 4.0), outcome(1, true, false, 1.0), outcome(2, false, false, 2.0), outcome(3, false, true, 2.0)];
+        let outs =
+            [outcome(0, false, true, 4.0), outcome(1, true, false, 1.0), outcome(2, false, false, 2.0), outcome(3, false, true, 2.0)];
         let w = test_world();
         let r = aggregate("a", "rainbow", "", &w, 1, &outs, &[(0.2, 0.5), (0.4, 0.0)], true);
         assert_eq!((r.collision_pct, r.goal_pct, r.timeout_pct), (25.0, 50.0, 25.0));

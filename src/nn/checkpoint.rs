@@ -70,7 +70,14 @@ pub fn read_safetensors(path: &Path, expected: &[Expected], out: &mut [f32]) -> 
     let mut extra: Vec<String> = st.names().into_iter().filter(|n| !want.contains_key(n)).map(String::from).collect();
     if !extra.is_empty() {
         extra.sort();
-        return Err(ck(path, format!("unexpected tensor(s) {} (this network has e.g. `{}`)", extra.join(", "), expected.first().map(|e| e.name.as_str()).unwrap_or(""))));
+        return Err(ck(
+            path,
+            format!(
+                "unexpected tensor(s) {} (this network has e.g. `{}`)",
+                extra.join(", "),
+                expected.first().map(|e| e.name.as_str()).unwrap_or("")
+            ),
+        ));
     }
     for e in expected {
         let t = st.tensor(&e.name).map_err(|_| ck(path, format!("missing tensor `{}` (shape {:?})", e.name, e.shape)))?;
@@ -93,7 +100,11 @@ fn layout_named<'a>(layout: &ParamLayout, prefix: &str, data: &'a [f32]) -> Vec<
 }
 
 fn layout_expected(layout: &ParamLayout, prefix: &str, base: usize) -> Vec<Expected> {
-    layout.entries.iter().map(|e| Expected { name: format!("{prefix}{}", e.name), shape: e.shape.clone(), offset: base + e.offset }).collect()
+    layout
+        .entries
+        .iter()
+        .map(|e| Expected { name: format!("{prefix}{}", e.name), shape: e.shape.clone(), offset: base + e.offset })
+        .collect()
 }
 
 /// Writes a network's weights with PyTorch names (`conv1.weight`, `value.0.weight_mu`, …).

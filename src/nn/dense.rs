@@ -249,7 +249,16 @@ pub enum WeightGrads<'a, T> {
 /// The weight gradients of a dense layer: `∂W = dyᵀ·x`, and for noisy layers
 /// `∂σ_w = ∂W ⊙ ε_out ε_inᵀ` (`noise = (ε_in, ε_out)`).
 #[allow(clippy::too_many_arguments)]
-pub fn dense_weight_grads<T: Real>(par: Par, inp: usize, out: usize, batch: usize, x: &[T], dy: &[T], noise: Option<(&[T], &[T])>, g: WeightGrads<T>) {
+pub fn dense_weight_grads<T: Real>(
+    par: Par,
+    inp: usize,
+    out: usize,
+    batch: usize,
+    x: &[T],
+    dy: &[T],
+    noise: Option<(&[T], &[T])>,
+    g: WeightGrads<T>,
+) {
     let (x, dy) = (&x[..batch * inp], &dy[..batch * out]);
     let (a, b) = (MatRef::trans(dy, out), MatRef::rows(x, inp));
     match g {
@@ -335,7 +344,7 @@ mod tests {
         let ein = lcg_vec(inp, 6, 1.0);
         let eout = lcg_vec(out, 7, 1.0);
         let up = lcg_vec(batch * out, 8, 1.0); // upstream gradient: L = Σ up ⊙ y
-        // Flat parameter vector for the check: [x, w, b, sw, sb]
+                                               // Flat parameter vector for the check: [x, w, b, sw, sb]
         let mut theta: Vec<f64> = [&x[..], &w, &b, &sw, &sb].concat();
         let n = [x.len(), w.len(), b.len(), sw.len(), sb.len()];
         let split = |th: &[f64]| {

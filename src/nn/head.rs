@@ -98,11 +98,7 @@ pub fn huber_loss<T: Real>(
     for b in 0..batch {
         let j = b * n_actions + actions[b];
         let d = q[j] - targets[b];
-        let (l, g) = if d.abs() < T::ONE {
-            (half * d * d, d)
-        } else {
-            (d.abs() - half, if d > T::ZERO { T::ONE } else { -T::ONE })
-        };
+        let (l, g) = if d.abs() < T::ONE { (half * d * d, d) } else { (d.abs() - half, if d > T::ZERO { T::ONE } else { -T::ONE }) };
         losses[b] = l;
         total += weights[b] * l;
         dq[j] = weights[b] * g * inv_b;

@@ -94,8 +94,6 @@ pub struct Learner {
     thread_squares: Vec<f64>,
 }
 
-
-
 /// Wall time of the phases of the last [`Learner::train`], in milliseconds (for benchmarks).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct TrainPhases {
@@ -182,7 +180,9 @@ impl Learner {
         self.acts_infer.ensure(&self.net, batch);
         self.back.ensure(&self.net, batch);
         let (a, n) = (self.net.cfg.actions, self.net.cfg.atoms_out());
-        for (v, len) in [(&mut self.q_out, batch * a), (&mut self.boot, batch * n), (&mut self.losses, batch), (&mut self.dout, batch * a * n)] {
+        for (v, len) in
+            [(&mut self.q_out, batch * a), (&mut self.boot, batch * n), (&mut self.losses, batch), (&mut self.dout, batch * a * n)]
+        {
             if v.len() < len {
                 v.resize(len, 0.0);
             }
@@ -435,7 +435,11 @@ impl Learner {
             return shape("empty batch".into());
         }
         if targets.len() != batch * n || weights.len() != batch {
-            return shape(format!("targets have {} values (expected {batch}×{n}), weights {} (expected {batch})", targets.len(), weights.len()));
+            return shape(format!(
+                "targets have {} values (expected {batch}×{n}), weights {} (expected {batch})",
+                targets.len(),
+                weights.len()
+            ));
         }
         if let Some((i, &a)) = actions.iter().enumerate().find(|(_, &a)| a >= na) {
             return Err(Error::Argument(format!("learner train: action {a} of sample {i} is out of range (0..{na})")));
@@ -483,8 +487,12 @@ impl Learner {
             // per step. Same elementwise update, same bits (tests/nn_net.rs).
             let fc1 = self.net.fc1_weight_ranges();
             rest = [0..fc1[0].start, fc1[0].end..fc1[1].start, fc1[1].end..total];
-            let (p, m, v, t) =
-                (SharedMut::new(&mut self.online[..]), SharedMut::new(&mut self.adam_m[..]), SharedMut::new(&mut self.adam_v[..]), SharedMut::new(&mut self.target[..]));
+            let (p, m, v, t) = (
+                SharedMut::new(&mut self.online[..]),
+                SharedMut::new(&mut self.adam_m[..]),
+                SharedMut::new(&mut self.adam_v[..]),
+                SharedMut::new(&mut self.target[..]),
+            );
             // These gradients exist only in GEMM tiles: their squares are summed as they pass,
             // per pool thread (each in a fixed order, so the bits are the same run to run).
             self.thread_squares.fill(0.0);

@@ -13,15 +13,17 @@ use std::sync::Mutex;
 
 use serde::{Deserialize, Serialize};
 
-use super::dense::{dense_backward, dense_backward_input, dense_forward, dense_weight_grads, relu_backward, DenseGrads, DenseParams, WeightGrads};
+use super::dense::{
+    dense_backward, dense_backward_input, dense_forward, dense_weight_grads, relu_backward, DenseGrads, DenseParams, WeightGrads,
+};
 use super::head::{dueling_backward, dueling_forward, log_softmax, log_softmax_backward};
 use super::params::{ParamKind, ParamLayout};
 use crate::error::{Error, Result};
-use crate::tensor::conv::{
-    conv_backward, conv_backward_nhwc, conv_input_grad_relu, conv_relu_forward_packed, pack_conv_weights, space_to_depth, weight_from_ohwi, weight_from_s2d, weight_to_ohwi, weight_to_s2d, ConvShape,
-    Layout,
-};
 use crate::tensor::alloc::grow_scratch as grow;
+use crate::tensor::conv::{
+    conv_backward, conv_backward_nhwc, conv_input_grad_relu, conv_relu_forward_packed, pack_conv_weights, space_to_depth, weight_from_ohwi,
+    weight_from_s2d, weight_to_ohwi, weight_to_s2d, ConvShape, Layout,
+};
 use crate::tensor::gemm::packed_b_len;
 use crate::tensor::{Par, Real, SharedMut};
 
@@ -405,7 +407,16 @@ impl QNet {
     /// Backward pass from `dout` (same shape as `acts.out`) through the forward that filled
     /// `acts`; every gradient in `grads` (layout order) is overwritten.
     #[allow(clippy::too_many_arguments)]
-    pub fn backward<T: Real>(&self, par: Par, params: &[T], noise: Option<&[T]>, acts: &Acts<T>, dout: &[T], grads: &mut [T], ws: &mut BackWs<T>) {
+    pub fn backward<T: Real>(
+        &self,
+        par: Par,
+        params: &[T],
+        noise: Option<&[T]>,
+        acts: &Acts<T>,
+        dout: &[T],
+        grads: &mut [T],
+        ws: &mut BackWs<T>,
+    ) {
         self.backward_impl(par, params, noise, acts, dout, grads, ws, true);
     }
 
@@ -445,7 +456,14 @@ impl QNet {
     /// The weight gradients [`QNet::backward_without_fc1_weights`] left out, from the same
     /// forward and workspace: `sink(offset, g)` receives every element once as runs
     /// `g = ∂θ[offset..offset + g.len()]` (layout offsets), from the pool's threads.
-    pub fn fc1_weight_grads<T: Real>(&self, par: Par, noise: Option<&[T]>, acts: &Acts<T>, ws: &BackWs<T>, sink: &(dyn Fn(usize, &[T]) + Sync)) {
+    pub fn fc1_weight_grads<T: Real>(
+        &self,
+        par: Par,
+        noise: Option<&[T]>,
+        acts: &Acts<T>,
+        ws: &BackWs<T>,
+        sink: &(dyn Fn(usize, &[T]) + Sync),
+    ) {
         let batch = acts.batch;
         for (i, hi) in [(0usize, 0usize), (2, 1)] {
             let f = &self.fc[i];
@@ -500,7 +518,21 @@ impl QNet {
             let dy = if i == 1 { &ws.dv } else { &ws.dadv };
             let x = &a.h[hi];
             let dx = &mut ws.dh[hi];
-            dense_backward(par, f.inp, f.out, batch, x, &a.xe[i], dy, self.dense(i, params, noise), grads_of(i), Some(dx), false, &mut ws.dye, &mut ws.t2);
+            dense_backward(
+                par,
+                f.inp,
+                f.out,
+                batch,
+                x,
+                &a.xe[i],
+                dy,
+                self.dense(i, params, noise),
+                grads_of(i),
+                Some(dx),
+                false,
+                &mut ws.dye,
+                &mut ws.t2,
+            );
             relu_backward(&x[..batch * f.inp], &mut dx[..batch * f.inp]);
         }
         // value.0 writes dflat, advantage.0 adds to it.
@@ -509,7 +541,21 @@ impl QNet {
             let acc = i == 2;
             let (p, g) = (self.dense(i, params, noise), grads_of(i));
             if fc1_weights {
-                dense_backward(par, f.inp, f.out, batch, &a.flat, &a.xe[i], &ws.dh[hi], p, g, Some(&mut ws.dflat), acc, &mut ws.dye, &mut ws.t2);
+                dense_backward(
+                    par,
+                    f.inp,
+                    f.out,
+                    batch,
+                    &a.flat,
+                    &a.xe[i],
+                    &ws.dh[hi],
+                    p,
+                    g,
+                    Some(&mut ws.dflat),
+                    acc,
+                    &mut ws.dye,
+                    &mut ws.t2,
+                );
             } else {
                 let dsb = g.sigma.map(|(_, b)| b);
                 dense_backward_input(par, f.inp, f.out, batch, &ws.dh[hi], p, g.b, dsb, Some(&mut ws.dflat), acc, &mut ws.dye, &mut ws.t2);

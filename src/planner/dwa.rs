@@ -200,9 +200,7 @@ impl Dwa {
         let floor = r_in.min(d_now - 1e-3);
         let goal_dist_now = (pose.x - maps.goal[0]).hypot(pose.y - maps.goal[1]);
         let align = goal_dist_now > p.forward_point_distance;
-        if self.turn_sign != 0
-            && (pose.x - self.turn_anchor[0]).hypot(pose.y - self.turn_anchor[1]) > p.oscillation_reset_dist
-        {
+        if self.turn_sign != 0 && (pose.x - self.turn_anchor[0]).hypot(pose.y - self.turn_anchor[1]) > p.oscillation_reset_dist {
             self.turn_sign = 0;
         }
 
@@ -265,9 +263,7 @@ struct Rollout {
 /// Rolls (v, ω) out from `pose` for `sim_time` and scores it; `None` if it leaves the map
 /// or ends where the distance maps cannot reach.
 fn rollout(grid: &CostGrid, maps: &DwaMaps<'_>, pose: Pose2, v: f32, w: f32, p: &DwaParams, align: bool) -> Option<Rollout> {
-    let steps = ((v.abs() * p.sim_time / p.sim_granularity).max(w.abs() * p.sim_time / p.angular_sim_granularity))
-        .ceil()
-        .max(1.0) as usize;
+    let steps = ((v.abs() * p.sim_time / p.sim_granularity).max(w.abs() * p.sim_time / p.angular_sim_granularity)).ceil().max(1.0) as usize;
     let dt = p.sim_time / steps as f32;
     let (mut x, mut y, mut th) = (pose.x, pose.y, pose.yaw);
     let mut max_cost = grid.cost_at(x, y).min(INSCRIBED);
@@ -292,8 +288,6 @@ fn rollout(grid: &CostGrid, maps: &DwaMaps<'_>, pose: Pose2, v: f32, w: f32, p: 
     let goal = maps.goal_dist[end];
     let path_nose = if align { at_nose(maps.path_dist) } else { 0.0 };
     let goal_nose = at_nose(maps.goal_dist);
-    let cost = p.path_distance_bias * (path + path_nose)
-        + p.goal_distance_bias * (goal + goal_nose)
-        + p.occdist_scale * max_cost as f32;
+    let cost = p.path_distance_bias * (path + path_nose) + p.goal_distance_bias * (goal + goal_nose) + p.occdist_scale * max_cost as f32;
     cost.is_finite().then_some(Rollout { cost, min_clearance })
 }

@@ -14,7 +14,6 @@
 //! Continuous commands are binned to the agents' discrete actions (nearest
 //! action within 0.1 m/s and π/24 rad/s, else "other").
 
-
 use super::baseline::{Baseline, BaselineConfig, Envelope, EpisodePlan};
 use super::grid::{CostGrid, GridConfig, LETHAL};
 use super::search::{Algorithm, CostView, Search};
@@ -502,10 +501,7 @@ impl BaselineEval {
                     let last = k == r.poses.len() - 1;
                     (a.to_string(), r.collided[k - 1] as u8, (last && r.goal_reached) as u8)
                 };
-                s.push_str(&format!(
-                    "{e},{k},{:.4},{:.4},{:.4},{action},{collided},{reached},{gx},{gy}\n",
-                    p.x, p.y, p.yaw
-                ));
+                s.push_str(&format!("{e},{k},{:.4},{:.4},{:.4},{action},{collided},{reached},{gx},{gy}\n", p.x, p.y, p.yaw));
             }
         }
         s

@@ -108,10 +108,11 @@ impl Footprint {
         let [cx, cy, cz] = solid.center;
         let center = [cx, cy];
         match solid.shape {
-            Shape::Cuboid { half_extents: [hx, hy, hz] } => {
-                overlaps(cz - hz, cz + hz, band)
-                    .then(|| Footprint::Rect { center, half: [hx, hy], rot: [solid.yaw.cos(), solid.yaw.sin()] })
-            }
+            Shape::Cuboid { half_extents: [hx, hy, hz] } => overlaps(cz - hz, cz + hz, band).then(|| Footprint::Rect {
+                center,
+                half: [hx, hy],
+                rot: [solid.yaw.cos(), solid.yaw.sin()],
+            }),
             Shape::Cylinder { radius, half_height } => {
                 overlaps(cz - half_height, cz + half_height, band).then_some(Footprint::Circle { center, radius })
             }
@@ -218,8 +219,7 @@ impl CostGrid {
             )));
         }
         let (width, height) = grid_size(scene.bounds, config.resolution).map_err(|m| crate::Error::Argument(format!("cost grid: {m}")))?;
-        let footprints: Vec<Footprint> =
-            scene.solids.iter().filter_map(|s| Footprint::of_solid(s, config.height_band)).collect();
+        let footprints: Vec<Footprint> = scene.solids.iter().filter_map(|s| Footprint::of_solid(s, config.height_band)).collect();
         let mut grid = CostGrid {
             config,
             origin: [x0, y0],
@@ -352,11 +352,7 @@ mod tests {
 
     #[test]
     fn rotated_box_distance_is_exact() {
-        let s = Solid {
-            shape: Shape::Cuboid { half_extents: [0.5, 0.1, 0.2] },
-            center: [1.0, 0.5, 0.2],
-            yaw: std::f32::consts::FRAC_PI_2,
-        };
+        let s = Solid { shape: Shape::Cuboid { half_extents: [0.5, 0.1, 0.2] }, center: [1.0, 0.5, 0.2], yaw: std::f32::consts::FRAC_PI_2 };
         let f = Footprint::of_solid(&s, [0.0, 0.5]).unwrap();
         // Rotated 90°: long axis along y. A point 0.3 m east of centre is 0.2 m from the face.
         assert!((f.distance(1.3, 0.5) - 0.2).abs() < 1e-6);

@@ -156,10 +156,7 @@ pub fn smooth(grid: &CostGrid, waypoints: &[[f32; 2]], cfg: &SmoothConfig) -> Sm
 fn segments_clear(grid: &CostGrid, points: &[[f32; 2]], r_in: f32, reference: &[[f32; 2]]) -> bool {
     let step = grid.config.resolution * 0.5;
     points.windows(2).zip(reference.windows(2)).all(|(seg, refseg)| {
-        let need = r_in
-            .min(grid.exact_distance(refseg[0][0], refseg[0][1]))
-            .min(grid.exact_distance(refseg[1][0], refseg[1][1]))
-            - 1e-3;
+        let need = r_in.min(grid.exact_distance(refseg[0][0], refseg[0][1])).min(grid.exact_distance(refseg[1][0], refseg[1][1])) - 1e-3;
         let len = (seg[1][0] - seg[0][0]).hypot(seg[1][1] - seg[0][1]);
         let k = (len / step).ceil().max(1.0) as usize;
         (0..=k).all(|j| {

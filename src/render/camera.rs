@@ -47,15 +47,7 @@ impl CameraModel {
     /// assert!((cam.hfov.to_degrees() - 58.0).abs() < 1e-4);
     /// ```
     pub fn turtlebot(width: usize, height: usize) -> Self {
-        CameraModel {
-            width,
-            height,
-            hfov: 58f32.to_radians(),
-            mount_height: 0.30,
-            mount_back: 0.087,
-            max_range: 8.0,
-            near: 0.01,
-        }
+        CameraModel { width, height, hfov: 58f32.to_radians(), mount_height: 0.30, mount_back: 0.087, max_range: 8.0, near: 0.01 }
     }
 
     /// Pixels per image.
@@ -95,10 +87,7 @@ impl CameraModel {
             return bad(&format!("hfov {} rad must be in (0, pi)", self.hfov));
         }
         if !(self.near > 0.0 && self.max_range > self.near && self.max_range.is_finite()) {
-            return bad(&format!(
-                "need 0 < near ({}) < max_range ({}), finite",
-                self.near, self.max_range
-            ));
+            return bad(&format!("need 0 < near ({}) < max_range ({}), finite", self.near, self.max_range));
         }
         if !(self.mount_height.is_finite() && self.mount_back.is_finite()) {
             return bad("mount_height and mount_back must be finite");

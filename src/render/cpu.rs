@@ -142,17 +142,11 @@ impl DepthRenderer for CpuRenderer {
             match s.shape {
                 Shape::Cuboid { half_extents: [hx, hy, hz] } => {
                     let (sn, cs) = s.yaw.sin_cos();
-                    self.prisms.push(Prism {
-                        foot: Footprint::Rect { c: [x, y], cs: [cs, sn], half: [hx, hy] },
-                        z0: z - hz,
-                        z1: z + hz,
-                    });
+                    self.prisms.push(Prism { foot: Footprint::Rect { c: [x, y], cs: [cs, sn], half: [hx, hy] }, z0: z - hz, z1: z + hz });
                 }
-                Shape::Cylinder { radius, half_height } => self.prisms.push(Prism {
-                    foot: Footprint::Circle { c: [x, y], r: radius },
-                    z0: z - half_height,
-                    z1: z + half_height,
-                }),
+                Shape::Cylinder { radius, half_height } => {
+                    self.prisms.push(Prism { foot: Footprint::Circle { c: [x, y], r: radius }, z0: z - half_height, z1: z + half_height })
+                }
                 Shape::Sphere { radius } => self.balls.push(Ball { c: s.center, r: radius }),
             }
         }

@@ -59,8 +59,7 @@ impl Mesh {
             self.positions.push([c[0] + cs * lx - sn * ly, c[1] + sn * lx + cs * ly, c[2] + lz]);
         }
         // Faces as quads of corner indices (bit 0 = +x, bit 1 = +y, bit 2 = +z).
-        const QUADS: [[u32; 4]; 6] =
-            [[0, 1, 3, 2], [4, 5, 7, 6], [0, 1, 5, 4], [2, 3, 7, 6], [0, 2, 6, 4], [1, 3, 7, 5]];
+        const QUADS: [[u32; 4]; 6] = [[0, 1, 3, 2], [4, 5, 7, 6], [0, 1, 5, 4], [2, 3, 7, 6], [0, 2, 6, 4], [1, 3, 7, 5]];
         for q in QUADS {
             self.indices.extend([b + q[0], b + q[1], b + q[2], b + q[0], b + q[2], b + q[3]]);
         }

@@ -59,9 +59,7 @@ impl std::str::FromStr for RendererKind {
             "auto" => Ok(RendererKind::Auto),
             "wgpu" => Ok(RendererKind::Wgpu),
             "cpu" => Ok(RendererKind::Cpu),
-            _ => Err(Error::Argument(format!(
-                "renderer `{s}`: expected `auto`, `wgpu` or `cpu`"
-            ))),
+            _ => Err(Error::Argument(format!("renderer `{s}`: expected `auto`, `wgpu` or `cpu`"))),
         }
     }
 }
@@ -106,7 +104,10 @@ pub fn make_renderer(kind: RendererKind) -> Result<Box<dyn DepthRenderer>> {
             Ok(r) if !r.is_software() => Ok(Box::new(r)),
             Ok(r) => Ok(Box::new(CpuRenderer::with_note(
                 "auto: software GPU adapter only",
-                format!("the only wgpu adapter, {}, is a software rasteriser, slower than the CPU renderer; renderer = \"wgpu\" forces it", r.name()),
+                format!(
+                    "the only wgpu adapter, {}, is a software rasteriser, slower than the CPU renderer; renderer = \"wgpu\" forces it",
+                    r.name()
+                ),
             ))),
             Err(e) => Ok(Box::new(CpuRenderer::with_note("auto: no GPU adapter", format!("wgpu found no adapter: {e}")))),
         },
@@ -120,18 +121,10 @@ pub(crate) fn check_render_args(camera: &CameraModel, poses: &[Pose2], out: &[f3
     if out.len() != want {
         return Err(Error::Shape {
             op: "depth render",
-            message: format!(
-                "out has {} floats, expected {} poses x {}x{} = {want}",
-                out.len(),
-                poses.len(),
-                camera.width,
-                camera.height
-            ),
+            message: format!("out has {} floats, expected {} poses x {}x{} = {want}", out.len(), poses.len(), camera.width, camera.height),
         });
     }
-    if let Some((i, p)) =
-        poses.iter().enumerate().find(|(_, p)| !(p.x.is_finite() && p.y.is_finite() && p.yaw.is_finite()))
-    {
+    if let Some((i, p)) = poses.iter().enumerate().find(|(_, p)| !(p.x.is_finite() && p.y.is_finite() && p.yaw.is_finite())) {
         return Err(Error::NonFinite { what: format!("pose {i} of a depth render: {p:?}") });
     }
     Ok(())

@@ -40,9 +40,7 @@ impl std::str::FromStr for DepthProfile {
         match s {
             "gazebo" => Ok(DepthProfile::Gazebo),
             "xtion" => Ok(DepthProfile::Xtion),
-            _ => Err(crate::Error::Argument(format!(
-                "depth profile `{s}`: expected `gazebo` or `xtion`"
-            ))),
+            _ => Err(crate::Error::Argument(format!("depth profile `{s}`: expected `gazebo` or `xtion`"))),
         }
     }
 }

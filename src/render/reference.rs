@@ -42,10 +42,9 @@ impl DepthRenderer for RefRenderer {
                     (Pose::new(t, Vector::new(0.0, 0.0, s.yaw)), SharedShape::new(Cuboid::new(Vector::new(x, y, z))))
                 }
                 // parry's cylinder axis is local y: turn it onto z.
-                Shape::Cylinder { radius, half_height } => (
-                    Pose::new(t, Vector::new(std::f32::consts::FRAC_PI_2, 0.0, 0.0)),
-                    SharedShape::new(Cylinder::new(half_height, radius)),
-                ),
+                Shape::Cylinder { radius, half_height } => {
+                    (Pose::new(t, Vector::new(std::f32::consts::FRAC_PI_2, 0.0, 0.0)), SharedShape::new(Cylinder::new(half_height, radius)))
+                }
                 Shape::Sphere { radius } => (Pose::from_translation(t), SharedShape::new(Ball::new(radius))),
             };
             self.shapes.push((pose, shape));
@@ -64,11 +63,8 @@ impl DepthRenderer for RefRenderer {
                 let d = Vector::new(fr.forward[0] + u * fr.right[0], fr.forward[1] + u * fr.right[1], v);
                 let o = Vector::new(fr.origin[0], fr.origin[1], fr.origin[2]) + d * near;
                 let ray = Ray::new(o, d);
-                let best = self
-                    .shapes
-                    .iter()
-                    .filter_map(|(pose, sh)| sh.cast_ray(pose, &ray, far - near, false))
-                    .fold(f32::INFINITY, f32::min);
+                let best =
+                    self.shapes.iter().filter_map(|(pose, sh)| sh.cast_ray(pose, &ray, far - near, false)).fold(f32::INFINITY, f32::min);
                 *z = if best.is_finite() { near + best } else { 0.0 };
             }
         }

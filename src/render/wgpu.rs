@@ -154,12 +154,7 @@ impl WgpuRenderer {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(vs),
                 layout: Some(&pipeline_layout),
-                vertex: wgpu::VertexState {
-                    module: &shader,
-                    entry_point: Some(vs),
-                    compilation_options: Default::default(),
-                    buffers,
-                },
+                vertex: wgpu::VertexState { module: &shader, entry_point: Some(vs), compilation_options: Default::default(), buffers },
                 // No culling: a solid cut by the near plane shows its far wall, as on the CPU.
                 primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
                 depth_stencil: Some(wgpu::DepthStencilState {
@@ -175,11 +170,7 @@ impl WgpuRenderer {
                     module: &shader,
                     entry_point: Some(fs),
                     compilation_options: Default::default(),
-                    targets: &[Some(wgpu::ColorTargetState {
-                        format: color_format,
-                        blend: None,
-                        write_mask: wgpu::ColorWrites::RED,
-                    })],
+                    targets: &[Some(wgpu::ColorTargetState { format: color_format, blend: None, write_mask: wgpu::ColorWrites::RED })],
                 }),
                 multiview_mask: None,
                 cache: None,
@@ -372,11 +363,7 @@ impl WgpuRenderer {
             },
             wgpu::TexelCopyBufferInfo {
                 buffer: &t.staging,
-                layout: wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(t.padded_row as u32),
-                    rows_per_image: None,
-                },
+                layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(t.padded_row as u32), rows_per_image: None },
             },
             wgpu::Extent3d { width: (used_cols * w) as u32, height: (used_rows * h) as u32, depth_or_array_layers: 1 },
         );
@@ -416,7 +403,12 @@ impl WgpuRenderer {
 /// seen by the camera at `fr`: not behind the near plane, not beyond the far
 /// limit, not outside the horizontal field of view. Conservative: it never
 /// drops a visible part.
-fn visible_runs(cam: &CameraModel, fr: &super::CameraFrame, parts: &[(std::ops::Range<u32>, [f32; 3])], runs: &mut Vec<std::ops::Range<u32>>) {
+fn visible_runs(
+    cam: &CameraModel,
+    fr: &super::CameraFrame,
+    parts: &[(std::ops::Range<u32>, [f32; 3])],
+    runs: &mut Vec<std::ops::Range<u32>>,
+) {
     runs.clear();
     let th = cam.tan_half_h();
     // Unit normals of the left and right side planes of the frustum, in (z, x) camera coordinates.
@@ -426,10 +418,7 @@ fn visible_runs(cam: &CameraModel, fr: &super::CameraFrame, parts: &[(std::ops::
         let zc = rel[0] * fr.forward[0] + rel[1] * fr.forward[1];
         let xc = rel[0] * fr.right[0] + rel[1] * fr.right[1];
         // Signed distances to the planes x = ±th·z (negative = inside).
-        let visible = zc + r >= cam.near
-            && zc - r <= cam.max_range
-            && (xc - th * zc) * norm <= *r
-            && (-xc - th * zc) * norm <= *r;
+        let visible = zc + r >= cam.near && zc - r <= cam.max_range && (xc - th * zc) * norm <= *r && (-xc - th * zc) * norm <= *r;
         if !visible {
             continue;
         }

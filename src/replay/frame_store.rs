@@ -43,13 +43,7 @@ impl FrameStore {
     /// Memory is zero-initialised lazily by the OS, so resident size grows as
     /// rows are written, not at construction.
     pub fn new(rows: usize, frame_len: usize, goal_features: usize) -> FrameStore {
-        FrameStore {
-            rows,
-            frame_len,
-            goal_features,
-            frames: vec![0; rows * frame_len],
-            goals: vec![0.0; rows * goal_features],
-        }
+        FrameStore { rows, frame_len, goal_features, frames: vec![0; rows * frame_len], goals: vec![0.0; rows * goal_features] }
     }
 
     /// Number of rows.
@@ -114,8 +108,13 @@ impl FrameStore {
 
     /// Rebuilds a store from checkpointed arrays; `None` if the lengths do not fit.
     pub fn from_raw(rows: usize, frame_len: usize, goal_features: usize, frames: Vec<u8>, goals: Vec<f32>) -> Option<FrameStore> {
-        (frames.len() == rows * frame_len && goals.len() == rows * goal_features)
-            .then_some(FrameStore { rows, frame_len, goal_features, frames, goals })
+        (frames.len() == rows * frame_len && goals.len() == rows * goal_features).then_some(FrameStore {
+            rows,
+            frame_len,
+            goal_features,
+            frames,
+            goals,
+        })
     }
 }
 

@@ -56,11 +56,7 @@ impl<'a> Reader<'a> {
                 self.at = end;
                 Ok(s)
             }
-            None => Err(self.err(format!(
-                "truncated: {what} needs {n} bytes at offset {}, file has {}",
-                self.at,
-                self.bytes.len()
-            ))),
+            None => Err(self.err(format!("truncated: {what} needs {n} bytes at offset {}, file has {}", self.at, self.bytes.len()))),
         }
     }
     fn u64(&mut self, what: &str) -> Result<usize> {
@@ -178,7 +174,12 @@ impl PrioritizedReplay {
         let lane_cap = cfg.lane_capacity();
         let mut lanes = Vec::with_capacity(cfg.lanes);
         for i in 0..cfg.lanes {
-            let l = Lane { head: r.u64("lane head")?, len: r.u64("lane len")?, last: r.u64("lane last")?, open: r.take(1, "lane open")?[0] != 0 };
+            let l = Lane {
+                head: r.u64("lane head")?,
+                len: r.u64("lane len")?,
+                last: r.u64("lane last")?,
+                open: r.take(1, "lane open")?[0] != 0,
+            };
             if l.head >= lane_cap || l.len > lane_cap || l.last >= lane_cap {
                 return Err(r.err(format!("lane {i} position out of range: {l:?}, lane capacity {lane_cap}")));
             }

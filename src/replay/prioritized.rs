@@ -335,14 +335,9 @@ impl PrioritizedReplay {
         let base = g - g % self.lane_cap;
         let start = g - base;
         let lane_cap = self.lane_cap;
-        let steps = (0..lane_cap)
-            .map(|i| base + (start + i) % lane_cap)
-            .take_while(|&r| self.flags[r] & HAS_ACTION != 0)
-            .map(|r| StepRecord {
-                reward: self.rewards[r],
-                terminated: self.flags[r] & TERMINATED != 0,
-                truncated: self.flags[r] & TRUNCATED != 0,
-            });
+        let steps = (0..lane_cap).map(|i| base + (start + i) % lane_cap).take_while(|&r| self.flags[r] & HAS_ACTION != 0).map(|r| {
+            StepRecord { reward: self.rewards[r], terminated: self.flags[r] & TERMINATED != 0, truncated: self.flags[r] & TRUNCATED != 0 }
+        });
         let target = n_step_target(steps, self.cfg.n_step, self.cfg.gamma);
         (target, base + (start + target.steps) % lane_cap)
     }

@@ -47,19 +47,13 @@ impl Figure for ActionFigure {
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult {
         let total: u64 = self.actions.iter().map(|a| a.count).sum();
-        let shares: Vec<f64> =
-            self.actions.iter().map(|a| if total == 0 { 0.0 } else { 100.0 * a.count as f64 / total as f64 }).collect();
+        let shares: Vec<f64> = self.actions.iter().map(|a| if total == 0 { 0.0 } else { 100.0 * a.count as f64 / total as f64 }).collect();
         let top = shares.iter().copied().fold(0.0, f64::max);
         // Room at the right of the longest bar for its value label.
         let x_max = ((top * 1.18 / 5.0).ceil() * 5.0).max(5.0);
         let n = self.actions.len();
         let labels: Vec<String> = self.actions.iter().map(action_label).collect();
-        let label_w = labels
-            .iter()
-            .filter_map(|l| root.estimate_text_size(l, &text(size::TICK)).ok())
-            .map(|(w, _)| w)
-            .max()
-            .unwrap_or(100);
+        let label_w = labels.iter().filter_map(|l| root.estimate_text_size(l, &text(size::TICK)).ok()).map(|(w, _)| w).max().unwrap_or(100);
         let mut chart = ChartBuilder::on(root)
             .caption(&self.title, text(size::TITLE))
             .margin(14)
@@ -89,10 +83,7 @@ impl Figure for ActionFigure {
         let c = colour(self.colour);
         chart
             .draw_series(shares.iter().enumerate().map(|(i, s)| {
-                let mut bar = Rectangle::new(
-                    [(0.0, SegmentValue::Exact(i)), (*s, SegmentValue::Exact(i + 1))],
-                    c.mix(0.85).filled(),
-                );
+                let mut bar = Rectangle::new([(0.0, SegmentValue::Exact(i)), (*s, SegmentValue::Exact(i + 1))], c.mix(0.85).filled());
                 bar.set_margin(4, 4, 0, 0);
                 bar
             }))

@@ -64,11 +64,7 @@ impl Table {
                     torn_last_line = Some(*line);
                     break;
                 }
-                return Err(bad(
-                    *line,
-                    "row",
-                    format!("{} fields, but the header has {}", fields.len(), header.len()),
-                ));
+                return Err(bad(*line, "row", format!("{} fields, but the header has {}", fields.len(), header.len())));
             }
             rows.push((*line, fields));
         }

@@ -126,11 +126,8 @@ impl Group {
 
     /// Per-episode mean/min/max over seeds of the `window`-episode moving average.
     pub fn curve(&self, metric: Metric, window: usize) -> Vec<Option<BandPoint>> {
-        let per_seed: Vec<Vec<Option<f64>>> = self
-            .runs
-            .iter()
-            .map(|eps| moving_average(&eps.iter().map(|e| metric.value(e)).collect::<Vec<_>>(), window))
-            .collect();
+        let per_seed: Vec<Vec<Option<f64>>> =
+            self.runs.iter().map(|eps| moving_average(&eps.iter().map(|e| metric.value(e)).collect::<Vec<_>>(), window)).collect();
         band(&per_seed)
     }
 }
@@ -146,12 +143,7 @@ pub fn group_runs(runs: &[Run]) -> Vec<Group> {
             }
             None => {
                 let colour = groups.len();
-                groups.push(Group {
-                    config: run.config.clone(),
-                    seeds: vec![run.seed],
-                    colour,
-                    runs: vec![run.episodes.clone()],
-                })
+                groups.push(Group { config: run.config.clone(), seeds: vec![run.seed], colour, runs: vec![run.episodes.clone()] })
             }
         }
     }
@@ -176,9 +168,9 @@ fn prepare(groups: &[Group], metric: Metric, window: usize, x: XAxis) -> Vec<Pre
             let curve = g.curve(metric, window);
             let xs: Vec<f64> = match x {
                 XAxis::Episode => (0..curve.len()).map(|i| i as f64).collect(),
-                XAxis::EnvSteps => (0..curve.len())
-                    .map(|i| g.runs.iter().map(|r| r[i].env_steps as f64).sum::<f64>() / g.runs.len() as f64)
-                    .collect(),
+                XAxis::EnvSteps => {
+                    (0..curve.len()).map(|i| g.runs.iter().map(|r| r[i].env_steps as f64).sum::<f64>() / g.runs.len() as f64).collect()
+                }
             };
             let stride = curve.len().div_ceil(MAX_POINTS).max(1);
             let last = curve.len().saturating_sub(1);
@@ -213,11 +205,7 @@ fn draw_chart<DB: DrawingBackend>(
         let pad = ((hi - lo) * 0.05).max(1e-3 * hi.abs().max(1.0));
         (lo - if lo == 0.0 { 0.0 } else { pad }, hi + pad)
     });
-    let title = if compact {
-        metric.title().to_string()
-    } else {
-        format!("{} ({window}-episode moving average)", metric.title())
-    };
+    let title = if compact { metric.title().to_string() } else { format!("{} ({window}-episode moving average)", metric.title()) };
     let mut chart = ChartBuilder::on(area)
         .caption(title, text(if compact { size::AXIS + 1.0 } else { size::TITLE }))
         .margin(12)
@@ -231,9 +219,9 @@ fn draw_chart<DB: DrawingBackend>(
         .y_desc(metric.y_label())
         .axis_desc_style(text(size::AXIS))
         .label_style(text(size::TICK))
-            .max_light_lines(1)
-            .light_line_style(GRID)
-            .bold_line_style(GRID)
+        .max_light_lines(1)
+        .light_line_style(GRID)
+        .bold_line_style(GRID)
         .x_labels(8)
         .y_labels(8)
         .x_label_formatter(&tick_si)
@@ -246,9 +234,7 @@ fn draw_chart<DB: DrawingBackend>(
         chart.draw_series(std::iter::once(Polygon::new(poly, s.colour.mix(0.22).filled()))).map_err(de)?;
     }
     for s in series {
-        chart
-            .draw_series(LineSeries::new(s.points.iter().map(|(x, p)| (*x, p.mean)), s.colour.stroke_width(2)))
-            .map_err(de)?;
+        chart.draw_series(LineSeries::new(s.points.iter().map(|(x, p)| (*x, p.mean)), s.colour.stroke_width(2))).map_err(de)?;
     }
     Ok(())
 }
@@ -300,16 +286,12 @@ impl Figure for OverviewFigure {
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult {
-        let prepared: Vec<Vec<Prepared>> =
-            self.metrics.iter().map(|m| prepare(&self.groups, *m, self.window, XAxis::Episode)).collect();
+        let prepared: Vec<Vec<Prepared>> = self.metrics.iter().map(|m| prepare(&self.groups, *m, self.window, XAxis::Episode)).collect();
         let Some(first) = prepared.first() else { return Ok(()) };
         // ab_glyph draws glyphs slightly above the text box: keep the title off the edge.
         let body = root
             .margin(8, 0, 0, 0)
-            .titled(
-                &format!("Training performance ({}-episode moving average)", self.window),
-                text(size::TITLE),
-            )
+            .titled(&format!("Training performance ({}-episode moving average)", self.window), text(size::TITLE))
             .map_err(de)?;
         draw_with_legend(&body, first, |area| {
             let (cols, rows) = self.grid();

@@ -145,18 +145,8 @@ pub fn read_diagnostics(path: &Path, notes: &mut Vec<String>) -> Result<Vec<Diag
 }
 
 /// Column names of `episodes.csv`, in the order FORMATS.md writes them.
-pub const EPISODE_COLUMNS: [&str; 10] = [
-    "episode",
-    "env_steps",
-    "return",
-    "length",
-    "collided",
-    "goal_reached",
-    "mean_loss",
-    "exploration",
-    "wall_time_s",
-    "steps_per_s",
-];
+pub const EPISODE_COLUMNS: [&str; 10] =
+    ["episode", "env_steps", "return", "length", "collided", "goal_reached", "mean_loss", "exploration", "wall_time_s", "steps_per_s"];
 
 impl Run {
     /// Reads `dir/episodes.csv` and, when present, `dir/summary.json`.
@@ -429,8 +419,7 @@ pub struct Trajectory {
 }
 
 /// Column names of the trajectories CSV.
-pub const TRAJECTORY_COLUMNS: [&str; 10] =
-    ["episode", "step", "x", "y", "yaw", "action", "collided", "goal_reached", "goal_x", "goal_y"];
+pub const TRAJECTORY_COLUMNS: [&str; 10] = ["episode", "step", "x", "y", "yaw", "action", "collided", "goal_reached", "goal_x", "goal_y"];
 
 /// Reads a trajectories CSV into per-episode paths, in episode order of appearance.
 pub fn read_trajectories(path: &Path) -> Result<Vec<Trajectory>> {

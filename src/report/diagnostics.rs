@@ -69,11 +69,7 @@ impl DiagnosticsFigure {
                 y_label: "weight",
                 series: vec![line("batch mean", 0, &|r| Some(r.is_weight_mean)), line("min", 2, &|r| Some(r.is_weight_min))],
             },
-            Panel {
-                title: "Noisy layers' σ",
-                y_label: "mean |σ|",
-                series: vec![line("mean |σ|", 4, &|r| r.sigma_mean_abs)],
-            },
+            Panel { title: "Noisy layers' σ", y_label: "mean |σ|", series: vec![line("mean |σ|", 4, &|r| r.sigma_mean_abs)] },
         ];
         panels
             .into_iter()
@@ -169,7 +165,11 @@ fn fine_tick(v: f64, span: f64) -> String {
     let decimals = ((-step.log10()).ceil() as usize + 1).min(9);
     let s = format!("{v:.decimals$}");
     let s = if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s };
-    if s == "-0" { "0".into() } else { s }
+    if s == "-0" {
+        "0".into()
+    } else {
+        s
+    }
 }
 
 /// Width of the bearing histogram's bins, degrees.
@@ -262,7 +262,9 @@ impl Figure for BearingFigure {
         }
         chart.draw_series(bars).map_err(de)?;
         for x in [-h, h] {
-            chart.draw_series(std::iter::once(DashedPathElement::new(vec![(x, 0.0), (x, top * 1.12)], 6, 4, fov.stroke_width(2)))).map_err(de)?;
+            chart
+                .draw_series(std::iter::once(DashedPathElement::new(vec![(x, 0.0), (x, top * 1.12)], 6, 4, fov.stroke_width(2))))
+                .map_err(de)?;
         }
         chart
             .draw_series(std::iter::once(Text::new(format!("camera FOV ±{h:.0}°"), (h + 2.0, top * 1.08), text(size::TICK).color(&fov))))
@@ -288,8 +290,7 @@ impl Figure for CalibrationFigure {
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult {
-        let points: Vec<(f64, f64)> =
-            self.calibrations.iter().flat_map(|c| c.episodes.iter().map(|e| (e.predicted, e.realised))).collect();
+        let points: Vec<(f64, f64)> = self.calibrations.iter().flat_map(|c| c.episodes.iter().map(|e| (e.predicted, e.realised))).collect();
         let (lo, hi) = points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.0).min(p.1), b.max(p.0).max(p.1)));
         let (lo, hi) = if lo.is_finite() { (lo, hi) } else { (0.0, 1.0) };
         let pad = ((hi - lo) * 0.06).max(0.05);

@@ -119,8 +119,8 @@ pub fn save(fig: &impl Figure, dir: &Path, stem: &str) -> Result<FigureFiles> {
     }
     let mut encoded = Vec::new();
     {
-        use image::ImageEncoder;
         use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+        use image::ImageEncoder;
         // Best compression: figures are written once and read many times (and committed).
         PngEncoder::new_with_quality(&mut encoded, CompressionType::Best, FilterType::Adaptive)
             .write_image(&rgb, w, h, image::ExtendedColorType::Rgb8)
@@ -141,11 +141,7 @@ pub fn save(fig: &impl Figure, dir: &Path, stem: &str) -> Result<FigureFiles> {
 
 /// Draws a legend panel: one coloured swatch and label per entry, top-down,
 /// in its own area beside the plot so that it never hides data.
-pub fn draw_legend<DB: DrawingBackend>(
-    area: &DrawingArea<DB, Shift>,
-    title: &str,
-    entries: &[(String, RGBColor, bool)],
-) -> DrawResult {
+pub fn draw_legend<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, title: &str, entries: &[(String, RGBColor, bool)]) -> DrawResult {
     let style = text(size::TICK);
     let line = (size::TICK * 1.6) as i32;
     let mut y = 8;

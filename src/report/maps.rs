@@ -160,9 +160,7 @@ impl Figure for MapFigure {
             // baseline) would turn a neutral grey at the same opacity.
             let alpha = if s.colour == BASELINE { 0.8 } else { 0.55 };
             for t in &s.paths {
-                chart
-                    .draw_series(std::iter::once(PathElement::new(t.points.clone(), s.colour.mix(alpha).stroke_width(2))))
-                    .map_err(de)?;
+                chart.draw_series(std::iter::once(PathElement::new(t.points.clone(), s.colour.mix(alpha).stroke_width(2)))).map_err(de)?;
                 if let Some(hit) = t.first_collision.and_then(|i| t.points.get(i)) {
                     chart.draw_series(std::iter::once(Cross::new(*hit, 5, s.colour.stroke_width(2)))).map_err(de)?;
                 }
@@ -252,10 +250,7 @@ fn draw_world<DB: DrawingBackend>(chart: &mut Chart<'_, DB>, world: &MapWorld) -
         body.push(body[0]);
         let nose = (x + 2.0 * ROBOT_RADIUS * yaw.cos(), y + 2.0 * ROBOT_RADIUS * yaw.sin());
         chart
-            .draw_series([
-                PathElement::new(body, START.stroke_width(2)),
-                PathElement::new(vec![(x, y), nose], START.stroke_width(2)),
-            ])
+            .draw_series([PathElement::new(body, START.stroke_width(2)), PathElement::new(vec![(x, y), nose], START.stroke_width(2))])
             .map_err(de)?;
     }
     Ok(())

@@ -82,7 +82,12 @@ pub(super) fn build(runs: &[Run], evals: &[Eval], out: &Path, opts: &ReportOptio
             let here: Vec<&Eval> = evals.iter().filter(|e| e.world == table.world).collect();
             if let Some(fig) = super::starts::StartsFigure::of(&table.world, table.rate, &here, |e| colours.index(&e.label())) {
                 let f = save(&fig, out, &format!("starts_{}", slug(&table.world)))?;
-                let _ = writeln!(md, "Per start ({} per start, seeds pooled, 95 % Wilson interval over the pooled episodes in brackets):\n\n{}", table.rate.heading(), fig.markdown(&here));
+                let _ = writeln!(
+                    md,
+                    "Per start ({} per start, seeds pooled, 95 % Wilson interval over the pooled episodes in brackets):\n\n{}",
+                    table.rate.heading(),
+                    fig.markdown(&here)
+                );
                 img(&mut md, &format!("per-start results in {}", table.world), &f);
                 figures.push(f);
             }
@@ -165,9 +170,7 @@ fn metrics_for(runs: &[Run]) -> Vec<Metric> {
     let has_loss = runs.iter().any(|r| r.episodes.iter().any(|e| e.mean_loss.is_some()));
     let goal_task = runs.iter().any(|r| {
         r.episodes.iter().any(|e| e.goal_reached)
-            || r.summary.as_ref().is_some_and(|s| {
-                s.reward == "negative" || s.reward == "positive" || s.world.starts_with("navigation")
-            })
+            || r.summary.as_ref().is_some_and(|s| s.reward == "negative" || s.reward == "positive" || s.world.starts_with("navigation"))
     });
     Metric::ALL
         .into_iter()
@@ -179,13 +182,7 @@ fn metrics_for(runs: &[Run]) -> Vec<Metric> {
         .collect()
 }
 
-fn curves_section(
-    groups: &[Group],
-    runs: &[Run],
-    out: &Path,
-    opts: &ReportOptions,
-    figures: &mut Vec<FigureFiles>,
-) -> Result<String> {
+fn curves_section(groups: &[Group], runs: &[Run], out: &Path, opts: &ReportOptions, figures: &mut Vec<FigureFiles>) -> Result<String> {
     let metrics = metrics_for(runs);
     let mut md = String::from("## Training curves\n\n");
     let _ = writeln!(
@@ -226,9 +223,11 @@ fn diagnostics_section(runs: &[Run], out: &Path, colours: &mut Colours, figures:
     if runs.iter().all(|r| r.diagnostics.is_empty() && bearings_of(r).is_empty()) {
         return Ok(String::new());
     }
-    let mut md = String::from("## Learning diagnostics
+    let mut md = String::from(
+        "## Learning diagnostics
 
-");
+",
+    );
     md += "From each run's `diagnostics.csv` (docs/FORMATS.md): every point is a mean over a block of learner steps            (max/min: the extreme of the block), against the block's last learner step. The gradient norm is the            global L2 norm over all online parameters before any clipping; Q is the online net's value of the            batch's taken actions; KL = cross-entropy − entropy of the target distribution (Rainbow). The collision            histogram counts, per training episode with a collision, the bearing of the nearest laser beam at its            first collision; the shaded band is the depth camera's horizontal field of view.
 
 ";
@@ -240,8 +239,12 @@ fn diagnostics_section(runs: &[Run], out: &Path, colours: &mut Colours, figures:
         if !run.diagnostics.is_empty() {
             let fig = DiagnosticsFigure { title: format!("Learning diagnostics of {}", run.label()), rows: run.diagnostics.clone() };
             let f = save(&fig, out, &format!("diagnostics_{}", slug(&name)))?;
-            let _ = writeln!(md, "### {}
-", run.label());
+            let _ = writeln!(
+                md,
+                "### {}
+",
+                run.label()
+            );
             img(&mut md, &format!("learning diagnostics of {}", run.label()), &f);
             figures.push(f);
         }

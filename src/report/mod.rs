@@ -100,12 +100,7 @@ pub fn write_report(runs: &[PathBuf], evals: &[PathBuf], out: &Path) -> Result<R
 }
 
 /// [`write_report`] with explicit options.
-pub fn write_report_with(
-    runs: &[PathBuf],
-    evals: &[PathBuf],
-    out: &Path,
-    opts: &ReportOptions,
-) -> Result<ReportSummary> {
+pub fn write_report_with(runs: &[PathBuf], evals: &[PathBuf], out: &Path, opts: &ReportOptions) -> Result<ReportSummary> {
     if runs.is_empty() && evals.is_empty() {
         return Err(Error::Argument("report: no run directories and no evaluation files given".into()));
     }

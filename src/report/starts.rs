@@ -122,7 +122,12 @@ impl Figure for StartsFigure {
             let col = colour(*c);
             let x0 = |i: usize| i as f64 + 0.1 + j as f64 * width;
             chart
-                .draw_series(values.iter().enumerate().map(|(i, (v, _))| Rectangle::new([(x0(i), 0.0), (x0(i) + width * 0.9, *v)], col.mix(0.85).filled())))
+                .draw_series(
+                    values
+                        .iter()
+                        .enumerate()
+                        .map(|(i, (v, _))| Rectangle::new([(x0(i), 0.0), (x0(i) + width * 0.9, *v)], col.mix(0.85).filled())),
+                )
                 .map_err(de)?
                 .label(label.clone())
                 .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 14, y + 6)], col.filled()));

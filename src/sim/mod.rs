@@ -9,8 +9,8 @@ pub mod section;
 pub mod world;
 mod world_file;
 
-pub use scene::{Pose2, Scene, Shape, Solid};
 pub use laser::Laser;
 pub use physics::{Physics, PhysicsConfig};
+pub use scene::{Pose2, Scene, Shape, Solid};
 pub use section::Section;
 pub use world::{EpisodeRules, StartJitter, World};

@@ -22,10 +22,7 @@
 use rapier3d::glamx::{Quat, Vec3};
 use rapier3d::prelude::*;
 
-use super::robot::{
-    CONTROL_PERIOD, MAX_ANGULAR_ACCEL, MAX_ANGULAR_SPEED, MAX_LINEAR_ACCEL, MAX_LINEAR_SPEED, ROBOT_HEIGHT,
-    ROBOT_RADIUS,
-};
+use super::robot::{CONTROL_PERIOD, MAX_ANGULAR_ACCEL, MAX_ANGULAR_SPEED, MAX_LINEAR_ACCEL, MAX_LINEAR_SPEED, ROBOT_HEIGHT, ROBOT_RADIUS};
 use super::scene::{Pose2, Scene, Shape};
 use super::section::Section;
 

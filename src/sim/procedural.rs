@@ -150,7 +150,9 @@ pub struct Layout {
 pub(super) fn resolve(cx: &Ctx, p: &RawProcedural, arena: ArenaSpec, rules: EpisodeRules) -> Result<Procedural> {
     let arena_min = p.arena_size_min.unwrap_or(arena.size);
     if !(positive(arena_min[0]) && positive(arena_min[1]) && arena_min[0] <= arena.size[0] && arena_min[1] <= arena.size[1]) {
-        return Err(cx.top("procedural.arena_size_min", format!("must be > 0 m and at most arena.size {:?}, got {arena_min:?}", arena.size)));
+        return Err(
+            cx.top("procedural.arena_size_min", format!("must be > 0 m and at most arena.size {:?}, got {arena_min:?}", arena.size))
+        );
     }
     if arena.size[0] > 100.0 || arena.size[1] > 100.0 {
         return Err(cx.top("arena.size", format!("a procedural arena is at most 100 m a side, got {:?}", arena.size)));
@@ -192,7 +194,9 @@ pub(super) fn resolve(cx: &Ctx, p: &RawProcedural, arena: ArenaSpec, rules: Epis
     }
     for (k, raw) in &p.sizes {
         let Some(&kind) = names.iter().find(|n| **n == k.as_str()) else {
-            return Err(cx.top(&format!("procedural.sizes.{k}"), format!("unknown obstacle kind \"{k}\"; expected one of {}", names.join(", "))));
+            return Err(
+                cx.top(&format!("procedural.sizes.{k}"), format!("unknown obstacle kind \"{k}\"; expected one of {}", names.join(", ")))
+            );
         };
         let field = format!("procedural.sizes.{k}");
         let s = sizes.get_mut(kind).expect("every kind has defaults");
@@ -209,7 +213,10 @@ pub(super) fn resolve(cx: &Ctx, p: &RawProcedural, arena: ArenaSpec, rules: Epis
             _ => range(&s.size_min, &s.size_max),
         };
         if !ok {
-            return Err(cx.top(&field, "each range must be [min, max] with 0 < min <= max <= 50 m (size_min/size_max, radius, height, length as the kind takes)"));
+            return Err(cx.top(
+                &field,
+                "each range must be [min, max] with 0 < min <= max <= 50 m (size_min/size_max, radius, height, length as the kind takes)",
+            ));
         }
     }
     let clearance = p.clearance_m.unwrap_or(0.6);
@@ -250,7 +257,9 @@ pub(super) fn resolve(cx: &Ctx, p: &RawProcedural, arena: ArenaSpec, rules: Epis
         return Err(cx.top("procedural.first_layout", "applies to split = \"test\" only (a training file's evaluation layouts are fixed)"));
     }
     if first_layout.checked_add(layouts).is_none_or(|end| end >= EVAL_LAYOUTS) {
-        return Err(cx.top("procedural.first_layout", format!("first_layout + layouts must stay below 2^62, got {first_layout} + {layouts}")));
+        return Err(
+            cx.top("procedural.first_layout", format!("first_layout + layouts must stay below 2^62, got {first_layout} + {layouts}"))
+        );
     }
     let spec = Procedural {
         name: String::new(),
@@ -401,7 +410,12 @@ impl Procedural {
             }
         }
         if world.goals.len() < self.goals {
-            return Err(format!("placed {} of {} goals at least {} m from every start and reachable", world.goals.len(), self.goals, self.goal_min_distance));
+            return Err(format!(
+                "placed {} of {} goals at least {} m from every start and reachable",
+                world.goals.len(),
+                self.goals,
+                self.goal_min_distance
+            ));
         }
         Ok(world)
     }

@@ -61,16 +61,19 @@ impl Solid {
         }
         let center = [self.center[0], self.center[1]];
         Some(match self.shape {
-            Shape::Cuboid { half_extents } => Section::Rect {
-                center,
-                half: [half_extents[0], half_extents[1]],
-                cos: self.yaw.cos(),
-                sin: self.yaw.sin(),
-            },
+            Shape::Cuboid { half_extents } => {
+                Section::Rect { center, half: [half_extents[0], half_extents[1]], cos: self.yaw.cos(), sin: self.yaw.sin() }
+            }
             Shape::Cylinder { radius, .. } => Section::Circle { center, radius },
             Shape::Sphere { radius } => {
                 let cz = self.center[2];
-                let dz = if cz < z_lo { z_lo - cz } else if cz > z_hi { cz - z_hi } else { 0.0 };
+                let dz = if cz < z_lo {
+                    z_lo - cz
+                } else if cz > z_hi {
+                    cz - z_hi
+                } else {
+                    0.0
+                };
                 Section::Circle { center, radius: (radius * radius - dz * dz).max(0.0).sqrt() }
             }
         })
@@ -153,9 +156,7 @@ mod tests {
     use super::*;
 
     fn rect(yaw: f32) -> Section {
-        Solid { shape: Shape::Cuboid { half_extents: [1.0, 0.5, 0.3] }, center: [2.0, 0.0, 0.3], yaw }
-            .section_at(0.1)
-            .unwrap()
+        Solid { shape: Shape::Cuboid { half_extents: [1.0, 0.5, 0.3] }, center: [2.0, 0.0, 0.3], yaw }.section_at(0.1).unwrap()
     }
 
     #[test]

@@ -3,8 +3,8 @@
 
 use std::path::{Path, PathBuf};
 
-use super::robot::ROBOT_HEIGHT;
 use super::procedural::Layout;
+use super::robot::ROBOT_HEIGHT;
 use super::scene::{Pose2, Scene};
 use super::world_file::{resolve, RawWorld};
 use crate::config::parse_toml;
@@ -44,7 +44,13 @@ impl StartJitter {
         use std::f32::consts::{PI, TAU};
         // |offset| ≤ π and yaw ∈ (−π, π], so one wrap lands in (−π, π].
         let yaw = pose.yaw + u[2] * self.yaw_rad;
-        let yaw = if yaw > PI { yaw - TAU } else if yaw <= -PI { yaw + TAU } else { yaw };
+        let yaw = if yaw > PI {
+            yaw - TAU
+        } else if yaw <= -PI {
+            yaw + TAU
+        } else {
+            yaw
+        };
         Pose2 { x: pose.x + u[0] * self.position_m, y: pose.y + u[1] * self.position_m, yaw }
     }
 
@@ -136,10 +142,6 @@ impl Scene {
     /// Smallest signed distance from `p` to the footprint of any solid in the
     /// height band `z_lo..=z_hi`, m; +∞ if no solid reaches the band.
     pub fn clearance(&self, p: [f32; 2], z_lo: f32, z_hi: f32) -> f32 {
-        self.solids
-            .iter()
-            .filter_map(|s| s.footprint(z_lo, z_hi))
-            .map(|f| f.signed_distance(p))
-            .fold(f32::INFINITY, f32::min)
+        self.solids.iter().filter_map(|s| s.footprint(z_lo, z_hi)).map(|f| f.signed_distance(p)).fold(f32::INFINITY, f32::min)
     }
 }

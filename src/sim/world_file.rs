@@ -173,10 +173,7 @@ fn dimension(x: f32) -> bool {
 /// Checks `raw` and builds the [`World`]; `path`/`text` are for messages.
 pub(super) fn resolve(raw: RawWorld, path: &Path, text: &str) -> Result<World> {
     let cx = Ctx { path, text };
-    let name = raw
-        .name
-        .clone()
-        .unwrap_or_else(|| path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default());
+    let name = raw.name.clone().unwrap_or_else(|| path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default());
 
     // Rules.
     let r = &raw.rules;
@@ -231,15 +228,33 @@ pub(super) fn resolve(raw: RawWorld, path: &Path, text: &str) -> Result<World> {
     if let Some(p) = &raw.procedural {
         // Everything but the arena and the rules is drawn per layout.
         if let Some(st) = &raw.starts {
-            return Err(cx.err(Some(cx.line(st.span().start)), "starts", "a procedural world samples its starts per layout; remove `starts` (see [procedural] starts)"));
+            return Err(cx.err(
+                Some(cx.line(st.span().start)),
+                "starts",
+                "a procedural world samples its starts per layout; remove `starts` (see [procedural] starts)",
+            ));
         }
         if let Some(g) = raw.goals.first() {
-            return Err(cx.err(Some(cx.line(g.span().start)), "goals", "a procedural world samples its goals per layout; remove `goals` (see [procedural] goals)"));
+            return Err(cx.err(
+                Some(cx.line(g.span().start)),
+                "goals",
+                "a procedural world samples its goals per layout; remove `goals` (see [procedural] goals)",
+            ));
         }
         if let Some(o) = raw.obstacle.first() {
-            return Err(cx.err(Some(cx.line(o.span().start)), "obstacle", "a procedural world draws its obstacles; remove the [[obstacle]] tables (see [procedural] obstacles)"));
+            return Err(cx.err(
+                Some(cx.line(o.span().start)),
+                "obstacle",
+                "a procedural world draws its obstacles; remove the [[obstacle]] tables (see [procedural] obstacles)",
+            ));
         }
-        let arena = super::procedural::ArenaSpec { size: a.size, walls: a.walls.unwrap_or(true), wall_height: wall_h, wall_thickness: wall_t, floor: a.floor.unwrap_or(true) };
+        let arena = super::procedural::ArenaSpec {
+            size: a.size,
+            walls: a.walls.unwrap_or(true),
+            wall_height: wall_h,
+            wall_thickness: wall_t,
+            floor: a.floor.unwrap_or(true),
+        };
         let spec = super::procedural::resolve(&cx, p, arena, rules)?;
         return spec.into_world(name, path);
     }
@@ -265,7 +280,11 @@ pub(super) fn resolve(raw: RawWorld, path: &Path, text: &str) -> Result<World> {
         return Err(cx.top("starts", "is required: a list of [x m, y m, yaw °] (or a [procedural] table that samples them)"));
     };
     if raw_starts.get_ref().is_empty() {
-        return Err(cx.err(Some(cx.line(raw_starts.span().start)), "starts", "the start list is empty; expected at least one [x, y, yaw_deg]"));
+        return Err(cx.err(
+            Some(cx.line(raw_starts.span().start)),
+            "starts",
+            "the start list is empty; expected at least one [x, y, yaw_deg]",
+        ));
     }
     // A jittered start may sit anywhere in its ±start_jitter_m square: the corners are √2·j away.
     let jitter_reach = rules.start_jitter.position_m * std::f32::consts::SQRT_2;
@@ -394,7 +413,11 @@ pub(super) fn expand(cx: &Ctx, span: &Range<usize>, label: &str, o: &RawObstacle
     let at_line = |key: &str| Some(cx.key_line(span, key));
     let Some(&(kind, required, optional)) = KINDS.iter().find(|k| k.0 == o.kind) else {
         let names: Vec<&str> = KINDS.iter().map(|k| k.0).collect();
-        return Err(cx.err(at_line("kind"), format!("{label}.kind"), format!("unknown obstacle kind \"{}\"; expected one of {}", o.kind, names.join(", "))));
+        return Err(cx.err(
+            at_line("kind"),
+            format!("{label}.kind"),
+            format!("unknown obstacle kind \"{}\"; expected one of {}", o.kind, names.join(", ")),
+        ));
     };
     let present = o.present();
     for key in &present {
@@ -402,7 +425,11 @@ pub(super) fn expand(cx: &Ctx, span: &Range<usize>, label: &str, o: &RawObstacle
             return Err(cx.err(
                 at_line(key),
                 format!("{label}.{key}"),
-                format!("`{key}` does not apply to a {kind}; a {kind} takes {}{}", required.join(", "), optional.iter().map(|k| format!(", {k} (optional)")).collect::<String>()),
+                format!(
+                    "`{key}` does not apply to a {kind}; a {kind} takes {}{}",
+                    required.join(", "),
+                    optional.iter().map(|k| format!(", {k} (optional)")).collect::<String>()
+                ),
             ));
         }
     }
@@ -421,7 +448,11 @@ pub(super) fn expand(cx: &Ctx, span: &Range<usize>, label: &str, o: &RawObstacle
     let size = match o.size {
         Some(s) => {
             if !s.iter().all(|&v| dimension(v)) {
-                return Err(cx.err(at_line("size"), format!("{label}.size"), format!("every size must be > 0 m and at most {MAX_OBSTACLE_M} m, got {s:?}")));
+                return Err(cx.err(
+                    at_line("size"),
+                    format!("{label}.size"),
+                    format!("every size must be > 0 m and at most {MAX_OBSTACLE_M} m, got {s:?}"),
+                ));
             }
             s
         }
@@ -462,7 +493,11 @@ pub(super) fn expand(cx: &Ctx, span: &Range<usize>, label: &str, o: &RawObstacle
             let (dx, dy) = (t[0] - f[0], t[1] - f[1]);
             let len = (dx * dx + dy * dy).sqrt();
             if !dimension(len) {
-                return Err(cx.err(at_line("to"), format!("{label}.to"), format!("must differ from `from`, at most {MAX_OBSTACLE_M} m away (a wall needs a length > 0 m), got {len} m")));
+                return Err(cx.err(
+                    at_line("to"),
+                    format!("{label}.to"),
+                    format!("must differ from `from`, at most {MAX_OBSTACLE_M} m away (a wall needs a length > 0 m), got {len} m"),
+                ));
             }
             // The wall extends by half its thickness past both ends, so walls meeting at a corner close it.
             let h = [len / 2.0 + thickness / 2.0, thickness / 2.0, height / 2.0];
@@ -489,10 +524,7 @@ pub(super) fn expand(cx: &Ctx, span: &Range<usize>, label: &str, o: &RawObstacle
             // Corner at `at`; one arm along local +x, one along local +y.
             let [ax, ay, h] = size;
             let t = thickness / 2.0;
-            vec![
-                part(ax / 2.0 - t, 0.0, [ax / 2.0 + t, t, h / 2.0], 0.0),
-                part(0.0, ay / 2.0 - t, [t, ay / 2.0 + t, h / 2.0], 0.0),
-            ]
+            vec![part(ax / 2.0 - t, 0.0, [ax / 2.0 + t, t, h / 2.0], 0.0), part(0.0, ay / 2.0 - t, [t, ay / 2.0 + t, h / 2.0], 0.0)]
         }
         "u_wall" => {
             // Centred on `at`; the base runs along local x at y = -depth/2, the arms along +y, open towards +y.

@@ -9,8 +9,10 @@
 
 use std::cell::RefCell;
 
-use super::gemm::{gemm, gemm_ex, gemm_implicit_a, gemm_raw_packed_b, gemm_rows_sink, pack_b_full, packed_b_len, Epilogue, MatMut, MatRef, MR};
 use super::alloc::typed_scratch;
+use super::gemm::{
+    gemm, gemm_ex, gemm_implicit_a, gemm_raw_packed_b, gemm_rows_sink, pack_b_full, packed_b_len, Epilogue, MatMut, MatRef, MR,
+};
 use super::pool::{Par, SharedMut};
 use super::real::Real;
 
@@ -174,7 +176,8 @@ pub fn conv_relu_forward_packed<T: Real>(
     par.for_ranges(m, MR, &|r| {
         CHUNK.with(|cell| {
             let mut scratch = cell.borrow_mut();
-            let chunk = if keep.is_none() { typed_scratch::<T>(&mut scratch, CHUNK_ROWS * kdim).as_mut_ptr() } else { std::ptr::null_mut() };
+            let chunk =
+                if keep.is_none() { typed_scratch::<T>(&mut scratch, CHUNK_ROWS * kdim).as_mut_ptr() } else { std::ptr::null_mut() };
             let mut q0 = r.start;
             while q0 < r.end {
                 let q1 = (q0 + CHUNK_ROWS).min(r.end);
@@ -669,8 +672,7 @@ mod grad_tests {
         };
         let mut theta: Vec<f64> = [&x[..], &w, &b].concat();
         let (rows, _) = fwd(&theta);
-        let (mut dw, mut db, mut dr, mut dx) =
-            (vec![0.0; nw], vec![0.0; s.cout], vec![0.0; rows.len()], vec![5.0; nx]);
+        let (mut dw, mut db, mut dr, mut dx) = (vec![0.0; nw], vec![0.0; s.cout], vec![0.0; rows.len()], vec![5.0; nx]);
         conv_backward(Par::Seq, &s, &rows, &theta[nx..nx + nw], &up, batch, &mut dw, &mut db, Some(&mut dr));
         row2im(Par::Seq, &s, &dr, batch, &mut dx);
         let analytic: Vec<f64> = [&dx[..], &dw, &db].concat();
@@ -708,14 +710,25 @@ mod grad_tests {
     fn fused_input_gradient_gives_the_bits_of_im2row_gradient_then_row2im() {
         let pool = crate::tensor::ThreadPool::new(2).unwrap();
         // Windows of 512 and 576 values: several packed column blocks per strip.
-        for s in [ConvShape { cin: 32, cout: 64, k: 4, stride: 2, h: 15, w: 19 }, ConvShape { cin: 64, cout: 64, k: 3, stride: 1, h: 6, w: 8 }] {
+        for s in
+            [ConvShape { cin: 32, cout: 64, k: 4, stride: 2, h: 15, w: 19 }, ConvShape { cin: 64, cout: 64, k: 3, stride: 1, h: 6, w: 8 }]
+        {
             let batch = 5;
             let w: Vec<f32> = lcg_vec(s.cout * s.window(), 8, 0.5).iter().map(|&v| v as f32).collect();
             let dy: Vec<f32> = lcg_vec(batch * s.positions() * s.cout, 9, 1.0).iter().map(|&v| v as f32).collect();
             // A ReLU output with zeros, so the mask matters.
             let y: Vec<f32> = lcg_vec(batch * s.in_len(), 10, 1.0).iter().map(|&v| (v as f32).max(0.0)).collect();
             let mut drows = vec![0f32; batch * s.positions() * s.window()];
-            gemm(Par::Seq, batch * s.positions(), s.window(), s.cout, MatRef::rows(&dy, s.cout), MatRef::rows(&w, s.window()), MatMut::rows(&mut drows, s.window()), false);
+            gemm(
+                Par::Seq,
+                batch * s.positions(),
+                s.window(),
+                s.cout,
+                MatRef::rows(&dy, s.cout),
+                MatRef::rows(&w, s.window()),
+                MatMut::rows(&mut drows, s.window()),
+                false,
+            );
             let mut want = vec![0f32; batch * s.in_len()];
             row2im_relu(Par::Seq, &s, &drows, batch, Some(&y), &mut want);
             let mut got = vec![f32::NAN; batch * s.in_len()];

@@ -162,37 +162,41 @@ unsafe fn gemm_strips<T: Real>(
     sink: TileSink<T>,
 ) {
     let pack_a_block = a.cs != 1 && a.rs == 1;
-    PACK.with(|cell| PACK_A.with(|cell_a| ACC.with(|cell_s| {
-        let grow = |v: &mut Vec<f64>, n: usize| typed_scratch::<T>(v, n).as_mut_ptr();
-        let packed = grow(&mut cell.borrow_mut(), KC * NC);
-        let packed_a = grow(&mut cell_a.borrow_mut(), if pack_a_block { KC * MC } else { 0 });
-        let strip = grow(&mut cell_s.borrow_mut(), MR * NC);
-        let mut jc = cols.start;
-        while jc < cols.end {
-            let nc = NC.min(cols.end - jc);
-            pack_b(b, 0, k, jc, nc, packed);
-            let mut ic = rows.start;
-            while ic < rows.end {
-                let mc = MC.min(rows.end - ic);
-                if pack_a_block {
-                    pack_a_trans(a, ic, mc, 0, k, packed_a);
-                }
-                let mut ir = ic;
-                while ir < ic + mc {
-                    let mr = MR.min(ic + mc - ir);
-                    let (ptrs, csa) = a_pointers(a, pack_a_block, packed_a, ic, ir, mr, 0, k);
-                    for p in 0..nc.div_ceil(NR) {
-                        let out = TileOut { c: strip.add(p * NR), rs: NC, ..TileOut::buffer(strip) };
-                        kernel(k, &ptrs, csa, packed.add(p * k * NR), &out);
+    PACK.with(|cell| {
+        PACK_A.with(|cell_a| {
+            ACC.with(|cell_s| {
+                let grow = |v: &mut Vec<f64>, n: usize| typed_scratch::<T>(v, n).as_mut_ptr();
+                let packed = grow(&mut cell.borrow_mut(), KC * NC);
+                let packed_a = grow(&mut cell_a.borrow_mut(), if pack_a_block { KC * MC } else { 0 });
+                let strip = grow(&mut cell_s.borrow_mut(), MR * NC);
+                let mut jc = cols.start;
+                while jc < cols.end {
+                    let nc = NC.min(cols.end - jc);
+                    pack_b(b, 0, k, jc, nc, packed);
+                    let mut ic = rows.start;
+                    while ic < rows.end {
+                        let mc = MC.min(rows.end - ic);
+                        if pack_a_block {
+                            pack_a_trans(a, ic, mc, 0, k, packed_a);
+                        }
+                        let mut ir = ic;
+                        while ir < ic + mc {
+                            let mr = MR.min(ic + mc - ir);
+                            let (ptrs, csa) = a_pointers(a, pack_a_block, packed_a, ic, ir, mr, 0, k);
+                            for p in 0..nc.div_ceil(NR) {
+                                let out = TileOut { c: strip.add(p * NR), rs: NC, ..TileOut::buffer(strip) };
+                                kernel(k, &ptrs, csa, packed.add(p * k * NR), &out);
+                            }
+                            sink(ir, jc, mr, nc, std::slice::from_raw_parts(strip, MR * NC), NC);
+                            ir += MR;
+                        }
+                        ic += mc;
                     }
-                    sink(ir, jc, mr, nc, std::slice::from_raw_parts(strip, MR * NC), NC);
-                    ir += MR;
+                    jc += nc;
                 }
-                ic += mc;
-            }
-            jc += nc;
-        }
-    })));
+            })
+        })
+    });
 }
 
 /// The kernel's row pointers and k stride for the tile at row `ir` of the block at `ic`:
@@ -308,7 +312,17 @@ pub fn gemm<T: Real>(par: Par, m: usize, n: usize, k: usize, a: MatRef<T>, b: Ma
 
 /// [`gemm`] followed by an [`Epilogue`] (fused into the store of each tile).
 #[allow(clippy::too_many_arguments)]
-pub fn gemm_ex<T: Real>(par: Par, m: usize, n: usize, k: usize, a: MatRef<T>, b: MatRef<T>, c: MatMut<T>, accumulate: bool, ep: Epilogue<T>) {
+pub fn gemm_ex<T: Real>(
+    par: Par,
+    m: usize,
+    n: usize,
+    k: usize,
+    a: MatRef<T>,
+    b: MatRef<T>,
+    c: MatMut<T>,
+    accumulate: bool,
+    ep: Epilogue<T>,
+) {
     check_bounds("A", a.data.len(), m, k, a.rs, a.cs);
     check_bounds("B", b.data.len(), k, n, b.rs, b.cs);
     check_bounds("C", c.data.len(), m, n, c.rs, c.cs);
@@ -1129,7 +1143,9 @@ mod tests {
     fn tile_sink_sees_every_element_once_with_gemm_bits() {
         let pool = ThreadPool::new(2).unwrap();
         // Splits by rows and by columns; one and several k blocks; a transposed A.
-        for &(m, n, k, ta) in &[(40, 700, 32, true), (700, 40, 32, false), (29, 70, 2 * KC + 5, true), (70, 29, KC + 1, false), (13, 2 * NC + 40, KC, true)] {
+        for &(m, n, k, ta) in
+            &[(40, 700, 32, true), (700, 40, 32, false), (29, 70, 2 * KC + 5, true), (70, 29, KC + 1, false), (13, 2 * NC + 40, KC, true)]
+        {
             let af: Vec<f32> = fill(m * k, 11).iter().map(|&x| x as f32).collect();
             let bf: Vec<f32> = fill(k * n, 12).iter().map(|&x| x as f32).collect();
             let a = if ta { MatRef::trans(&af, m) } else { MatRef::rows(&af, k) };
@@ -1176,8 +1192,8 @@ mod tests {
         let mut xs: Vec<f32> = fill(2 * k, 8).iter().map(|&x| x as f32).collect();
         for (q, piece) in xs[..k].chunks_mut(16).enumerate() {
             match q % 5 {
-                0 => piece.fill(0.0),  // 16-value pieces zero on either half of a 32-block
-                1 => piece.fill(-0.0), // negative zeros count as zeros
+                0 => piece.fill(0.0),              // 16-value pieces zero on either half of a 32-block
+                1 => piece.fill(-0.0),             // negative zeros count as zeros
                 2 if q % 3 == 0 => piece[3] = 0.0, // a lone zero: the piece is still read
                 _ => {}
             }

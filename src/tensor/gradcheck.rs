@@ -28,11 +28,7 @@ pub fn check(what: &str, theta: &mut [f64], analytic: &[f64], mut f: impl FnMut(
         theta[i] = orig;
         let num = (up - down) / (2.0 * h);
         let tol = 1e-6 * num.abs().max(1.0);
-        assert!(
-            (num - analytic[i]).abs() <= tol,
-            "{what}: coordinate {i}: analytic {} vs numeric {num}",
-            analytic[i]
-        );
+        assert!((num - analytic[i]).abs() <= tol, "{what}: coordinate {i}: analytic {} vs numeric {num}", analytic[i]);
         if num.abs() > 1e-9 {
             nonzero += 1;
         }

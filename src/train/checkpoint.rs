@@ -161,7 +161,10 @@ pub fn verify_checkpoint(checkpoint: &Path) -> Result<()> {
     let manifest: Manifest =
         serde_json::from_slice(&text).map_err(|e| Error::Checkpoint { path: mpath.clone(), message: format!("invalid manifest: {e}") })?;
     if manifest.format != MANIFEST_FORMAT {
-        return Err(Error::Checkpoint { path: mpath, message: format!("manifest format {} (this navrl reads {MANIFEST_FORMAT})", manifest.format) });
+        return Err(Error::Checkpoint {
+            path: mpath,
+            message: format!("manifest format {} (this navrl reads {MANIFEST_FORMAT})", manifest.format),
+        });
     }
     for (name, want) in &manifest.files {
         let path = checkpoint.join(name);

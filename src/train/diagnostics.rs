@@ -142,7 +142,21 @@ impl From<DiagBlock> for SavedBlock {
 impl From<SavedBlock> for DiagBlock {
     fn from(s: SavedBlock) -> Self {
         let [loss, kl, grad, grad_max, q, q_max, weight, weight_min, terminal, beta] = s.bits.map(f64::from_bits);
-        DiagBlock { steps: s.steps, last: s.last, kl_steps: s.kl_steps, loss, kl, grad, grad_max, q, q_max, weight, weight_min, terminal, beta }
+        DiagBlock {
+            steps: s.steps,
+            last: s.last,
+            kl_steps: s.kl_steps,
+            loss,
+            kl,
+            grad,
+            grad_max,
+            q,
+            q_max,
+            weight,
+            weight_min,
+            terminal,
+            beta,
+        }
     }
 }
 

@@ -224,7 +224,9 @@ impl Session {
         let csv = run.join("episodes.csv");
         let diag_csv = run.join("diagnostics.csv");
         let (log, diag, block, rolling, (episodes, warmup_episodes), wall_before) = match &resume_from {
-            None => (EpisodeLog::create(&csv)?, DiagnosticsLog::create(&diag_csv)?, DiagBlock::default(), Rolling::new(window), (0, 0), 0.0),
+            None => {
+                (EpisodeLog::create(&csv)?, DiagnosticsLog::create(&diag_csv)?, DiagBlock::default(), Rolling::new(window), (0, 0), 0.0)
+            }
             Some(ckpt) => {
                 let state = read_loop_state(ckpt)?;
                 agent.load(&ckpt.join("agent"))?;
@@ -236,7 +238,21 @@ impl Session {
         };
         let mut warnings = config_warnings(&config);
         warnings.extend(stale.iter().map(|p| format!("removed {}, an unfinished checkpoint of an earlier session", p.display())));
-        Ok(Session { config, run, env, agent, log, diag, block, rolling, episodes, warmup_episodes, wall_before, last_checkpoint: resume_from, warnings })
+        Ok(Session {
+            config,
+            run,
+            env,
+            agent,
+            log,
+            diag,
+            block,
+            rolling,
+            episodes,
+            warmup_episodes,
+            wall_before,
+            last_checkpoint: resume_from,
+            warnings,
+        })
     }
 
     /// Episodes that count toward the `episodes` budget: all of them, or (by default) those
@@ -389,7 +405,9 @@ impl Session {
                     // Ctrl-C mid-episode: play the episode to its end, then checkpoint at the
                     // boundary, so the resumed run is the straight run bit for bit.
                     finishing = true;
-                    let note = format!("interrupt: finishing episode {ep} ({len} steps in), then writing a checkpoint (Ctrl-C again exits at once)");
+                    let note = format!(
+                        "interrupt: finishing episode {ep} ({len} steps in), then writing a checkpoint (Ctrl-C again exits at once)"
+                    );
                     if opts.quiet {
                         eprintln!("{note}");
                     } else {
@@ -442,15 +460,12 @@ impl Session {
             self.flush_diagnostics()?;
         }
         let w = wall(&self);
-        let ckpt = if failure.is_some() {
-            self.last_checkpoint.clone()
-        } else {
-            Some(self.checkpoint(w)?)
-        };
+        let ckpt = if failure.is_some() { self.last_checkpoint.clone() } else { Some(self.checkpoint(w)?) };
         let summary = self.summary(w, stop_reason);
         summary.write(&self.run.join("summary.json"))?;
         if let Some(e) = failure {
-            let keep = ckpt.map(|p| format!("the last good checkpoint is {}", p.display())).unwrap_or_else(|| "no checkpoint was written".into());
+            let keep =
+                ckpt.map(|p| format!("the last good checkpoint is {}", p.display())).unwrap_or_else(|| "no checkpoint was written".into());
             let what = match e {
                 Error::NonFinite { what } => what,
                 other => other.to_string(),
@@ -461,7 +476,14 @@ impl Session {
         if !interrupted && !opts.skip_extras {
             notes.extend(self.extras()?);
         }
-        Ok(TrainOutcome { run_dir: self.run.clone(), summary, interrupted, checkpoint: ckpt.unwrap_or_default(), notes, warnings: self.warnings })
+        Ok(TrainOutcome {
+            run_dir: self.run.clone(),
+            summary,
+            interrupted,
+            checkpoint: ckpt.unwrap_or_default(),
+            notes,
+            warnings: self.warnings,
+        })
     }
 
     fn summary(&self, wall: f64, stopped: String) -> Summary {
@@ -508,7 +530,12 @@ impl Session {
         if self.config.train.report {
             let out = crate::report::default_out_dir(std::slice::from_ref(&self.run));
             let summary = crate::report::write_report(std::slice::from_ref(&self.run), &[], &out)?;
-            notes.push(format!("figures written to {} ({} figures, see {})", out.display(), summary.figures.len(), summary.report_md.display()));
+            notes.push(format!(
+                "figures written to {} ({} figures, see {})",
+                out.display(),
+                summary.figures.len(),
+                summary.report_md.display()
+            ));
         } else {
             notes.push(format!("draw the figures with: navrl report {}", self.run.display()));
         }

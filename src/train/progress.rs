@@ -115,7 +115,16 @@ impl Progress {
             bar.set_position(done);
             bar
         });
-        Progress { bar, plain: !quiet && !terminal, every_s, last_log: Instant::now(), start: Instant::now(), start_steps, total, start_position: done }
+        Progress {
+            bar,
+            plain: !quiet && !terminal,
+            every_s,
+            last_log: Instant::now(),
+            start: Instant::now(),
+            start_steps,
+            total,
+            start_position: done,
+        }
     }
 
     /// Reports after an episode.
@@ -169,7 +178,10 @@ mod tests {
         assert_eq!(eta_secs(1000, 100, 150, 10.0), Some(170.0));
         assert_eq!(eta_secs(1000, 100, 100, 10.0), None);
         assert_eq!(eta_secs(1000, 0, 1000, 3.0), Some(0.0));
-        assert_eq!((format_duration(37.4), format_duration(245.0), format_duration(3720.0)), ("37s".into(), "4m05s".into(), "1h02m".into()));
+        assert_eq!(
+            (format_duration(37.4), format_duration(245.0), format_duration(3720.0)),
+            ("37s".into(), "4m05s".into(), "1h02m".into())
+        );
     }
 
     #[test]

@@ -16,8 +16,7 @@ pub const EPISODES_HEADER: &str = "episode,env_steps,return,length,collided,goal
 
 /// The header before the collision columns: runs written by older versions, resumed by padding
 /// their rows with empty collision cells.
-const EPISODES_HEADER_V1: &str =
-    "episode,env_steps,return,length,collided,goal_reached,mean_loss,exploration,wall_time_s,steps_per_s";
+const EPISODES_HEADER_V1: &str = "episode,env_steps,return,length,collided,goal_reached,mean_loss,exploration,wall_time_s,steps_per_s";
 
 /// One row of `episodes.csv`.
 #[derive(Debug, Clone, PartialEq)]

@@ -47,8 +47,7 @@ pub fn run(args: BenchPlannerArgs) -> anyhow::Result<()> {
         anyhow::bail!("world `{}` has no goals: the planner benchmark plans to goals", world.name);
     }
     let budget = Duration::from_secs_f64(args.seconds.max(0.01));
-    let pairs: Vec<(usize, usize)> =
-        (0..world.starts.len()).flat_map(|s| (0..world.goals.len()).map(move |g| (s, g))).collect();
+    let pairs: Vec<(usize, usize)> = (0..world.starts.len()).flat_map(|s| (0..world.goals.len()).map(move |g| (s, g))).collect();
     let mut cfg = BaselineConfig::for_collision_distance(args.envelope, world.rules.collision_distance, 0.05);
     let t0 = Instant::now();
     let mut baseline = Baseline::new(&world.scene, cfg)?;
