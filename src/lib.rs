@@ -3,15 +3,19 @@
 //! One crate holds the simulator (`sim`, `render`, `env`), the hand-written
 //! tensor/CNN library (`tensor`, `nn`), the RL algorithms (`replay`, `agent`),
 //! the training and evaluation loops (`train`, `eval`), the classical baseline
-//! (`planner`) and the reports (`report`). Dependencies flow one way:
-//! `tensor <- nn <- agent <- train`, `replay <- agent`, `sim <- render <- env`;
-//! `shipped` (the built-in configs and worlds) sits below `config` and `sim`.
+//! (`planner`) and the reports (`report`). Dependencies flow one way; each module imports
+//! only modules before it in this order (checked by `tests/layers.rs`, drawn in
+//! docs/ARCHITECTURE.md): `error`, `fsutil`, `resources`, `tomlfile`, `shipped`, `tensor`,
+//! `checkpoint`, `sim`, `render`, `env`, `nn`, `replay`, `config`, `agent`, `episodes`,
+//! `planner`, `eval`, `report`, `train`, `cli`.
 #![warn(missing_docs)]
 
 pub mod agent;
+pub mod checkpoint;
 pub mod cli;
 pub mod config;
 pub mod env;
+pub mod episodes;
 pub mod error;
 pub mod eval;
 pub mod fsutil;
@@ -24,6 +28,7 @@ pub mod resources;
 pub mod shipped;
 pub mod sim;
 pub mod tensor;
+pub mod tomlfile;
 pub mod train;
 
 pub use error::{Error, Result};

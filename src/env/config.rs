@@ -6,10 +6,10 @@ use std::path::Path;
 use serde::Deserialize;
 
 use super::reward::RewardKind;
-use crate::config::invalid;
 use crate::render::{DepthEncoding, DepthProfile, RendererKind};
 use crate::sim::robot::{MAX_ANGULAR_SPEED, MAX_LINEAR_SPEED};
 use crate::sim::{PhysicsConfig, World};
+use crate::tomlfile::invalid;
 use crate::Result;
 
 /// The `[env]` table as written; every key optional except `world` and `reward`.
@@ -176,6 +176,15 @@ impl EnvConfig {
             start_sampling: StartSampling::Listed,
             start_clearance_m: 0.15,
             randomise: Randomisation::default(),
+        }
+    }
+
+    /// Goal features the agent's network takes: 2 (d, θ) for the goal-seeking rewards, else 0.
+    pub fn goal_features(&self) -> usize {
+        if self.reward.needs_goal() {
+            2
+        } else {
+            0
         }
     }
 

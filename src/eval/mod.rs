@@ -11,7 +11,7 @@
 //! fixed share of the list ([`episodes::share`]), and outcomes are stored by
 //! episode index, so the result is the same for any number of envs.
 
-pub mod episodes;
+pub use crate::episodes;
 pub mod oracle;
 pub mod output;
 
@@ -269,15 +269,15 @@ pub struct LoadedAgent {
 /// Loads the checkpoint at `target` (a run directory or a checkpoint
 /// directory) with its run's config, for evaluation on `world`.
 pub fn load_checkpoint(target: &Path, world: &str) -> Result<LoadedAgent> {
-    let (checkpoint, warning) = crate::train::checkpoint::find_verified_checkpoint(target)?;
-    let run_dir = crate::train::checkpoint::run_of_checkpoint(&checkpoint).unwrap_or_else(|| target.to_path_buf());
+    let (checkpoint, warning) = crate::checkpoint::find_verified_checkpoint(target)?;
+    let run_dir = crate::checkpoint::run_of_checkpoint(&checkpoint).unwrap_or_else(|| target.to_path_buf());
     let config = Config::load(&run_dir.join("config.toml"))?;
     let env_cfg = with_world(&config.env, world);
     let shape = crate::agent::ObsShape {
         width: env_cfg.width,
         height: env_cfg.height,
         stack: env_cfg.frame_stack,
-        goal_features: crate::train::goal_features(&env_cfg),
+        goal_features: env_cfg.goal_features(),
         actions: env_cfg.actions.len(),
     };
     let mut learner = crate::agent::make_learner(&config.agent, &shape, 0)?;
@@ -394,7 +394,7 @@ fn evaluate_discrete(
     let is_agent = matches!(driver, Driver::Agent { .. });
     // Goals only for agents that see them (an obstacle agent on a world with goals drives
     // without one); the random policy and the oracle play the world's goals, as the baseline does.
-    let gf = crate::train::goal_features(env_cfg);
+    let gf = env_cfg.goal_features();
     let goal_count = if gf > 0 || !is_agent { world.goals.len() } else { 0 };
     if gf > 0 && goal_count == 0 {
         return Err(Error::Argument(format!("agent {agent} needs goals; world {} has none", world.name)));

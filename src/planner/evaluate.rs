@@ -34,10 +34,10 @@ pub struct EpisodeSpec {
 }
 
 /// The `episodes` episodes `navrl eval` plays on this world with this seed (the same
-/// (start, goal) pairs and reset seeds, `crate::eval::episodes`), so the baseline's and the
+/// (start, goal) pairs and reset seeds, `crate::episodes`), so the baseline's and the
 /// agents' figures come from the same episodes.
 pub fn episode_list(world: &World, episodes: usize, seed: u64) -> Vec<EpisodeSpec> {
-    crate::eval::episodes::episode_list(world.starts.len(), world.goals.len(), episodes, seed)
+    crate::episodes::episode_list(world.starts.len(), world.goals.len(), episodes, seed)
         .into_iter()
         .map(|e| EpisodeSpec { start: e.start, goal: e.goal, seed: e.seed, jitter: e.jitter })
         .collect()

@@ -199,7 +199,7 @@ impl CostGrid {
         grid_size(world.scene.bounds, resolution).map(|_| ()).map_err(|msg| {
             // A shipped world's path does not exist on disk: then the line is unknown.
             let text = std::fs::read_to_string(&world.path).unwrap_or_default();
-            crate::config::invalid(&world.path, &text, "arena.size", msg)
+            crate::tomlfile::invalid(&world.path, &text, "arena.size", msg)
         })
     }
 

@@ -7,9 +7,9 @@ use super::procedural::Layout;
 use super::robot::ROBOT_HEIGHT;
 use super::scene::{Pose2, Scene};
 use super::world_file::{resolve, RawWorld};
-use crate::config::parse_toml;
 use crate::error::Result;
 use crate::shipped::{self, Kind};
+use crate::tomlfile::parse_toml;
 
 /// How episodes in a world run and end.
 #[derive(Debug, Clone, Copy, PartialEq)]

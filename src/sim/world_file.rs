@@ -16,8 +16,8 @@ use toml::Spanned;
 use super::robot::{ROBOT_HEIGHT, ROBOT_RADIUS};
 use super::scene::{Pose2, Scene, Shape, Solid};
 use super::world::{EpisodeRules, StartJitter, World};
-use crate::config::line_column;
 use crate::error::{Error, Result};
+use crate::tomlfile::line_column;
 
 /// The whole file.
 #[derive(Debug, Deserialize)]
@@ -153,7 +153,7 @@ impl Ctx<'_> {
         Error::Invalid { path: self.path.to_path_buf(), line, field: field.into(), message: message.into() }
     }
     pub fn top(&self, field: &str, message: impl Into<String>) -> Error {
-        crate::config::invalid(self.path, self.text, field, message)
+        crate::tomlfile::invalid(self.path, self.text, field, message)
     }
 }
 

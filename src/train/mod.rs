@@ -543,13 +543,9 @@ impl Session {
     }
 }
 
-/// Goal features the agent's network takes: 2 (d, θ) for the goal-seeking rewards, else 0.
+/// Goal features the agent's network takes ([`crate::env::EnvConfig::goal_features`]).
 pub fn goal_features(env: &crate::env::EnvConfig) -> usize {
-    if env.reward.needs_goal() {
-        2
-    } else {
-        0
-    }
+    env.goal_features()
 }
 
 /// Copies the env's goal features into `out` (which has the network's length).
