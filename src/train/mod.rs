@@ -448,6 +448,11 @@ impl Session {
             }
         }
         progress.finish();
+        if stopped(opts) {
+            // A Ctrl-C during the budget's last episode: skip the end-of-training evaluation
+            // and report; `--resume` finds the budget spent and runs them.
+            interrupted = true;
+        }
 
         let stop_reason = match &failure {
             Some(e) => format!("non-finite: {e}"),
