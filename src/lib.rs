@@ -7,7 +7,7 @@
 //! only modules before it in this order (checked by `tests/layers.rs`, drawn in
 //! docs/ARCHITECTURE.md): `error`, `fsutil`, `resources`, `tomlfile`, `shipped`, `tensor`,
 //! `checkpoint`, `sim`, `render`, `env`, `nn`, `replay`, `config`, `agent`, `episodes`,
-//! `planner`, `eval`, `report`, `train`, `cli`.
+//! `planner`, `eval`, `report`, `train`, `sweep`, `cli`.
 #![warn(missing_docs)]
 
 pub mod agent;
@@ -27,6 +27,7 @@ pub mod report;
 pub mod resources;
 pub mod shipped;
 pub mod sim;
+pub mod sweep;
 pub mod tensor;
 pub mod tomlfile;
 pub mod train;

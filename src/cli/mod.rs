@@ -11,6 +11,7 @@ mod plan;
 mod render;
 mod report;
 mod show;
+mod sweep;
 mod train;
 
 use clap::{Parser, Subcommand};
@@ -43,6 +44,8 @@ pub enum Command {
     List(list::ListArgs),
     /// Print a config with every default written out, or a world's file.
     Show(show::ShowArgs),
+    /// Run a study (configs × seeds, evaluations, a report) here or on a SLURM cluster; `sweep status FILE` says what is done.
+    Sweep(sweep::SweepArgs),
     /// Print a shell completion script, e.g. `navrl completions bash > ~/.local/share/bash-completion/completions/navrl`.
     Completions(completions::CompletionsArgs),
 }
@@ -68,6 +71,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Bench(args) => bench::run(args),
         Command::List(args) => list::run(args),
         Command::Show(args) => show::run(args),
+        Command::Sweep(args) => sweep::run(args),
         Command::Completions(args) => completions::run(args),
     }
 }
