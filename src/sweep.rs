@@ -36,6 +36,7 @@ struct RawEval {
     world: String,
     episodes: Option<usize>,
     act: Option<String>,
+    configs: Option<Vec<String>>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -58,6 +59,8 @@ pub struct EvalSpec {
     pub episodes: Option<usize>,
     /// `greedy`, `noisy` or `epsilon=E`.
     pub act: String,
+    /// The configs whose runs it evaluates (`None`: every config).
+    pub configs: Option<Vec<String>>,
 }
 
 impl EvalSpec {
@@ -226,7 +229,12 @@ impl Sweep {
             if e.episodes == Some(0) {
                 return Err(bad(&format!("eval[{i}].episodes"), "must be at least 1".into()));
             }
-            evals.push(EvalSpec { world: e.world.clone(), episodes: e.episodes, act });
+            if let Some(cs) = &e.configs {
+                if let Some(c) = cs.iter().find(|c| !bases.iter().any(|b| b.name == **c)) {
+                    return Err(bad(&format!("eval[{i}].configs"), format!("`{c}` is not a config of this sweep")));
+                }
+            }
+            evals.push(EvalSpec { world: e.world.clone(), episodes: e.episodes, act, configs: e.configs.clone() });
         }
         let runs = configs
             .iter()
@@ -274,7 +282,12 @@ impl Sweep {
 
     /// The evaluations of `run` not written yet.
     pub fn missing_evals(&self, run: &RunSpec) -> Vec<EvalSpec> {
-        self.evals.iter().filter(|e| !e.dir(&run.dir).join("eval.json").exists()).cloned().collect()
+        self.evals_of(run).into_iter().filter(|e| !e.dir(&run.dir).join("eval.json").exists()).collect()
+    }
+
+    /// The evaluations that apply to `run`.
+    pub fn evals_of(&self, run: &RunSpec) -> Vec<EvalSpec> {
+        self.evals.iter().filter(|e| e.configs.as_ref().is_none_or(|cs| cs.contains(&run.config))).cloned().collect()
     }
 
     /// The report's directory.

@@ -149,3 +149,14 @@ fn the_slurm_backend_writes_a_requeueable_array_and_a_dependent_job() {
     let out = navrl(tmp.path(), &["sweep", "sweeps/smoke.toml", "--finish"]);
     assert_eq!(out.status.code(), Some(2), "finishing before every run is trained is an error");
 }
+
+#[test]
+fn the_shipped_paper_sweep_is_valid_and_evaluates_each_agent_on_its_worlds() {
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::create_dir_all(tmp.path().join("sweeps")).unwrap();
+    std::fs::copy(concat!(env!("CARGO_MANIFEST_DIR"), "/sweeps/paper.toml"), tmp.path().join("sweeps/paper.toml")).unwrap();
+    let status = ok(&navrl(tmp.path(), &["sweep", "status", "sweeps/paper.toml"]));
+    assert!(status.contains("runs: 0 trained, 0 partial, 27 not started"), "{status}");
+    assert!(status.lines().any(|l| l.contains("simple_rainbow-s1") && l.ends_with("evaluations 0/3")), "{status}");
+    assert!(status.lines().any(|l| l.contains("negative_rainbow-s3") && l.ends_with("evaluations 0/2")), "{status}");
+}

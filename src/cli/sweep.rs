@@ -265,13 +265,14 @@ fn status(sweep: &Sweep) -> anyhow::Result<()> {
     for r in &sweep.runs {
         let state = sweep.state(r);
         counts[state as usize] += 1;
-        let evals = sweep.evals.len() - sweep.missing_evals(r).len();
+        let all = sweep.evals_of(r).len();
+        let evals = all - sweep.missing_evals(r).len();
         let word = match state {
             RunState::Fresh => "not started",
             RunState::Partial => "partial (resumes from its checkpoint)",
             RunState::Trained => "trained",
         };
-        println!("  [{:>3}] {:<32} {word:<38} evaluations {evals}/{}", r.index, format!("{}-s{}", r.config, r.seed), sweep.evals.len());
+        println!("  [{:>3}] {:<32} {word:<38} evaluations {evals}/{all}", r.index, format!("{}-s{}", r.config, r.seed));
     }
     let report = sweep.report_dir().join("report.md").exists();
     println!(
