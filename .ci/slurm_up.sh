@@ -81,8 +81,11 @@ SlurmdPidFile=$D/slurmd.pid
 SlurmctldLogFile=$D/log/slurmctld.log
 SlurmdLogFile=$D/log/slurmd.log
 SchedulerType=sched/backfill
-# Backfill every 1 s (default 30): pending array tasks start as soon as CPUs free.
-SchedulerParameters=bf_interval=1
+# Backfill every 1 s (default 30) so pending array tasks start as soon as a
+# CPU frees; main loop every 5 s (default 60) for newly eligible jobs.
+SchedulerParameters=bf_interval=1,sched_interval=5
+# A requeued job waits cred_expire s (default 120) before it may run again.
+AuthInfo=cred_expire=30
 DefMemPerCPU=$(( mem / cpus ))
 NodeName=$H NodeAddr=127.0.0.1 CPUs=$cpus $topo RealMemory=$mem State=UNKNOWN
 PartitionName=debug Nodes=$H Default=YES MaxTime=INFINITE State=UP
