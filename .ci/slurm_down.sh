@@ -16,7 +16,7 @@ stop() {
   local pid; pid=$(cat "$2" 2>/dev/null) || return 0
   if [ "$(cat "/proc/$pid/comm" 2>/dev/null)" = "$1" ]; then
     kill "$pid" 2>/dev/null
-    for _ in $(seq 20); do kill -0 "$pid" 2>/dev/null || break; sleep 0.5; done
+    for _ in $(seq 50); do kill -0 "$pid" 2>/dev/null || break; sleep 0.2; done
     kill -0 "$pid" 2>/dev/null && { echo "slurm_down: $1 ($pid) ignored SIGTERM, killing"; kill -9 "$pid"; }
     echo "slurm_down: stopped $1 ($pid)"
   fi

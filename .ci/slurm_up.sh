@@ -54,7 +54,7 @@ fi
 cpus=$(nproc)
 # Socket/core/thread layout from slurmd -C when it agrees with nproc (else
 # slurmd logs a topology mismatch); plain CPUs= otherwise (cpuset-limited).
-hw=$(slurmd -C 2>/dev/null | head -n 1)
+hw=$(slurmd -C 2>/dev/null | head -n 1 || true)
 topo=$(grep -o 'Boards=.*ThreadsPerCore=[0-9]*' <<<"$hw" || true)
 [[ "$hw" == *" CPUs=$cpus "* && -n "$topo" ]] || topo=""
 mem=$(( $(awk '/^MemTotal:/ {print $2}' /proc/meminfo) / 1024 * 95 / 100 ))
@@ -97,18 +97,20 @@ else # new config: stop daemons running under the old one (its pid files)
   mv "$D/slurm.conf.new" "$CONF"
 fi
 
-# 4. Daemons (they daemonize themselves and write the pid files above).
+# 4. Daemons (they daemonize themselves and write the pid files above;
+# -N: slurmd is node $H even if gethostname() differs).
 alive "$D/slurmctld.pid" slurmctld || slurmctld || die "slurmctld failed to start"
-alive "$D/slurmd.pid" slurmd || slurmd || die "slurmd failed to start"
+alive "$D/slurmd.pid" slurmd || slurmd -N "$H" || die "slurmd failed to start"
 
 # 5. Wait (bounded) for the node to be schedulable; fail fast if a daemon died.
-for i in $(seq 60); do
-  st=$(sinfo -h -n "$H" -o %T 2>/dev/null || true)
+start=$SECONDS
+while [ $((SECONDS - start)) -lt 60 ]; do
+  st=$(timeout 5 sinfo -h -n "$H" -o %T 2>/dev/null || true)
   case "$st" in
     idle*|mixed*|allocated*) break ;;
     *drain*|*fail*) scontrol show node "$H" >&2 || true; die "node $H is $st" ;;
   esac
-  if [ "$i" -gt 3 ]; then
+  if [ $((SECONDS - start)) -ge 3 ]; then
     alive "$D/slurmctld.pid" slurmctld || die "slurmctld exited"
     alive "$D/slurmd.pid" slurmd || die "slurmd exited"
   fi
