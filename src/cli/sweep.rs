@@ -208,7 +208,8 @@ fn finish(sweep: &Sweep) -> anyhow::Result<()> {
     anyhow::ensure!(untrained.is_empty(), "{} run(s) are not trained yet: {}", untrained.len(), untrained.join(", "));
     let evals: Vec<(&RunSpec, crate::sweep::EvalSpec)> =
         sweep.runs.iter().flat_map(|r| sweep.missing_evals(r).into_iter().map(move |e| (r, e))).collect();
-    let slots = sweep.resources.cores.max(1);
+    // Inside a SLURM job, its own allocation; here, the sweep's core budget.
+    let slots = std::env::var("SLURM_CPUS_PER_TASK").ok().and_then(|v| v.parse::<usize>().ok()).unwrap_or(sweep.resources.cores).max(1);
     println!("sweep {}: {} evaluations to run, {slots} at a time", sweep.name, evals.len());
     let mut queue = evals;
     queue.reverse();
