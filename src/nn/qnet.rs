@@ -162,6 +162,14 @@ pub struct QNet {
 
 /// Names of the four linear layers, as in the PyTorch module (`nn.Sequential` indices).
 pub const FC_NAMES: [&str; 4] = ["value.0", "value.2", "advantage.0", "advantage.2"];
+/// Index in [`QNet::fc`] of `value.0`, the value stream's hidden layer.
+pub const VALUE_HIDDEN: usize = 0;
+/// Index of `value.2`, the value stream's output layer.
+pub const VALUE_OUT: usize = 1;
+/// Index of `advantage.0`, the advantage stream's hidden layer.
+pub const ADVANTAGE_HIDDEN: usize = 2;
+/// Index of `advantage.2`, the advantage stream's output layer.
+pub const ADVANTAGE_OUT: usize = 3;
 
 impl QNet {
     /// Builds the structure; errors if the config is out of range.
@@ -372,26 +380,27 @@ impl QNet {
             conv_relu_forward_packed(par, s, Layout::Nhwc, &prev[i - 1], &a.wpack[i], cw(i).1, batch, None, &mut rest[0]);
         }
         // flatten to PyTorch's (c, h, w) order, then the goal features: flat [B, F + G]
-        let (p3, fin) = (c3.positions(), self.fc_in);
+        let (p3, ch, fin) = (c3.positions(), c3.cout, self.fc_in);
         for b in 0..batch {
-            let src = &a.y[2][b * p3 * 64..(b + 1) * p3 * 64];
+            let src = &a.y[2][b * p3 * ch..(b + 1) * p3 * ch];
             let dst = &mut a.flat[b * fin..(b + 1) * fin];
             for p in 0..p3 {
-                for c in 0..64 {
-                    dst[c * p3 + p] = src[p * 64 + c];
+                for c in 0..ch {
+                    dst[c * p3 + p] = src[p * ch + c];
                 }
             }
             dst[self.features..].copy_from_slice(goals_of(b));
         }
         // value.0 / advantage.0 + ReLU: h [B, hidden]
-        for (i, hi) in [(0, 0), (2, 1)] {
+        for (i, hi) in [(VALUE_HIDDEN, 0), (ADVANTAGE_HIDDEN, 1)] {
             let f = &self.fc[i];
             dense_forward(par, f.inp, f.out, batch, &a.flat, self.dense(i, params, noise), true, &mut a.h[hi], &mut a.xe[i], &mut a.t[i]);
         }
-        let f1 = &self.fc[1];
-        dense_forward(par, f1.inp, f1.out, batch, &a.h[0], self.dense(1, params, noise), false, &mut a.v, &mut a.xe[1], &mut a.t[1]);
-        let f3 = &self.fc[3];
-        dense_forward(par, f3.inp, f3.out, batch, &a.h[1], self.dense(3, params, noise), false, &mut a.adv, &mut a.xe[3], &mut a.t[3]);
+        let (vo, ao) = (VALUE_OUT, ADVANTAGE_OUT);
+        let fv = &self.fc[vo];
+        dense_forward(par, fv.inp, fv.out, batch, &a.h[0], self.dense(vo, params, noise), false, &mut a.v, &mut a.xe[vo], &mut a.t[vo]);
+        let fa = &self.fc[ao];
+        dense_forward(par, fa.inp, fa.out, batch, &a.h[1], self.dense(ao, params, noise), false, &mut a.adv, &mut a.xe[ao], &mut a.t[ao]);
         let n = self.cfg.atoms_out();
         match self.cfg.algo {
             Algo::D3qn => dueling_forward(&a.v, &a.adv, batch, self.cfg.actions, 1, &mut a.out),
@@ -563,19 +572,19 @@ impl QNet {
         }
         // unflatten into conv3's NHWC gradient.
         let [c1, _, c3] = &self.convs;
-        let (p3, fin) = (c3.positions(), self.fc_in);
+        let (p3, ch, fin) = (c3.positions(), c3.cout, self.fc_in);
         // (and conv3's ReLU backward), one parallel loop over samples.
         let (dflat, y3) = (&ws.dflat, &a.y[2]);
-        let dy3 = SharedMut::new(&mut ws.dy[2][..batch * p3 * 64]);
+        let dy3 = SharedMut::new(&mut ws.dy[2][..batch * p3 * ch]);
         par.for_ranges(batch, 1, &|bs| {
             for b in bs {
                 let src = &dflat[b * fin..b * fin + self.features];
                 // SAFETY: each sample's rows are written by one thread only.
-                let dst = unsafe { dy3.slice(b * p3 * 64..(b + 1) * p3 * 64) };
-                let y = &y3[b * p3 * 64..(b + 1) * p3 * 64];
+                let dst = unsafe { dy3.slice(b * p3 * ch..(b + 1) * p3 * ch) };
+                let y = &y3[b * p3 * ch..(b + 1) * p3 * ch];
                 for p in 0..p3 {
-                    for c in 0..64 {
-                        let i = p * 64 + c;
+                    for c in 0..ch {
+                        let i = p * ch + c;
                         dst[i] = if y[i] <= T::ZERO { T::ZERO } else { src[c * p3 + p] };
                     }
                 }
@@ -719,8 +728,8 @@ impl<T: Real> Acts<T> {
             grow(&mut self.xe[i], batch * f.inp);
             grow(&mut self.t[i], batch * f.out);
         }
-        grow(&mut self.v, batch * net.fc[1].out);
-        grow(&mut self.adv, batch * net.fc[3].out);
+        grow(&mut self.v, batch * net.fc[VALUE_OUT].out);
+        grow(&mut self.adv, batch * net.fc[ADVANTAGE_OUT].out);
         grow(&mut self.logits, batch * net.out_len());
         grow(&mut self.out, batch * net.out_len());
         self.cap = batch;
@@ -754,8 +763,8 @@ impl<T: Real> BackWs<T> {
             return;
         }
         grow(&mut self.dlogits, batch * net.out_len());
-        grow(&mut self.dv, batch * net.fc[1].out);
-        grow(&mut self.dadv, batch * net.fc[3].out);
+        grow(&mut self.dv, batch * net.fc[VALUE_OUT].out);
+        grow(&mut self.dadv, batch * net.fc[ADVANTAGE_OUT].out);
         for d in &mut self.dh {
             grow(d, batch * net.cfg.hidden);
         }
