@@ -147,7 +147,17 @@ fn noise_changes_only_on_reset_and_target_noise_every_bootstrap() {
     for row in b1.chunks(5) {
         assert!((row.iter().sum::<f32>() - 1.0).abs() < 1e-5);
     }
-    assert!((l.noise_sigma_mean() - 0.5 / 2f32.sqrt() * 0.0).abs() >= 0.0);
+    // No learner step ran: every σ is still σ0/√fan_in, so the mean |σ| is the
+    // parameter-count-weighted mean of σ0/√in over the four noisy layers.
+    let sigma0 = l.net().cfg.sigma0 as f64;
+    let (mut sum, mut count) = (0f64, 0f64);
+    for f in &l.net().fc {
+        let n = (f.out * f.inp + f.out) as f64;
+        sum += n * sigma0 / (f.inp as f64).sqrt();
+        count += n;
+    }
+    let want = (sum / count) as f32;
+    assert!((l.noise_sigma_mean() - want).abs() < 1e-6 * want, "mean |σ| {} vs σ0/√in weighted {want}", l.noise_sigma_mean());
 }
 
 #[test]
