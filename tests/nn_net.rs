@@ -434,3 +434,43 @@ fn the_clip_norm_must_be_finite_and_positive() {
     l.set_grad_clip_norm(Some(5.0)).unwrap();
     assert_eq!(l.grad_clip_norm(), Some(5.0));
 }
+
+/// Rainbow's double-Q bootstrap: the target net's distribution (under its freshly resampled
+/// noise) at the action whose expectation under the online net (with its current noise) is
+/// largest, not at the target's own argmax. Both nets are replayed here with the very noise
+/// the bootstrap used, so the check is exact up to f32 rounding.
+#[test]
+fn rainbow_bootstrap_is_target_distribution_at_online_argmax() {
+    let cfg = tiny(Algo::Rainbow, 0);
+    let mut l = Learner::new(cfg.clone(), LearnerConfig { batch: 6, tau: 0.001, lr: 0.02, ..Default::default() }).unwrap();
+    let (obs, goals) = batch_inputs(l.net(), 6, 11);
+    // Make online and target disagree: for a few big steps the online net learns that action 2
+    // (the untrained net's favourite here) leads to the bottom atom and action 0 to the top one;
+    // the target barely moves.
+    let mut m = vec![0.0f32; 6 * 5];
+    for b in 0..6 {
+        m[b * 5 + if b < 3 { 0 } else { 4 }] = 1.0;
+    }
+    for _ in 0..10 {
+        l.train(&obs, &goals, &[2, 2, 2, 0, 0, 0], &m, &[1.0; 6]).unwrap();
+    }
+    let qo = l.q_values(&obs, &goals, 6, true).to_vec();
+    let boot = l.bootstrap(&obs, &goals, 6).to_vec();
+    let target_noise = l.noise().1.to_vec();
+    let mut t = Learner::new(cfg, LearnerConfig { batch: 6, ..Default::default() }).unwrap();
+    let tp = l.target_params().to_vec();
+    t.online_params_mut().copy_from_slice(&tp);
+    t.set_noise(&target_noise, &target_noise);
+    let qt = t.q_values(&obs, &goals, 6, true).to_vec();
+    let support = l.support().to_vec();
+    let mut differs = 0;
+    for b in 0..6 {
+        let row = &boot[b * 5..(b + 1) * 5];
+        assert!((row.iter().sum::<f32>() - 1.0).abs() < 1e-5, "a distribution");
+        let a = navrl::nn::learner::argmax(&qo[b * 3..b * 3 + 3]);
+        let expectation: f32 = row.iter().zip(&support).map(|(p, z)| p * z).sum();
+        assert!((expectation - qt[b * 3 + a]).abs() < 1e-5, "sample {b}: E[boot] {expectation} vs Q_target(s', a*) {}", qt[b * 3 + a]);
+        differs += (navrl::nn::learner::argmax(&qt[b * 3..b * 3 + 3]) != a) as usize;
+    }
+    assert!(differs >= 1, "the test needs samples where double Q and max Q pick different actions: online {qo:?}, target {qt:?}");
+}
