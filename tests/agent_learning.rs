@@ -143,3 +143,33 @@ fn per_beta_runs_on_the_budget_or_on_env_steps() {
     }
     assert_eq!(agent.beta(), 1.0);
 }
+
+/// The online noise is redrawn before every learner step and at no other time, so acting
+/// between two learner steps uses one fixed noise sample (learn_every = 3 here).
+#[test]
+fn the_agent_redraws_the_online_noise_exactly_at_each_learner_step() {
+    let mut cfg = config("rainbow", "");
+    cfg.learn_every = 3;
+    let mut agent = Agent::new(&cfg, shape(), 4).unwrap();
+    let f = frame(true);
+    let obs: Vec<f32> = f.iter().cycle().take(4 * W * H).copied().collect();
+    agent.start_episode(&f, &[]).unwrap();
+    let (mut changes, mut steps) = (0, 0);
+    for t in 0..200u64 {
+        let before = agent.learner().noise().0.to_vec();
+        let learner_before = agent.state().learner_steps;
+        let a = agent.act(&obs, &[]);
+        let done = t % 5 == 4;
+        agent.observe(a, 0.1, &f, &[], done, false).unwrap();
+        if done {
+            agent.start_episode(&f, &[]).unwrap();
+        }
+        let learned = agent.state().learner_steps > learner_before;
+        let changed = agent.learner().noise().0 != &before[..];
+        assert_eq!(changed, learned, "env step {t}: noise changed = {changed}, learner step = {learned}");
+        changes += changed as usize;
+        steps += learned as usize;
+    }
+    assert!(steps >= 40, "learner steps ran: {steps}");
+    assert_eq!(changes, steps);
+}
