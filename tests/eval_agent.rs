@@ -1,0 +1,44 @@
+//! Evaluation of an agent: greedy acting uses the μ weights only, so the online noise a
+//! Rainbow learner happens to hold changes nothing; noisy acting does depend on the noise it
+//! draws itself per episode step, not on what the learner held before.
+
+use std::path::Path;
+
+use navrl::agent::{make_learner, ObsShape};
+use navrl::config::Config;
+use navrl::eval::{evaluate_agent, ActMode, EvalOptions};
+
+const TINY: &str = "[env]\nworld = \"obstacles\"\nreward = \"simple\"\nwidth = 36\nheight = 36\nrenderer = \"cpu\"\n\
+[agent]\nalgo = \"rainbow\"\nhidden = 16\natoms = 11\nbatch = 8\nbuffer = 600\nthreads = 1\nsigma0 = 4.0\n[train]\nenv_steps = 10\n";
+
+fn outcomes(dir: &Path) -> String {
+    std::fs::read_to_string(dir.join("trajectories.csv")).unwrap()
+}
+
+#[test]
+fn greedy_evaluation_ignores_the_learners_noise_and_noisy_evaluation_draws_its_own() {
+    let config = Config::parse(Path::new("tiny.toml"), TINY).unwrap();
+    let shape = ObsShape { width: 36, height: 36, stack: 4, goal_features: 0, actions: config.env.actions.len() };
+    let mut learner = make_learner(&config.agent, &shape, 3).unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let run = |learner: &mut navrl::nn::Learner, act: ActMode, out: &str| {
+        let opts = EvalOptions {
+            world: "obstacles_eval".into(),
+            episodes: Some(12),
+            seed: 1_000_000,
+            envs: 2,
+            out_dir: tmp.path().join(out),
+            act,
+        };
+        evaluate_agent(&config, learner, Path::new("none"), &opts).unwrap();
+        outcomes(&tmp.path().join(out))
+    };
+    // Large σ (σ0 = 4): the noise moves the Q-values enough to change actions.
+    learner.sample_online_noise_from(1);
+    let (g1, n1) = (run(&mut learner, ActMode::Greedy, "g1"), run(&mut learner, ActMode::Noisy, "n1"));
+    learner.sample_online_noise_from(2);
+    let (g2, n2) = (run(&mut learner, ActMode::Greedy, "g2"), run(&mut learner, ActMode::Noisy, "n2"));
+    assert_eq!(g1, g2, "greedy evaluation must not depend on the learner's online noise");
+    assert_eq!(n1, n2, "noisy evaluation draws its noise from each episode's seed, not from the learner");
+    assert_ne!(g1, n1, "with σ0 = 4 noisy acting differs from greedy");
+}
