@@ -6,8 +6,8 @@
 //! (`planner`) and the reports (`report`). Dependencies flow one way; each module imports
 //! only modules before it in this order (checked by `tests/layers.rs`, drawn in
 //! docs/ARCHITECTURE.md): `error`, `fsutil`, `resources`, `tomlfile`, `shipped`, `tensor`,
-//! `checkpoint`, `sim`, `render`, `env`, `nn`, `replay`, `config`, `agent`, `episodes`,
-//! `planner`, `eval`, `report`, `train`, `sweep`, `cli`.
+//! `checkpoint`, `sim`, `planner`, `render`, `env`, `nn`, `replay`, `config`, `agent`,
+//! `episodes`, `eval`, `report`, `train`, `sweep`, `cli`.
 #![warn(missing_docs)]
 
 pub mod agent;

@@ -4,27 +4,10 @@
 use std::path::Path;
 
 /// The modules, lowest first.
+#[rustfmt::skip]
 const ORDER: &[&str] = &[
-    "error",
-    "fsutil",
-    "resources",
-    "tomlfile",
-    "shipped",
-    "tensor",
-    "checkpoint",
-    "sim",
-    "render",
-    "env",
-    "nn",
-    "replay",
-    "config",
-    "agent",
-    "episodes",
-    "planner",
-    "eval",
-    "report",
-    "train",
-    "cli",
+    "error", "fsutil", "resources", "tomlfile", "shipped", "tensor", "checkpoint", "sim", "planner", "render", "env", "nn", "replay",
+    "config", "agent", "episodes", "eval", "report", "train", "sweep", "cli",
 ];
 
 fn rust_files(dir: &Path, out: &mut Vec<std::path::PathBuf>) {

@@ -76,7 +76,7 @@ fn deterministic() {
 
 #[test]
 fn rapier_episodes_on_navigation_eval_reach_their_goals() {
-    use navrl::planner::evaluate::{episode_list, evaluate_baseline, EvalOptions};
+    use navrl::eval::baseline::{episode_list, evaluate_baseline, EvalOptions};
     let world = navrl::sim::World::load("navigation_eval").unwrap();
     let specs = episode_list(&world, 8, 1_000_000);
     let eval = evaluate_baseline(&world, &specs, &EvalOptions::new(Envelope::Agent, 1_000_000)).unwrap();

@@ -1,7 +1,7 @@
 //! Procedural worlds: a layout is a function of its seed; every layout keeps its clearances,
 //! its goals reachable and far from its starts; test suites and training never share a layout.
 
-use navrl::planner::evaluate::shortest_path_length;
+use navrl::eval::baseline::shortest_path_length;
 use navrl::planner::grid::{CostGrid, GridConfig};
 use navrl::sim::procedural::{train_layout_seed, Split, EVAL_LAYOUTS, TEST_LAYOUTS};
 use navrl::sim::robot::ROBOT_RADIUS;

@@ -6,8 +6,8 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Args;
 
+use crate::eval::baseline::{episode_list, evaluate_with, Driver, EpisodeSpec, EvalOptions, KinematicDriver, RapierDriver, MAP_NOTE};
 use crate::planner::draw::{draw, Overlay, LEGEND};
-use crate::planner::evaluate::{episode_list, evaluate_with, Driver, EpisodeSpec, EvalOptions, KinematicDriver, RapierDriver, MAP_NOTE};
 use crate::planner::{Algorithm, Envelope};
 use crate::sim::World;
 

@@ -11,6 +11,7 @@
 //! fixed share of the list ([`episodes::share`]), and outcomes are stored by
 //! episode index, so the result is the same for any number of envs.
 
+pub mod baseline;
 pub use crate::episodes;
 pub mod oracle;
 pub mod output;
@@ -490,13 +491,13 @@ fn evaluate_discrete(
 }
 
 /// Evaluates the classical baseline (A* on the known map, QP smoothing, DWA
-/// in the agents' velocity envelope; [`crate::planner::evaluate::evaluate_baseline`],
+/// in the agents' velocity envelope; [`crate::eval::baseline::evaluate_baseline`],
 /// driving the rapier robot without rendering) on the same episode list as the
 /// agents. Needs a world with goals. `env_cfg` gives the action list the
 /// continuous commands are binned to (nearest action within 0.1 m/s and π/24 rad/s).
 pub fn evaluate_baseline(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<EvalReport> {
+    use self::baseline as pe;
     use crate::planner::baseline::Envelope;
-    use crate::planner::evaluate as pe;
     let clock = Instant::now();
     let world = World::load(&opts.world)?;
     refuse_procedural(&world, "the baseline")?;
@@ -579,7 +580,7 @@ fn shortest_lengths(world: &World, outcomes: &[EpisodeOutcome]) -> Result<Vec<f6
         }
         let (w, grid) = &grids[&layout];
         let straight = ((g[0] - s.x).hypot(g[1] - s.y)) as f64;
-        out.push(crate::planner::evaluate::shortest_path_length(grid, [s.x, s.y], g, w.rules.goal_radius).map_or(straight, |l| l as f64));
+        out.push(crate::eval::baseline::shortest_path_length(grid, [s.x, s.y], g, w.rules.goal_radius).map_or(straight, |l| l as f64));
     }
     Ok(out)
 }

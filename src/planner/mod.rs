@@ -5,12 +5,13 @@
 //! `search` finds the cost-optimal 8-connected path, `smooth` straightens it with
 //! a clarabel QP inside the free corridor, `dwa` follows it at the control
 //! period, and `baseline` ties them into a policy that drives an episode.
-//! `kinematic` is a unicycle stand-in for the simulator, for tests and benchmarks.
+//! `kinematic` is a unicycle stand-in for the simulator, for tests and benchmarks. The
+//! baseline's episode driver, its metrics and its JSON live in `crate::eval::baseline`, beside
+//! the agents' evaluation; this module depends on `sim` (and the leaf modules) only.
 
 pub mod baseline;
 pub mod draw;
 pub mod dwa;
-pub mod evaluate;
 pub mod grid;
 pub mod kinematic;
 pub mod search;

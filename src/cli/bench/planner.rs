@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use clap::Args;
 
-use crate::planner::evaluate::{Driver, EpisodeSpec, RapierDriver};
+use crate::eval::baseline::{Driver, EpisodeSpec, RapierDriver};
 use crate::planner::{Algorithm, Baseline, BaselineConfig, Envelope};
 use crate::sim::World;
 

@@ -14,9 +14,9 @@
 //! Continuous commands are binned to the agents' discrete actions (nearest
 //! action within 0.1 m/s and π/24 rad/s, else "other").
 
-use super::baseline::{Baseline, BaselineConfig, Envelope, EpisodePlan};
-use super::grid::{CostGrid, GridConfig, LETHAL};
-use super::search::{Algorithm, CostView, Search};
+use crate::planner::baseline::{Baseline, BaselineConfig, Envelope, EpisodePlan};
+use crate::planner::grid::{CostGrid, GridConfig, LETHAL};
+use crate::planner::search::{Algorithm, CostView, Search};
 use crate::sim::{Pose2, World};
 use crate::Result;
 
@@ -126,7 +126,7 @@ pub trait Driver {
 #[derive(Debug)]
 pub struct KinematicDriver {
     grid: CostGrid,
-    robot: super::kinematic::Unicycle,
+    robot: crate::planner::kinematic::Unicycle,
     goal: Option<[f32; 2]>,
     rules: crate::sim::EpisodeRules,
     steps: usize,
@@ -137,7 +137,7 @@ impl KinematicDriver {
     pub fn new(world: &World) -> Result<KinematicDriver> {
         Ok(KinematicDriver {
             grid: CostGrid::for_world(world, GridConfig::default())?,
-            robot: super::kinematic::Unicycle::new(Pose2::default()),
+            robot: crate::planner::kinematic::Unicycle::new(Pose2::default()),
             goal: None,
             rules: world.rules,
             steps: 0,
@@ -154,7 +154,7 @@ impl Driver for KinematicDriver {
             spec.jitter,
         );
         self.goal = spec.goal.and_then(|g| world.goals.get(g).copied());
-        self.robot = super::kinematic::Unicycle::new(start);
+        self.robot = crate::planner::kinematic::Unicycle::new(start);
         self.steps = 0;
         Ok(start)
     }
