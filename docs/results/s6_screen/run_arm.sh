@@ -8,5 +8,5 @@ cd "${WORK:-.}"
 for seed in "$@"; do
   out=runs/$ARM-s$seed
   [ -f $out/summary.json ] || nice -n 19 ${NAVRL:-navrl} train --config $ARM.toml --seed $seed --out $out --quiet > logs_$ARM-s$seed.txt 2>&1
-  REPO=. nice -n 19 "$(dirname "$0")/eval_run.sh" $out
+  REPO=. nice -n 19 ${EVAL_SCRIPT:-"$(dirname "$0")/eval_run.sh"} $out
 done
