@@ -180,8 +180,10 @@ fn local(sweep: &Sweep) -> anyhow::Result<()> {
         }
         if last_line.elapsed() >= Duration::from_secs(10) || (queue.is_empty() && running.is_empty()) {
             let left = queue.len() + running.len();
-            let eta = if durations.is_empty() || left == 0 {
-                "?".to_string()
+            let eta = if left == 0 {
+                "0 s".to_string()
+            } else if durations.is_empty() {
+                "? (after the first run)".to_string()
             } else {
                 let mean = durations.iter().sum::<f64>() / durations.len() as f64;
                 format!("{:.0} s", mean * (left as f64 / slots as f64).ceil())
