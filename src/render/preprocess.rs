@@ -124,7 +124,7 @@ pub fn encode_depth(enc: DepthEncoding, raw: &[f32], out: &mut [f32]) {
     }
 }
 
-/// Seeded axial noise for the `xtion` profile.
+/// Seeded axial depth noise (`depth_noise = true`, with either depth profile).
 ///
 /// Model (assumed; the paper's simulator had none): Gaussian with standard
 /// deviation σ(z) = 0.0012 + 0.0019·(z − 0.4)² m, the Kinect-class axial noise
