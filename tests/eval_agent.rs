@@ -29,6 +29,7 @@ fn greedy_evaluation_ignores_the_learners_noise_and_noisy_evaluation_draws_its_o
             envs: 2,
             out_dir: tmp.path().join(out),
             act,
+            collision_arc_deg: None,
         };
         evaluate_agent(&config, learner, Path::new("none"), &opts).unwrap();
         outcomes(&tmp.path().join(out))
@@ -41,4 +42,46 @@ fn greedy_evaluation_ignores_the_learners_noise_and_noisy_evaluation_draws_its_o
     assert_eq!(g1, g2, "greedy evaluation must not depend on the learner's online noise");
     assert_eq!(n1, n2, "noisy evaluation draws its noise from each episode's seed, not from the learner");
     assert_ne!(g1, n1, "with σ0 = 4 noisy acting differs from greedy");
+}
+
+/// Evaluations count collisions on the whole laser ring unless told otherwise, whatever arc the
+/// agent trained with; a front arc counts a subset of the ring's beams, so with the same actions
+/// every episode that collides on the arc collides on the ring too, and some only on the ring.
+#[test]
+fn evaluation_counts_the_whole_ring_unless_given_an_arc() {
+    use navrl::eval::{evaluate_random, PROTOCOL_COLLISION_ARC_DEG};
+    let mut config = Config::parse(Path::new("tiny.toml"), TINY).unwrap();
+    config.env.collision_arc_deg = 180.0;
+    let shape = ObsShape { width: 36, height: 36, stack: 4, goal_features: 0, actions: config.env.actions.len() };
+    let mut learner = make_learner(&config.agent, &shape, 3).unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let opts = |out: &str, arc: Option<f32>| EvalOptions {
+        world: "obstacles_eval".into(),
+        episodes: Some(40),
+        seed: 1_000_000,
+        envs: 2,
+        out_dir: tmp.path().join(out),
+        act: ActMode::Greedy,
+        collision_arc_deg: arc,
+    };
+    let agent = evaluate_agent(&config, &mut learner, Path::new("none"), &opts("agent", None)).unwrap();
+    assert_eq!(agent.collision_arc_deg, PROTOCOL_COLLISION_ARC_DEG);
+    let own = evaluate_agent(&config, &mut learner, Path::new("none"), &opts("own", Some(180.0))).unwrap();
+    assert_eq!(own.collision_arc_deg, 180.0);
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(tmp.path().join("own/eval.json")).unwrap()).unwrap();
+    assert_eq!(json["collision_arc_deg"], 180.0);
+
+    // The random policy draws the same actions per episode whatever the arc.
+    let ring = evaluate_random(&config.env, &opts("ring", None)).unwrap();
+    let front = evaluate_random(&config.env, &opts("front", Some(20.0))).unwrap();
+    let collided = |r: &navrl::eval::EvalReport| r.per_start.iter().map(|s| s.collision_pct).collect::<Vec<_>>();
+    assert!(
+        front.collision_pct < ring.collision_pct,
+        "a 20° arc should miss some collisions: {} vs {}",
+        front.collision_pct,
+        ring.collision_pct
+    );
+    for (f, r) in collided(&front).iter().zip(collided(&ring)) {
+        assert!(*f <= r, "per start, the arc's collisions are a subset of the ring's: {f} > {r}");
+    }
 }

@@ -48,6 +48,10 @@ pub struct EvalArgs {
     /// goals, negative_rainbow).
     #[arg(long, value_name = "NAME_OR_FILE")]
     pub config: Option<String>,
+    /// Count collisions on the laser beams within ±DEG/2 of straight ahead only (default: the
+    /// whole ring, 360, the protocol's, whatever arc the agent trained with; docs/EVALUATION.md).
+    #[arg(long, value_name = "DEG", value_parser = collision_arc)]
+    pub collision_arc_deg: Option<f32>,
     /// Parallel envs (each plays a fixed share of the episode list), ≥ 1.
     #[arg(long, value_name = "N", value_parser = super::at_least_one::<usize>)]
     pub envs: Option<usize>,
@@ -60,6 +64,13 @@ pub struct EvalArgs {
     /// Print the report as one JSON object on the last line of stdout.
     #[arg(long)]
     pub json: bool,
+}
+
+fn collision_arc(s: &str) -> Result<f32, String> {
+    match s.parse::<f32>() {
+        Ok(v) if v.is_finite() && (1.0..=360.0).contains(&v) => Ok(v),
+        _ => Err(format!("expected degrees in 1..=360, got `{s}`")),
+    }
 }
 
 fn world_stem(world: &str) -> String {
@@ -93,7 +104,15 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
                 envs,
                 out_dir: out.clone(),
                 act: args.act,
+                collision_arc_deg: args.collision_arc_deg,
             };
+            let trained_arc = loaded.config.env.collision_arc_deg;
+            if args.collision_arc_deg.is_none() && trained_arc < eval::PROTOCOL_COLLISION_ARC_DEG {
+                eprintln!(
+                    "note: the agent trained with collisions on a {trained_arc}° front arc; this evaluation counts the whole ring \
+                     (the protocol's); --collision-arc-deg {trained_arc} counts its own"
+                );
+            }
             let mut learner = loaded.learner;
             let report = eval::evaluate_agent(&loaded.config, &mut learner, &loaded.checkpoint, &opts)?;
             eprintln!("wrote {}", out.join("eval.json").display());
@@ -118,6 +137,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
                 envs,
                 out_dir: out.clone(),
                 act: args.act,
+                collision_arc_deg: args.collision_arc_deg,
             };
             let report = match args.policy {
                 PolicyArg::Baseline => eval::evaluate_baseline(&env_cfg, &opts)?,

@@ -103,11 +103,23 @@ pub struct EvalOptions {
     pub out_dir: PathBuf,
     /// How an agent acts (ignored by the other policies).
     pub act: ActMode,
+    /// The laser arc that counts a collision, ° (`None`: the full ring, the protocol's, whatever
+    /// arc the agent trained with; `[env] collision_arc_deg`).
+    pub collision_arc_deg: Option<f32>,
 }
+
+/// The arc every evaluation counts collisions on unless told otherwise: the whole laser ring,
+/// as the paper's robot and every published number in docs/RESULTS.md.
+pub const PROTOCOL_COLLISION_ARC_DEG: f32 = 360.0;
 
 /// An env config with the evaluation world swapped in.
 fn with_world(env: &EnvConfig, world: &str) -> EnvConfig {
     EnvConfig { world: world.to_string(), ..env.clone() }
+}
+
+/// The env an evaluation plays: `env` with the evaluation's world and collision arc.
+fn eval_env(env: &EnvConfig, opts: &EvalOptions) -> EnvConfig {
+    EnvConfig { collision_arc_deg: opts.collision_arc_deg.unwrap_or(PROTOCOL_COLLISION_ARC_DEG), ..with_world(env, &opts.world) }
 }
 
 /// Per-env episode state.
@@ -310,7 +322,7 @@ pub fn evaluate_agent(config: &Config, learner: &mut Learner, checkpoint: &Path,
             config.name
         )));
     }
-    let env_cfg = with_world(&config.env, &opts.world);
+    let env_cfg = eval_env(&config.env, opts);
     let policy = config.agent.algo.name();
     let driver = Driver::Agent { learner, act: opts.act, gamma: config.agent.gamma as f64 };
     evaluate_discrete(&env_cfg, &config.name, policy, &checkpoint.display().to_string(), driver, opts)
@@ -320,7 +332,7 @@ pub fn evaluate_agent(config: &Config, learner: &mut Learner, checkpoint: &Path,
 /// draws from its own sub-seed, so the result does not depend on `opts.envs`): the floor any
 /// learned policy has to beat, on the same episode list as the agents.
 pub fn evaluate_random(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<EvalReport> {
-    evaluate_discrete(&with_world(env_cfg, &opts.world), "random", "random", "", Driver::Random, opts)
+    evaluate_discrete(&eval_env(env_cfg, opts), "random", "random", "", Driver::Random, opts)
 }
 
 /// Evaluates the oracle ([`oracle`]) with the discrete actions of `env_cfg`: the ceiling
@@ -329,7 +341,7 @@ pub fn evaluate_oracle(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<EvalRe
     let world = World::load(&opts.world)?;
     refuse_procedural(&world, "the oracle")?;
     let oracle = Oracle::new(&world, &env_cfg.actions, env_cfg.physics.substeps)?;
-    evaluate_discrete(&with_world(env_cfg, &opts.world), "oracle", "oracle", "", Driver::Oracle(Box::new(oracle)), opts)
+    evaluate_discrete(&eval_env(env_cfg, opts), "oracle", "oracle", "", Driver::Oracle(Box::new(oracle)), opts)
 }
 
 /// Index and value of the largest of `q` (the first on ties).
@@ -479,6 +491,7 @@ fn evaluate_discrete(
         }
     }
     let mut report = output::aggregate(agent, policy, checkpoint, &world, opts.seed, &outcomes, &env_cfg.actions, true);
+    report.collision_arc_deg = env_cfg.collision_arc_deg;
     if let Driver::Agent { act, .. } = &driver {
         report.act = act.to_string();
         report.calibration = output::calibration(gamma, &outcomes);
@@ -501,6 +514,11 @@ pub fn evaluate_baseline(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<Eval
     let clock = Instant::now();
     let world = World::load(&opts.world)?;
     refuse_procedural(&world, "the baseline")?;
+    if opts.collision_arc_deg.is_some_and(|a| a < PROTOCOL_COLLISION_ARC_DEG) {
+        return Err(Error::Argument(
+            "the baseline counts collisions on the whole laser ring; --collision-arc-deg is for the other policies".into(),
+        ));
+    }
     if world.goals.is_empty() {
         return Err(Error::Argument(format!("the baseline plans to a goal; world {} has none", world.name)));
     }

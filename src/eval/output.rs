@@ -217,6 +217,8 @@ pub struct EvalReport {
     pub start_jitter_m: f32,
     /// Yaw half-width, °.
     pub start_jitter_yaw_deg: f32,
+    /// The laser arc that counted a collision, ° (360: the whole ring, the protocol's).
+    pub collision_arc_deg: f32,
     /// % of episodes with at least one collision.
     pub collision_pct: f64,
     /// 95 % Wilson score interval of `collision_pct` over the episodes.
@@ -296,6 +298,7 @@ pub fn aggregate(
         seed,
         start_jitter_m: world.rules.start_jitter.position_m,
         start_jitter_yaw_deg: world.rules.start_jitter.yaw_rad.to_degrees(),
+        collision_arc_deg: 360.0,
         collision_pct: pct(collisions),
         collision_ci95: wilson_pct(collisions, outcomes.len()),
         goal_pct: pct(goals),
@@ -371,6 +374,9 @@ impl EvalReport {
         let act = if self.act == "-" { String::new() } else { format!(", act {}", self.act) };
         let _ = writeln!(s, "{} ({}{act}) on {}, {} episodes, seed {}", self.agent, self.policy, self.world, self.episodes, self.seed);
         let _ = writeln!(s, "start jitter ±{} m, ±{:.1}°", self.start_jitter_m, self.start_jitter_yaw_deg);
+        if self.collision_arc_deg < 360.0 {
+            let _ = writeln!(s, "collisions counted on the {}° front arc only (not the protocol's full ring)", self.collision_arc_deg);
+        }
         if !self.checkpoint.is_empty() {
             let _ = writeln!(s, "checkpoint   {}", self.checkpoint);
         }

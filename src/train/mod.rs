@@ -526,6 +526,7 @@ impl Session {
                 envs: crate::eval::default_envs(),
                 out_dir: self.run.join(format!("eval-{}", sanitize(&world))),
                 act: crate::eval::ActMode::Greedy,
+                collision_arc_deg: None,
             };
             let checkpoint = self.last_checkpoint.clone().unwrap_or_default();
             let result = crate::eval::evaluate_agent(&self.config, self.agent.learner_mut(), &checkpoint, &opts)?;
