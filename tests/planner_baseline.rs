@@ -76,18 +76,36 @@ fn deterministic() {
 
 #[test]
 fn rapier_episodes_on_navigation_eval_reach_their_goals() {
-    use navrl::eval::baseline::{episode_list, evaluate_baseline, EvalOptions};
-    let world = navrl::sim::World::load("navigation_eval").unwrap();
-    let specs = episode_list(&world, 8, 1_000_000);
-    let eval = evaluate_baseline(&world, &specs, &EvalOptions::new(Envelope::Agent, 1_000_000)).unwrap();
-    assert_eq!(eval.records.len(), 8);
-    assert!(eval.goal_pct() >= 87.5, "goal {} %", eval.goal_pct());
-    assert_eq!(eval.collision_pct(), 0.0);
-    let json = eval.to_json(&world, None);
+    use navrl::eval::{play_baseline, ActMode, BaselineOptions, EvalOptions};
+    let opts = EvalOptions {
+        world: "navigation_eval".into(),
+        episodes: Some(8),
+        seed: 1_000_000,
+        envs: 2,
+        out_dir: std::path::PathBuf::new(),
+        act: ActMode::Greedy,
+        collision_arc_deg: None,
+    };
+    let actions = navrl::eval::baseline::agent_actions();
+    let (report, outcomes) = play_baseline(&actions, &opts, &BaselineOptions::new(Envelope::Agent)).unwrap();
+    assert_eq!((report.episodes, outcomes.len()), (8, 8));
+    assert!(report.goal_pct >= 87.5, "goal {} %", report.goal_pct);
+    assert_eq!(report.collision_pct, 0.0);
+    let json = serde_json::to_value(&report).unwrap();
     assert_eq!(json["map_given"], true);
     assert_eq!(json["episodes"], 8);
-    let (counts, other) = eval.action_histogram();
-    assert_eq!(counts.iter().sum::<u64>() + other, eval.records.iter().map(|r| r.commands.len() as u64).sum::<u64>());
+    assert_eq!(json["driver"], "rapier");
+    // Every command is binned to an action or counted as other.
+    let binned: u64 = report.actions.iter().map(|a| a.count).sum();
+    let steps: usize = outcomes.iter().map(|o| o.steps).sum();
+    assert_eq!(binned + report.baseline.as_ref().unwrap().actions_other, steps as u64);
     // SPL ≤ goal fraction, and positive when goals are reached.
-    assert!(eval.spl() > 0.0 && eval.spl() <= eval.goal_pct() / 100.0 + 1e-9);
+    let spl = report.spl.unwrap();
+    assert!(spl > 0.0 && spl <= report.goal_pct / 100.0 + 1e-9);
+    // The episodes do not depend on how many envs play them.
+    let (one, _) = play_baseline(&actions, &EvalOptions { envs: 1, ..opts.clone() }, &BaselineOptions::new(Envelope::Agent)).unwrap();
+    assert_eq!(
+        (one.collision_pct, one.goal_pct, one.avg_steps, one.spl),
+        (report.collision_pct, report.goal_pct, report.avg_steps, report.spl)
+    );
 }

@@ -140,7 +140,9 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
                 collision_arc_deg: args.collision_arc_deg,
             };
             let report = match args.policy {
-                PolicyArg::Baseline => eval::evaluate_baseline(&env_cfg, &opts)?,
+                PolicyArg::Baseline => {
+                    eval::evaluate_baseline(&env_cfg.actions, &opts, &eval::BaselineOptions::new(crate::planner::Envelope::Agent))?
+                }
                 PolicyArg::Oracle => eval::evaluate_oracle(&env_cfg, &opts)?,
                 _ => eval::evaluate_random(&env_cfg, &opts)?,
             };

@@ -6,7 +6,8 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Args;
 
-use crate::eval::baseline::{episode_list, evaluate_with, Driver, EpisodeSpec, EvalOptions, KinematicDriver, RapierDriver, MAP_NOTE};
+use crate::eval::baseline::{evaluate_with, BaselineOptions, EpisodeSpec, MAP_NOTE};
+use crate::eval::{self, EvalOptions};
 use crate::planner::draw::{draw, Overlay, LEGEND};
 use crate::planner::{Algorithm, Envelope};
 use crate::sim::World;
@@ -67,9 +68,8 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
         anyhow::bail!("world `{}` has no goals: the baseline plans to a goal", world.name);
     }
     crate::planner::CostGrid::check_fits(&world, crate::planner::GridConfig::default().resolution)?;
-    let (mut driver, driver_name) = make_driver(&world, args.kinematic)?;
     if args.all {
-        return run_all(&args, &world, driver.as_mut(), &driver_name);
+        return run_all(&args);
     }
     if args.start >= world.starts.len() || args.goal >= world.goals.len() {
         anyhow::bail!(
@@ -81,8 +81,10 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
             world.goals.len()
         );
     }
-    let spec = EpisodeSpec { start: args.start, goal: Some(args.goal), seed: args.seed, jitter: [0.0; 3] };
-    let eval = evaluate_with(driver.as_mut(), &driver_name, &world, &[spec], &options(&args))?;
+    let spec = EpisodeSpec { index: 0, start: args.start, goal: Some(args.goal), seed: args.seed, jitter: [0.0; 3] };
+    let setup = options(&args);
+    let (mut driver, driver_name) = setup.driver(&world)?;
+    let eval = evaluate_with(driver.as_mut(), driver_name, &world, &[spec], &setup)?;
     let rec = &eval.records[0];
     let plan = &rec.plan;
     // The grid the baseline planned on, for the drawing.
@@ -140,51 +142,50 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
         println!("wrote {} ({LEGEND})", out.display());
     }
     if args.json {
-        println!("{}", eval.to_json(&world, None));
+        let actions = crate::eval::baseline::agent_actions();
+        let outcome = eval::baseline_outcome(&world, rec, &actions);
+        let mut report = eval::output::aggregate("baseline", "baseline", "", &world, args.seed, &[outcome], &actions, true);
+        let other = rec.commands.iter().filter(|&&(v, w)| crate::eval::baseline::bin_command(&actions, v, w).is_none()).count();
+        report.baseline = Some(eval::baseline_facts(&setup, driver_name, other as u64, eval.plan_failures()));
+        report.renderer = "none (the baseline is given the map)".into();
+        println!("{}", serde_json::to_string(&report)?);
     }
     Ok(())
 }
 
-fn options(args: &PlanArgs) -> EvalOptions {
-    EvalOptions { algorithm: args.algorithm, ..EvalOptions::new(args.envelope, args.seed) }
+fn options(args: &PlanArgs) -> BaselineOptions {
+    BaselineOptions { algorithm: args.algorithm, kinematic: args.kinematic, ..BaselineOptions::new(args.envelope) }
 }
 
-fn make_driver(world: &World, kinematic: bool) -> anyhow::Result<(Box<dyn Driver>, String)> {
-    Ok(if kinematic {
-        (Box::new(KinematicDriver::new(world)?), "kinematic".to_string())
-    } else {
-        (Box::new(RapierDriver::new(world)), "rapier".to_string())
-    })
-}
-
-fn run_all(args: &PlanArgs, world: &World, driver: &mut dyn Driver, driver_name: &str) -> anyhow::Result<()> {
-    let n = args.episodes.unwrap_or(world.rules.eval_episodes);
-    let specs = episode_list(world, n, args.seed);
-    let t0 = std::time::Instant::now();
-    let eval = evaluate_with(driver, driver_name, world, &specs, &options(args))?;
-    let secs = t0.elapsed().as_secs_f64();
-    let json = match &args.out_dir {
-        Some(dir) => eval.write(world, dir)?,
-        None => eval.to_json(world, None),
+/// `--all`: the world's episode list through the agents' evaluation (eval.json of docs/FORMATS.md).
+fn run_all(args: &PlanArgs) -> anyhow::Result<()> {
+    let opts = EvalOptions {
+        world: args.world.clone(),
+        episodes: args.episodes,
+        seed: args.seed,
+        envs: eval::default_envs(),
+        out_dir: args.out_dir.clone().unwrap_or_default(),
+        act: eval::ActMode::Greedy,
+        collision_arc_deg: None,
     };
+    let (report, outcomes) = eval::play_baseline(&crate::eval::baseline::agent_actions(), &opts, &options(args))?;
+    if let Some(dir) = &args.out_dir {
+        eval::output::write(dir, &report, &outcomes)?;
+    }
     println!("note: {MAP_NOTE}");
     println!(
-        "baseline ({} envelope, {driver_name}) on {}: {n} episodes, goal {:.1} %, collision {:.1} %, timeout {:.1} %, \
-         avg steps {:.1}, avg path {:.2} m, SPL {:.3} ({secs:.1} s)",
+        "baseline ({} envelope, {}) on {}: {} ({:.1} s)",
         args.envelope.name(),
-        world.name,
-        eval.goal_pct(),
-        eval.collision_pct(),
-        eval.timeout_pct(world.rules.collision_ends_episode),
-        eval.avg_steps(),
-        eval.avg_path_length(),
-        eval.spl()
+        if args.kinematic { "kinematic" } else { "rapier" },
+        report.world,
+        report.one_line(),
+        report.wall_time_s
     );
     if let Some(dir) = &args.out_dir {
         println!("wrote {}/eval.json and trajectories.csv", dir.display());
     }
     if args.json {
-        println!("{json}");
+        println!("{}", serde_json::to_string(&report)?);
     }
     Ok(())
 }

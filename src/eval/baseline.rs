@@ -1,18 +1,11 @@
-//! Evaluating the baseline on a world's episode list, with the agents' metrics.
+//! Driving the classical baseline through a world's episodes: the episode driver
+//! (the rapier robot or the kinematic model), and the records it leaves.
 //!
-//! The baseline is given the map (the world's full geometry) — its advantage
-//! over the mapless agents, stated in every JSON it writes (`"map_given": true`).
-//!
-//! Metrics (docs/FORMATS.md): per episode the robot either reaches the goal,
-//! collides (laser range below the world's collision distance; with
-//! `collision_ends_episode = false` the episode goes on and still counts as a
-//! collision) or times out. `collision_pct` counts episodes with at least one
-//! collision, `goal_pct` episodes that reached the goal, `timeout_pct` the rest
-//! (neither goal nor a terminating collision), so with non-terminating
-//! collisions an episode can count both as a collision and a goal. SPL =
-//! mean over episodes of Sᵢ·ℓᵢ / max(pᵢ, ℓᵢ), ℓᵢ from [`shortest_path_length`].
-//! Continuous commands are binned to the agents' discrete actions (nearest
-//! action within 0.1 m/s and π/24 rad/s, else "other").
+//! The records become the agents' [`super::EpisodeOutcome`]s in [`super::play_baseline`], so
+//! the baseline's metrics, SPL and JSON are the agents' ([`super::output`]). The baseline is
+//! given the map (the world's full geometry) — its advantage over the mapless agents, stated
+//! in every JSON it writes (`"map_given": true`). Continuous commands are binned to the
+//! agents' discrete actions (nearest action within 0.1 m/s and π/24 rad/s, else "other").
 
 use crate::planner::baseline::{Baseline, BaselineConfig, Envelope, EpisodePlan};
 use crate::planner::grid::{CostGrid, GridConfig, LETHAL};
@@ -20,27 +13,12 @@ use crate::planner::search::{Algorithm, CostView, Search};
 use crate::sim::{Pose2, World};
 use crate::Result;
 
-/// One episode of an evaluation: indices into the world's starts and goals, and a seed.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-pub struct EpisodeSpec {
-    /// Index into `world.starts`.
-    pub start: usize,
-    /// Index into `world.goals` (`None` for worlds without goals).
-    pub goal: Option<usize>,
-    /// Seed of the episode (the env's reset seed).
-    pub seed: u64,
-    /// Unit start jitter in [−1, 1]³ that the world's `start_jitter_*` scale (zeros: the listed pose).
-    pub jitter: [f32; 3],
-}
+pub use crate::episodes::EpisodeSpec;
 
 /// The `episodes` episodes `navrl eval` plays on this world with this seed (the same
-/// (start, goal) pairs and reset seeds, `crate::episodes`), so the baseline's and the
-/// agents' figures come from the same episodes.
+/// (start, goal) pairs, reset seeds and jitter, [`crate::episodes`]).
 pub fn episode_list(world: &World, episodes: usize, seed: u64) -> Vec<EpisodeSpec> {
     crate::episodes::episode_list(world.starts.len(), world.goals.len(), episodes, seed)
-        .into_iter()
-        .map(|e| EpisodeSpec { start: e.start, goal: e.goal, seed: e.seed, jitter: e.jitter })
-        .collect()
 }
 
 /// The agents' action set: v ∈ {0.2, 0.4} × ω ∈ {π/6, π/12, 0, −π/12, −π/6},
@@ -232,10 +210,10 @@ impl Driver for RapierDriver {
     }
 }
 
-/// Evaluates the baseline on `world` for `specs`, driving the rapier robot.
-pub fn evaluate_baseline(world: &World, specs: &[EpisodeSpec], opts: &EvalOptions) -> Result<BaselineEval> {
-    let mut driver = RapierDriver::new(world);
-    evaluate_with(&mut driver, "rapier", world, specs, opts)
+/// Plans and drives the baseline on `world` for `specs`, with the driver `opts` asks for.
+pub fn drive_baseline(world: &World, specs: &[EpisodeSpec], opts: &BaselineOptions) -> Result<BaselineEval> {
+    let (mut driver, name) = opts.driver(world)?;
+    evaluate_with(driver.as_mut(), name, world, specs, opts)
 }
 
 /// One evaluated episode.
@@ -276,40 +254,43 @@ impl EpisodeRecord {
     }
 }
 
-/// The result of an evaluation.
+/// The episodes the baseline drove.
 #[derive(Debug, Clone)]
 pub struct BaselineEval {
-    /// World name.
-    pub world: String,
     /// The envelope the DWA drove in.
     pub envelope: Envelope,
-    /// What drove the robot ("env (rapier)" or "kinematic").
+    /// What drove the robot (`rapier` or `kinematic`).
     pub driver: String,
-    /// Base seed of the episode list.
-    pub seed: u64,
     /// Every episode.
     pub records: Vec<EpisodeRecord>,
-    /// The agents' actions the commands are binned to.
-    pub actions: Vec<(f32, f32)>,
 }
 
-/// How the baseline is run in an evaluation.
+/// How the baseline plans and drives.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct EvalOptions {
+pub struct BaselineOptions {
     /// The DWA's velocity envelope.
     pub envelope: Envelope,
     /// The global search.
     pub algorithm: Algorithm,
     /// Extra clearance beyond the world's collision distance the plan keeps, m (default 0.05).
     pub clearance: f32,
-    /// Base seed of the episode list (reported in the JSON).
-    pub seed: u64,
+    /// Drive the kinematic unicycle instead of the rapier robot.
+    pub kinematic: bool,
 }
 
-impl EvalOptions {
-    /// A* and 0.05 m clearance in `envelope`.
-    pub fn new(envelope: Envelope, seed: u64) -> EvalOptions {
-        EvalOptions { envelope, algorithm: Algorithm::AStar, clearance: 0.05, seed }
+impl BaselineOptions {
+    /// A* and 0.05 m clearance in `envelope`, on the rapier robot.
+    pub fn new(envelope: Envelope) -> BaselineOptions {
+        BaselineOptions { envelope, algorithm: Algorithm::AStar, clearance: 0.05, kinematic: false }
+    }
+
+    /// The driver these options ask for, with its name.
+    pub fn driver(&self, world: &World) -> Result<(Box<dyn Driver>, &'static str)> {
+        Ok(if self.kinematic {
+            (Box::new(KinematicDriver::new(world)?), "kinematic")
+        } else {
+            (Box::new(RapierDriver::new(world)), "rapier")
+        })
     }
 }
 
@@ -319,7 +300,7 @@ pub fn evaluate_with(
     driver_name: &str,
     world: &World,
     specs: &[EpisodeSpec],
-    opts: &EvalOptions,
+    opts: &BaselineOptions,
 ) -> Result<BaselineEval> {
     if specs.is_empty() {
         // Averages over no episodes would be written as -0.0 and read as results.
@@ -368,80 +349,7 @@ pub fn evaluate_with(
         }
         records.push(rec);
     }
-    Ok(BaselineEval {
-        world: world.name.clone(),
-        envelope: opts.envelope,
-        driver: driver_name.to_string(),
-        seed: opts.seed,
-        records,
-        actions: agent_actions(),
-    })
-}
-
-/// Evaluates the baseline on `world` for `specs` on the kinematic model (no rapier).
-pub fn evaluate_kinematic(world: &World, specs: &[EpisodeSpec], opts: &EvalOptions) -> Result<BaselineEval> {
-    let mut driver = KinematicDriver::new(world)?;
-    evaluate_with(&mut driver, "kinematic", world, specs, opts)
-}
-
-impl BaselineEval {
-    fn pct(&self, f: impl Fn(&EpisodeRecord) -> bool) -> f64 {
-        let n = self.records.len().max(1) as f64;
-        100.0 * self.records.iter().filter(|r| f(r)).count() as f64 / n
-    }
-
-    /// % of episodes with at least one collision.
-    pub fn collision_pct(&self) -> f64 {
-        self.pct(|r| r.any_collision())
-    }
-
-    /// % of episodes that reached the goal.
-    pub fn goal_pct(&self) -> f64 {
-        self.pct(|r| r.goal_reached)
-    }
-
-    /// % of episodes that ran out of steps (no goal, no terminating collision).
-    pub fn timeout_pct(&self, collision_ends_episode: bool) -> f64 {
-        self.pct(|r| r.timed_out(collision_ends_episode))
-    }
-
-    /// Mean steps per episode.
-    pub fn avg_steps(&self) -> f64 {
-        self.records.iter().map(|r| r.commands.len() as f64).sum::<f64>() / self.records.len().max(1) as f64
-    }
-
-    /// Mean driven distance, m.
-    pub fn avg_path_length(&self) -> f64 {
-        self.records.iter().map(|r| r.path_length() as f64).sum::<f64>() / self.records.len().max(1) as f64
-    }
-
-    /// Success weighted by path length.
-    pub fn spl(&self) -> f64 {
-        let sum: f64 = self
-            .records
-            .iter()
-            .map(|r| match (r.goal_reached, r.shortest) {
-                (true, Some(l)) => l as f64 / (r.path_length() as f64).max(l as f64).max(1e-9),
-                _ => 0.0,
-            })
-            .sum();
-        sum / self.records.len().max(1) as f64
-    }
-
-    /// Counts of commands per binned action, and of "other" commands.
-    pub fn action_histogram(&self) -> (Vec<u64>, u64) {
-        let mut counts = vec![0u64; self.actions.len()];
-        let mut other = 0;
-        for r in &self.records {
-            for &(v, w) in &r.commands {
-                match bin_command(&self.actions, v, w) {
-                    Some(i) => counts[i] += 1,
-                    None => other += 1,
-                }
-            }
-        }
-        (counts, other)
-    }
+    Ok(BaselineEval { envelope: opts.envelope, driver: driver_name.to_string(), records })
 }
 
 /// The statement every baseline output carries.
@@ -449,71 +357,8 @@ pub const MAP_NOTE: &str = "the classical baseline is given the map (the world's
      that is its advantage over the mapless learned agents";
 
 impl BaselineEval {
-    /// The evaluation JSON of docs/FORMATS.md, plus the baseline's own fields
-    /// (`map_given`, `note`, `envelope`, `driver`, `actions_other`, `plan_failures`).
-    pub fn to_json(&self, world: &World, trajectories_csv: Option<&str>) -> serde_json::Value {
-        let (counts, other) = self.action_histogram();
-        let actions: Vec<serde_json::Value> = self
-            .actions
-            .iter()
-            .zip(&counts)
-            .enumerate()
-            .map(|(i, (&(v, w), &c))| serde_json::json!({"index": i, "v": v, "omega": w, "count": c}))
-            .collect();
-        serde_json::json!({
-            "agent": format!("baseline-{}", self.envelope.name()),
-            "policy": "baseline",
-            "checkpoint": null,
-            "world": self.world,
-            "episodes": self.records.len(),
-            "seed": self.seed,
-            "collision_pct": self.collision_pct(),
-            "goal_pct": self.goal_pct(),
-            "timeout_pct": self.timeout_pct(world.rules.collision_ends_episode),
-            "avg_steps": self.avg_steps(),
-            "avg_path_length_m": self.avg_path_length(),
-            "spl": if world.goals.is_empty() { None } else { Some(self.spl()) },
-            "actions": actions,
-            "actions_other": other,
-            "trajectories_csv": trajectories_csv,
-            "map_given": true,
-            "note": MAP_NOTE,
-            "envelope": self.envelope.name(),
-            "planner": "A* on the inflated cost grid + clarabel QP smoothing + DWA",
-            "driver": self.driver,
-            "plan_failures": self.records.iter().filter(|r| !r.planned).count(),
-        })
-    }
-
-    /// The trajectories CSV of docs/FORMATS.md; `action` is the binned action index,
-    /// `-1` for a command outside every action's bin.
-    pub fn trajectories_csv(&self, world: &World) -> String {
-        let mut s = String::from("episode,step,x,y,yaw,action,collided,goal_reached,goal_x,goal_y\n");
-        for (e, r) in self.records.iter().enumerate() {
-            let goal = r.spec.goal.and_then(|g| world.goals.get(g));
-            let (gx, gy) = goal.map_or((String::new(), String::new()), |g| (g[0].to_string(), g[1].to_string()));
-            for (k, p) in r.poses.iter().enumerate() {
-                let (action, collided, reached) = if k == 0 {
-                    (String::new(), 0, 0)
-                } else {
-                    let (v, w) = r.commands[k - 1];
-                    let a = bin_command(&self.actions, v, w).map_or(-1, |i| i as i64);
-                    let last = k == r.poses.len() - 1;
-                    (a.to_string(), r.collided[k - 1] as u8, (last && r.goal_reached) as u8)
-                };
-                s.push_str(&format!("{e},{k},{:.4},{:.4},{:.4},{action},{collided},{reached},{gx},{gy}\n", p.x, p.y, p.yaw));
-            }
-        }
-        s
-    }
-
-    /// Writes `eval.json` and `trajectories.csv` into `dir` (created if needed).
-    pub fn write(&self, world: &World, dir: &std::path::Path) -> Result<serde_json::Value> {
-        std::fs::create_dir_all(dir).map_err(|e| crate::Error::io("creating", dir, e))?;
-        crate::fsutil::atomic_write(&dir.join("trajectories.csv"), self.trajectories_csv(world).as_bytes())?;
-        let json = self.to_json(world, Some("trajectories.csv"));
-        let text = serde_json::to_string_pretty(&json).expect("JSON of plain values");
-        crate::fsutil::atomic_write(&dir.join("eval.json"), text.as_bytes())?;
-        Ok(json)
+    /// Episodes for which no global path was found (the DWA followed the goal distance map).
+    pub fn plan_failures(&self) -> usize {
+        self.records.iter().filter(|r| !r.planned).count()
     }
 }

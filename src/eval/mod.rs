@@ -28,9 +28,10 @@ use crate::env::{Env, EnvConfig};
 use crate::error::{Error, Result};
 use crate::nn::Learner;
 use crate::sim::World;
+pub use baseline::BaselineOptions;
 use episodes::{episode_list, share, EpisodeSpec};
 pub use oracle::Oracle;
-pub use output::{wilson_pct, Calibration, EpisodeOutcome, EvalReport, StartResult, TrajPoint};
+pub use output::{wilson_pct, BaselineFacts, Calibration, EpisodeOutcome, EvalReport, StartResult, TrajPoint};
 
 /// Default eval seed (disjoint from training: evaluation resets draw from
 /// their own seed stream, see [`crate::agent::streams`]).
@@ -503,14 +504,18 @@ fn evaluate_discrete(
     Ok(report)
 }
 
-/// Evaluates the classical baseline (A* on the known map, QP smoothing, DWA
-/// in the agents' velocity envelope; [`crate::eval::baseline::evaluate_baseline`],
-/// driving the rapier robot without rendering) on the same episode list as the
-/// agents. Needs a world with goals. `env_cfg` gives the action list the
+/// Evaluates the classical baseline (A* on the known map, QP smoothing, DWA) on
+/// `opts.world`'s episode list, as the agents are evaluated: the same episodes, metrics,
+/// intervals and files. Needs a world with goals. `actions` is the discrete action list the
 /// continuous commands are binned to (nearest action within 0.1 m/s and π/24 rad/s).
-pub fn evaluate_baseline(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<EvalReport> {
-    use self::baseline as pe;
-    use crate::planner::baseline::Envelope;
+pub fn evaluate_baseline(actions: &[(f32, f32)], opts: &EvalOptions, setup: &BaselineOptions) -> Result<EvalReport> {
+    let (report, outcomes) = play_baseline(actions, opts, setup)?;
+    output::write(&opts.out_dir, &report, &outcomes)?;
+    Ok(report)
+}
+
+/// [`evaluate_baseline`] without writing: the report and every episode.
+pub fn play_baseline(actions: &[(f32, f32)], opts: &EvalOptions, setup: &BaselineOptions) -> Result<(EvalReport, Vec<EpisodeOutcome>)> {
     let clock = Instant::now();
     let world = World::load(&opts.world)?;
     refuse_procedural(&world, "the baseline")?;
@@ -525,51 +530,75 @@ pub fn evaluate_baseline(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<Eval
     let n = episode_count(&world, opts)?;
     let list = episode_list(world.starts.len(), world.goals.len(), n, opts.seed);
     let envs = opts.envs.clamp(1, n);
-    let popts = pe::EvalOptions::new(Envelope::Agent, opts.seed);
     let shares: Vec<Vec<EpisodeSpec>> = (0..envs).map(|j| share(&list, j, envs)).collect();
-    let results: Vec<Result<(Vec<EpisodeSpec>, pe::BaselineEval)>> = shares
-        .into_par_iter()
-        .map(|mine| {
-            let specs: Vec<pe::EpisodeSpec> =
-                mine.iter().map(|e| pe::EpisodeSpec { start: e.start, goal: e.goal, seed: e.seed, jitter: e.jitter }).collect();
-            Ok((mine, pe::evaluate_baseline(&world, &specs, &popts)?))
-        })
-        .collect();
+    let results: Vec<Result<baseline::BaselineEval>> =
+        shares.into_par_iter().map(|mine| baseline::drive_baseline(&world, &mine, setup)).collect();
     let mut done: Vec<Option<EpisodeOutcome>> = vec![None; n];
+    let (mut other, mut plan_failures, mut driver) = (0u64, 0usize, String::new());
     for r in results {
-        let (mine, eval) = r?;
-        for (spec, rec) in mine.iter().zip(&eval.records) {
-            let mut trajectory = Vec::with_capacity(rec.poses.len());
-            for (k, &pose) in rec.poses.iter().enumerate() {
-                let action = k.checked_sub(1).and_then(|i| rec.commands.get(i)).and_then(|&(v, w)| pe::bin_command(&env_cfg.actions, v, w));
-                let collided = k > 0 && rec.collided.get(k - 1).copied().unwrap_or(false);
-                let last = k + 1 == rec.poses.len();
-                trajectory.push(TrajPoint { pose, action, collided, goal_reached: last && rec.goal_reached });
-            }
-            done[spec.index] = Some(EpisodeOutcome {
-                index: spec.index,
-                start: spec.start,
-                start_pose: world.rules.start_jitter.apply(world.starts[spec.start], spec.jitter),
-                start_value: None,
-                discounted_return: 0.0,
-                collided: rec.any_collision(),
-                goal_reached: rec.goal_reached,
-                truncated: rec.timed_out(world.rules.collision_ends_episode),
-                steps: rec.commands.len(),
-                path_length: rec.path_length() as f64,
-                shortest: Some(rec.shortest.map_or_else(|| straight_line(&world, spec), |l| l as f64)),
-                goal: spec.goal.map(|g| world.goals[g]),
-                trajectory,
-            });
+        let eval = r?;
+        plan_failures += eval.plan_failures();
+        driver = eval.driver.clone();
+        for rec in &eval.records {
+            other += rec.commands.iter().filter(|&&(v, w)| baseline::bin_command(actions, v, w).is_none()).count() as u64;
+            done[rec.spec.index] = Some(baseline_outcome(&world, rec, actions));
         }
     }
     let outcomes: Vec<EpisodeOutcome> = done.into_iter().map(|o| o.expect("every episode played")).collect();
-    let mut report = output::aggregate("baseline", "baseline", "", &world, opts.seed, &outcomes, &env_cfg.actions, true);
+    let agent = match setup.envelope {
+        crate::planner::Envelope::Agent => "baseline".to_string(),
+        e => format!("baseline-{}", e.name()),
+    };
+    let mut report = output::aggregate(&agent, "baseline", "", &world, opts.seed, &outcomes, actions, true);
     report.envs = envs;
     report.wall_time_s = clock.elapsed().as_secs_f64();
     report.renderer = "none (the baseline is given the map)".into();
-    output::write(&opts.out_dir, &report, &outcomes)?;
-    Ok(report)
+    report.baseline = Some(baseline_facts(setup, &driver, other, plan_failures));
+    Ok((report, outcomes))
+}
+
+/// The baseline's own eval.json fields for a run of `setup` on `driver`.
+pub fn baseline_facts(setup: &BaselineOptions, driver: &str, actions_other: u64, plan_failures: usize) -> output::BaselineFacts {
+    let search = match setup.algorithm {
+        crate::planner::Algorithm::AStar => "A*",
+        crate::planner::Algorithm::Dijkstra => "Dijkstra",
+    };
+    output::BaselineFacts {
+        map_given: true,
+        note: baseline::MAP_NOTE.into(),
+        envelope: setup.envelope.name().into(),
+        planner: format!("{search} on the inflated cost grid + clarabel QP smoothing + DWA"),
+        driver: driver.into(),
+        actions_other,
+        plan_failures,
+    }
+}
+
+/// One baseline episode as the agents' outcome.
+pub fn baseline_outcome(world: &World, rec: &baseline::EpisodeRecord, actions: &[(f32, f32)]) -> EpisodeOutcome {
+    let spec = rec.spec;
+    let mut trajectory = Vec::with_capacity(rec.poses.len());
+    for (k, &pose) in rec.poses.iter().enumerate() {
+        let action = k.checked_sub(1).and_then(|i| rec.commands.get(i)).and_then(|&(v, w)| baseline::bin_command(actions, v, w));
+        let collided = k > 0 && rec.collided.get(k - 1).copied().unwrap_or(false);
+        let last = k + 1 == rec.poses.len();
+        trajectory.push(TrajPoint { pose, action, collided, goal_reached: last && rec.goal_reached });
+    }
+    EpisodeOutcome {
+        index: spec.index,
+        start: spec.start,
+        start_pose: world.rules.start_jitter.apply(world.starts[spec.start], spec.jitter),
+        start_value: None,
+        discounted_return: 0.0,
+        collided: rec.any_collision(),
+        goal_reached: rec.goal_reached,
+        truncated: rec.timed_out(world.rules.collision_ends_episode),
+        steps: rec.commands.len(),
+        path_length: rec.path_length() as f64,
+        shortest: Some(rec.shortest.map_or_else(|| straight_line(world, &spec), |l| l as f64)),
+        goal: spec.goal.map(|g| world.goals[g]),
+        trajectory,
+    }
 }
 
 /// SPL's ℓ per episode: the planner's grid shortest path from the (jittered) start to within

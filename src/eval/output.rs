@@ -251,6 +251,28 @@ pub struct EvalReport {
     pub wall_time_s: f64,
     /// The depth renderer used.
     pub renderer: String,
+    /// What the classical baseline's JSON adds (`None` for the other policies).
+    #[serde(flatten)]
+    pub baseline: Option<BaselineFacts>,
+}
+
+/// The classical baseline's own fields of eval.json, beside the agents' (docs/FORMATS.md).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BaselineFacts {
+    /// Always true: the baseline plans on the world's full geometry.
+    pub map_given: bool,
+    /// The same statement in words.
+    pub note: String,
+    /// The DWA's velocity envelope (`agent` or `turtlebot`).
+    pub envelope: String,
+    /// The planning stack.
+    pub planner: String,
+    /// What drove the robot (`rapier` or `kinematic`).
+    pub driver: String,
+    /// Commands outside every discrete action's bin (not in `actions`).
+    pub actions_other: u64,
+    /// Episodes without a global path (the DWA followed the goal distance map).
+    pub plan_failures: usize,
 }
 
 /// Aggregates `outcomes` (in episode order) into the report's numbers.
@@ -320,6 +342,7 @@ pub fn aggregate(
         envs: 0,
         wall_time_s: 0.0,
         renderer: String::new(),
+        baseline: None,
     }
 }
 

@@ -6,8 +6,9 @@
 //! a clarabel QP inside the free corridor, `dwa` follows it at the control
 //! period, and `baseline` ties them into a policy that drives an episode.
 //! `kinematic` is a unicycle stand-in for the simulator, for tests and benchmarks. The
-//! baseline's episode driver, its metrics and its JSON live in `crate::eval::baseline`, beside
-//! the agents' evaluation; this module depends on `sim` (and the leaf modules) only.
+//! baseline's episode driver lives in `crate::eval::baseline` and its episodes are scored by the
+//! agents' evaluation (`crate::eval::output`); this module depends on `sim` (and the leaf
+//! modules) only.
 
 pub mod baseline;
 pub mod draw;

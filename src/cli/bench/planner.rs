@@ -83,7 +83,7 @@ pub fn run(args: BenchPlannerArgs) -> anyhow::Result<()> {
     let mut drive_steps = 0usize;
     let t_drive = Instant::now();
     for (i, &(s, g)) in pairs.iter().enumerate() {
-        let spec = EpisodeSpec { start: s, goal: Some(g), seed: i as u64, jitter: [0.0; 3] };
+        let spec = EpisodeSpec { index: i, start: s, goal: Some(g), seed: i as u64, jitter: [0.0; 3] };
         let start = driver.reset(&world, &spec)?;
         baseline.plan(start, world.goals[g])?;
         let mut poses = vec![start];
