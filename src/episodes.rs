@@ -65,6 +65,13 @@ pub fn share(list: &[EpisodeSpec], env: usize, envs: usize) -> Vec<EpisodeSpec> 
     list.iter().copied().skip(env).step_by(envs.max(1)).collect()
 }
 
+/// The seed of layout `index` of a training run with seed `run_seed` on a procedural world
+/// (layout `index` serves episodes `index·K ..` with K the world's `resample_every`). The
+/// training loop draws its layouts with it, and `navrl eval --layouts training` replays them.
+pub fn training_layout_seed(run_seed: u64, index: u64) -> u64 {
+    crate::sim::procedural::train_layout_seed(derive_seed(run_seed, streams::TRAIN_LAYOUT, index))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

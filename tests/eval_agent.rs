@@ -30,6 +30,7 @@ fn greedy_evaluation_ignores_the_learners_noise_and_noisy_evaluation_draws_its_o
             out_dir: tmp.path().join(out),
             act,
             collision_arc_deg: None,
+            layouts: Default::default(),
         };
         evaluate_agent(&config, learner, Path::new("none"), &opts).unwrap();
         outcomes(&tmp.path().join(out))
@@ -63,6 +64,7 @@ fn evaluation_counts_the_whole_ring_unless_given_an_arc() {
         out_dir: tmp.path().join(out),
         act: ActMode::Greedy,
         collision_arc_deg: arc,
+        layouts: Default::default(),
     };
     let agent = evaluate_agent(&config, &mut learner, Path::new("none"), &opts("agent", None)).unwrap();
     assert_eq!(agent.collision_arc_deg, PROTOCOL_COLLISION_ARC_DEG);
@@ -84,4 +86,74 @@ fn evaluation_counts_the_whole_ring_unless_given_an_arc() {
     for (f, r) in collided(&front).iter().zip(collided(&ring)) {
         assert!(*f <= r, "per start, the arc's collisions are a subset of the ring's: {f} > {r}");
     }
+}
+
+/// `Layouts::Training` replays the layouts a run of that seed trained on (the training loop's own
+/// draw, `episodes::training_layout_seed`) under the evaluated suite's rules: every episode starts
+/// at a start of one of those layouts, and at none of the suite's unseen layouts. Agents whose
+/// training world is fixed, or draws another distribution, are refused.
+#[test]
+fn training_layouts_replay_the_runs_own_layouts() {
+    use navrl::eval::Layouts;
+    use navrl::sim::World;
+    let tiny = TINY.replace("world = \"obstacles\"", "world = \"procedural_obstacles\"");
+    let config = Config::parse(Path::new("tiny.toml"), &tiny).unwrap();
+    let shape = ObsShape { width: 36, height: 36, stack: 4, goal_features: 0, actions: config.env.actions.len() };
+    let mut learner = make_learner(&config.agent, &shape, 3).unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let opts = |out: &str, layouts: Layouts| EvalOptions {
+        world: "procedural_obstacles_test".into(),
+        episodes: Some(24),
+        seed: 1_000_000,
+        envs: 2,
+        out_dir: tmp.path().join(out),
+        act: ActMode::Greedy,
+        collision_arc_deg: None,
+        layouts,
+    };
+    let seen = evaluate_agent(&config, &mut learner, Path::new("none"), &opts("seen", Layouts::Training { run_seed: 5 })).unwrap();
+    assert_eq!(seen.layouts.as_deref(), Some("training"));
+    let suite = evaluate_agent(&config, &mut learner, Path::new("none"), &opts("suite", Layouts::Suite)).unwrap();
+    assert_eq!(suite.layouts.as_deref(), Some("suite"));
+
+    let world = World::load("procedural_obstacles_test").unwrap();
+    let spec = world.procedural.as_ref().unwrap().spec.clone();
+    let starts_of = |seeds: Vec<u64>| -> Vec<[f32; 2]> {
+        seeds.into_iter().flat_map(|s| spec.layout(s).unwrap().starts.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>()).collect()
+    };
+    let trained = starts_of((0..spec.layouts).map(|i| navrl::episodes::training_layout_seed(5, i)).collect());
+    let unseen = starts_of((0..spec.layouts).map(|i| spec.eval_layout_seed(i)).collect());
+    let first_poses = |dir: &str| -> Vec<[f32; 2]> {
+        outcomes(&tmp.path().join(dir))
+            .lines()
+            .skip(1)
+            .filter(|l| l.split(',').nth(1) == Some("0"))
+            .map(|l| {
+                let f: Vec<f32> = l.split(',').skip(2).take(2).map(|v| v.parse().unwrap()).collect();
+                [f[0], f[1]]
+            })
+            .collect()
+    };
+    let near = |p: [f32; 2], list: &[[f32; 2]]| list.iter().any(|q| (p[0] - q[0]).hypot(p[1] - q[1]) < 1e-3);
+    let (seen_starts, suite_starts) = (first_poses("seen"), first_poses("suite"));
+    assert_eq!((seen_starts.len(), suite_starts.len()), (24, 24));
+    for p in &seen_starts {
+        assert!(
+            near(*p, &trained) && !near(*p, &unseen),
+            "{p:?}: a training layout's start ({}), not the suite's ({})",
+            near(*p, &trained),
+            near(*p, &unseen)
+        );
+    }
+    for p in &suite_starts {
+        assert!(near(*p, &unseen) && !near(*p, &trained), "{p:?}: a suite layout's start");
+    }
+
+    // A fixed training room has no layouts to replay; another distribution draws other rooms.
+    let fixed = Config::parse(Path::new("tiny.toml"), TINY).unwrap();
+    let err = evaluate_agent(&fixed, &mut learner, Path::new("none"), &opts("fixed", Layouts::Training { run_seed: 5 })).unwrap_err();
+    assert!(err.to_string().contains("not drawn like"), "{err}");
+    let nav = Config::parse(Path::new("tiny.toml"), &TINY.replace("world = \"obstacles\"", "world = \"procedural_navigation\"")).unwrap();
+    let err = evaluate_agent(&nav, &mut learner, Path::new("none"), &opts("nav", Layouts::Training { run_seed: 5 })).unwrap_err();
+    assert!(err.to_string().contains("not drawn like"), "{err}");
 }

@@ -85,6 +85,7 @@ fn rapier_episodes_on_navigation_eval_reach_their_goals() {
         out_dir: std::path::PathBuf::new(),
         act: ActMode::Greedy,
         collision_arc_deg: None,
+        layouts: Default::default(),
     };
     let actions = navrl::eval::baseline::agent_actions();
     let (report, outcomes) = play_baseline(&actions, &opts, &BaselineOptions::new(Envelope::Agent)).unwrap();

@@ -21,6 +21,15 @@ pub enum PolicyArg {
     Oracle,
 }
 
+/// Which layouts a procedural evaluation plays.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum LayoutsArg {
+    /// The world's fixed evaluation list (a test suite: layouts no training draws).
+    Suite,
+    /// The first layouts the agent's run trained on.
+    Training,
+}
+
 /// Arguments of `navrl eval`.
 #[derive(Debug, Args)]
 pub struct EvalArgs {
@@ -52,6 +61,11 @@ pub struct EvalArgs {
     /// whole ring, 360, the protocol's, whatever arc the agent trained with; docs/EVALUATION.md).
     #[arg(long, value_name = "DEG", value_parser = collision_arc)]
     pub collision_arc_deg: Option<f32>,
+    /// A procedural world's layouts: `suite`, its fixed list of layouts no training draws, or
+    /// `training`, the first layouts the agent's run trained on, under the world's rules (the
+    /// training-distribution rate; docs/EVALUATION.md).
+    #[arg(long, value_enum, default_value_t = LayoutsArg::Suite)]
+    pub layouts: LayoutsArg,
     /// Parallel envs (each plays a fixed share of the episode list), ≥ 1.
     #[arg(long, value_name = "N", value_parser = super::at_least_one::<usize>)]
     pub envs: Option<usize>,
@@ -64,6 +78,27 @@ pub struct EvalArgs {
     /// Print the report as one JSON object on the last line of stdout.
     #[arg(long)]
     pub json: bool,
+}
+
+/// `--layouts training` plays the run's first layouts: refuses a run that has not trained on all of them.
+fn check_layouts_seen(loaded: &eval::LoadedAgent, world: &str) -> anyhow::Result<()> {
+    let w = crate::sim::World::load(world)?;
+    let Some(l) = &w.procedural else { anyhow::bail!("--layouts training: world {} is not procedural (it has one layout)", w.name) };
+    let log = loaded.run_dir.join("episodes.csv");
+    let text = std::fs::read_to_string(&log).with_context(|| format!("--layouts training reads {}", log.display()))?;
+    let episodes = text.lines().skip(1).filter(|l| !l.trim().is_empty()).count() as u64;
+    // The training world's resampling decides how many layouts the run met.
+    let trained = crate::sim::World::load(&loaded.config.env.world)?;
+    let every = trained.procedural.as_ref().map_or(u64::MAX, |t| t.spec.resample_every);
+    let seen = episodes.div_ceil(every);
+    if seen < l.spec.layouts {
+        anyhow::bail!(
+            "--layouts training: the run trained on {seen} layouts ({episodes} episodes, a new layout every {every}), fewer than the {} of world {}",
+            l.spec.layouts,
+            w.name
+        );
+    }
+    Ok(())
 }
 
 fn collision_arc(s: &str) -> Result<f32, String> {
@@ -96,7 +131,15 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             if let Some(w) = &loaded.warning {
                 eprintln!("{w}");
             }
-            let out = args.out.clone().unwrap_or_else(|| loaded.run_dir.join(format!("eval-{}", world_stem(&args.world))));
+            let layouts = match args.layouts {
+                LayoutsArg::Suite => eval::Layouts::Suite,
+                LayoutsArg::Training => {
+                    check_layouts_seen(&loaded, &args.world)?;
+                    eval::Layouts::Training { run_seed: loaded.config.train.seed }
+                }
+            };
+            let suffix = if args.layouts == LayoutsArg::Training { "-training" } else { "" };
+            let out = args.out.clone().unwrap_or_else(|| loaded.run_dir.join(format!("eval-{}{suffix}", world_stem(&args.world))));
             let opts = EvalOptions {
                 world: args.world.clone(),
                 episodes: args.episodes,
@@ -105,6 +148,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
                 out_dir: out.clone(),
                 act: args.act,
                 collision_arc_deg: args.collision_arc_deg,
+                layouts,
             };
             let trained_arc = loaded.config.env.collision_arc_deg;
             if args.collision_arc_deg.is_none() && trained_arc < eval::PROTOCOL_COLLISION_ARC_DEG {
@@ -138,6 +182,10 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
                 out_dir: out.clone(),
                 act: args.act,
                 collision_arc_deg: args.collision_arc_deg,
+                layouts: match args.layouts {
+                    LayoutsArg::Suite => eval::Layouts::Suite,
+                    LayoutsArg::Training => anyhow::bail!("--layouts training needs a trained agent (--policy agent)"),
+                },
             };
             let report = match args.policy {
                 PolicyArg::Baseline => {

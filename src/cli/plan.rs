@@ -167,6 +167,7 @@ fn run_all(args: &PlanArgs) -> anyhow::Result<()> {
         out_dir: args.out_dir.clone().unwrap_or_default(),
         act: eval::ActMode::Greedy,
         collision_arc_deg: None,
+        layouts: Default::default(),
     };
     let (report, outcomes) = eval::play_baseline(&crate::eval::baseline::agent_actions(), &opts, &options(args))?;
     if let Some(dir) = &args.out_dir {

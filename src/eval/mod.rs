@@ -17,6 +17,7 @@ pub mod oracle;
 pub mod output;
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
 use rand::{Rng, SeedableRng};
@@ -107,6 +108,51 @@ pub struct EvalOptions {
     /// The laser arc that counts a collision, ° (`None`: the full ring, the protocol's, whatever
     /// arc the agent trained with; `[env] collision_arc_deg`).
     pub collision_arc_deg: Option<f32>,
+    /// Which layouts a procedural world plays (ignored by fixed worlds).
+    pub layouts: Layouts,
+}
+
+/// The layouts a procedural evaluation plays.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Layouts {
+    /// The world's fixed evaluation list (a test suite: layouts training can never draw).
+    #[default]
+    Suite,
+    /// The first layouts a run of this seed trained on, under the evaluated world's rules: the
+    /// training-distribution rate that the unseen suite's rate is compared with.
+    Training {
+        /// The run's seed (`[train] seed`).
+        run_seed: u64,
+    },
+}
+
+impl Layouts {
+    /// Its name in eval.json and the report.
+    pub fn name(self) -> &'static str {
+        match self {
+            Layouts::Suite => "suite",
+            Layouts::Training { .. } => "training",
+        }
+    }
+}
+
+/// The layout seeds of a procedural evaluation, by layout index (empty for a fixed world).
+fn layout_seeds(world: &World, layouts: Layouts) -> Result<Arc<[u64]>> {
+    let Some(l) = &world.procedural else {
+        return match layouts {
+            Layouts::Suite => Ok(Arc::from(Vec::new())),
+            Layouts::Training { .. } => {
+                Err(Error::Argument(format!("--layouts training: world {} is not procedural (it has one layout)", world.name)))
+            }
+        };
+    };
+    Ok((0..l.spec.layouts)
+        .map(|i| match layouts {
+            Layouts::Suite => l.spec.eval_layout_seed(i),
+            // The training loop's draw: layout i of the run.
+            Layouts::Training { run_seed } => episodes::training_layout_seed(run_seed, i),
+        })
+        .collect())
 }
 
 /// The arc every evaluation counts collisions on unless told otherwise: the whole laser ring,
@@ -134,6 +180,8 @@ struct Slot {
     rng: Pcg64,
     /// γ^t of the next reward (the realised discounted return of the calibration).
     discount: f64,
+    /// A procedural world's layout seeds by layout index ([`layout_seeds`]).
+    layouts: Arc<[u64]>,
 }
 
 impl Slot {
@@ -147,7 +195,7 @@ impl Slot {
         let local = match &world.procedural {
             Some(l) => {
                 let per = l.spec.starts_per_layout();
-                self.env.use_layout(l.spec.eval_layout_seed((spec.start / per) as u64))?;
+                self.env.use_layout(self.layouts[spec.start / per])?;
                 spec.start % per
             }
             None => spec.start,
@@ -214,7 +262,7 @@ fn set_goal(out: &mut [f32], goal: Option<[f32; 2]>) {
     }
 }
 
-fn make_slots(env_cfg: &EnvConfig, list: &[EpisodeSpec], envs: usize, goal_features: usize) -> Result<Vec<Slot>> {
+fn make_slots(env_cfg: &EnvConfig, list: &[EpisodeSpec], envs: usize, goal_features: usize, layouts: &Arc<[u64]>) -> Result<Vec<Slot>> {
     let envs = envs.clamp(1, list.len().max(1));
     (0..envs)
         .map(|j| {
@@ -226,6 +274,7 @@ fn make_slots(env_cfg: &EnvConfig, list: &[EpisodeSpec], envs: usize, goal_featu
                 goal: vec![0.0; goal_features],
                 rng: Pcg64::seed_from_u64(0),
                 discount: 1.0,
+                layouts: layouts.clone(),
             })
         })
         .collect()
@@ -323,6 +372,18 @@ pub fn evaluate_agent(config: &Config, learner: &mut Learner, checkpoint: &Path,
             config.name
         )));
     }
+    if let Layouts::Training { .. } = opts.layouts {
+        let (trained, evaluated) = (World::load(&config.env.world)?, World::load(&opts.world)?);
+        match (&trained.procedural, &evaluated.procedural) {
+            (Some(t), Some(e)) if t.spec.same_distribution(&e.spec) => {}
+            _ => {
+                return Err(Error::Argument(format!(
+                    "--layouts training: agent {} trained on world {}, whose layouts are not drawn like {}'s",
+                    config.name, trained.name, evaluated.name
+                )))
+            }
+        }
+    }
     let env_cfg = eval_env(&config.env, opts);
     let policy = config.agent.algo.name();
     let driver = Driver::Agent { learner, act: opts.act, gamma: config.agent.gamma as f64 };
@@ -333,6 +394,9 @@ pub fn evaluate_agent(config: &Config, learner: &mut Learner, checkpoint: &Path,
 /// draws from its own sub-seed, so the result does not depend on `opts.envs`): the floor any
 /// learned policy has to beat, on the same episode list as the agents.
 pub fn evaluate_random(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<EvalReport> {
+    if let Layouts::Training { .. } = opts.layouts {
+        return Err(Error::Argument("--layouts training needs a trained agent (--policy agent)".into()));
+    }
     evaluate_discrete(&eval_env(env_cfg, opts), "random", "random", "", Driver::Random, opts)
 }
 
@@ -415,7 +479,8 @@ fn evaluate_discrete(
     }
     let na = env_cfg.actions.len();
     let list = episode_list(start_count(&world), goal_count, n, opts.seed);
-    let mut slots = make_slots(env_cfg, &list, opts.envs, gf)?;
+    let layouts = layout_seeds(&world, opts.layouts)?;
+    let mut slots = make_slots(env_cfg, &list, opts.envs, gf, &layouts)?;
     let renderer = slots[0].env.renderer_name();
     let gamma = match &driver {
         Driver::Agent { gamma, .. } => *gamma,
@@ -486,13 +551,14 @@ fn evaluate_discrete(
     let mut outcomes: Vec<EpisodeOutcome> = done.into_iter().map(|o| o.expect("every episode played")).collect();
     if goal_count > 0 {
         // SPL's ℓ: the shortest collision-free path on the baseline's grid (as for the baseline).
-        let lengths = shortest_lengths(&world, &outcomes)?;
+        let lengths = shortest_lengths(&world, &outcomes, &layouts)?;
         for (o, l) in outcomes.iter_mut().zip(lengths) {
             o.shortest = Some(l);
         }
     }
     let mut report = output::aggregate(agent, policy, checkpoint, &world, opts.seed, &outcomes, &env_cfg.actions, true);
     report.collision_arc_deg = env_cfg.collision_arc_deg;
+    report.layouts = world.procedural.is_some().then(|| opts.layouts.name().to_string());
     if let Driver::Agent { act, .. } = &driver {
         report.act = act.to_string();
         report.calibration = output::calibration(gamma, &outcomes);
@@ -603,7 +669,7 @@ pub fn baseline_outcome(world: &World, rec: &baseline::EpisodeRecord, actions: &
 
 /// SPL's ℓ per episode: the planner's grid shortest path from the (jittered) start to within
 /// the goal radius, or the straight line when the grid has none.
-fn shortest_lengths(world: &World, outcomes: &[EpisodeOutcome]) -> Result<Vec<f64>> {
+fn shortest_lengths(world: &World, outcomes: &[EpisodeOutcome], layouts: &[u64]) -> Result<Vec<f64>> {
     use crate::planner::grid::{CostGrid, GridConfig};
     // One grid per layout (a fixed world has one).
     let mut grids: std::collections::HashMap<usize, (World, CostGrid)> = std::collections::HashMap::new();
@@ -617,7 +683,7 @@ fn shortest_lengths(world: &World, outcomes: &[EpisodeOutcome]) -> Result<Vec<f6
         let (layout, w) = match &world.procedural {
             Some(l) => {
                 let i = o.start / l.spec.starts_per_layout();
-                (i, if grids.contains_key(&i) { None } else { Some(l.spec.layout(l.spec.eval_layout_seed(i as u64))?) })
+                (i, if grids.contains_key(&i) { None } else { Some(l.spec.layout(layouts[i])?) })
             }
             None => (0, if grids.contains_key(&0) { None } else { Some(world.clone()) }),
         };

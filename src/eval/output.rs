@@ -219,6 +219,8 @@ pub struct EvalReport {
     pub start_jitter_yaw_deg: f32,
     /// The laser arc that counted a collision, ° (360: the whole ring, the protocol's).
     pub collision_arc_deg: f32,
+    /// A procedural world's layouts: `suite` (its fixed list) or `training` (the run's own); `null` for a fixed world.
+    pub layouts: Option<String>,
     /// % of episodes with at least one collision.
     pub collision_pct: f64,
     /// 95 % Wilson score interval of `collision_pct` over the episodes.
@@ -321,6 +323,7 @@ pub fn aggregate(
         start_jitter_m: world.rules.start_jitter.position_m,
         start_jitter_yaw_deg: world.rules.start_jitter.yaw_rad.to_degrees(),
         collision_arc_deg: 360.0,
+        layouts: None,
         collision_pct: pct(collisions),
         collision_ci95: wilson_pct(collisions, outcomes.len()),
         goal_pct: pct(goals),

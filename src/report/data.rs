@@ -327,6 +327,9 @@ pub struct Eval {
     /// Predicted against realised returns, when the evaluation measured them (absent or null: none).
     #[serde(default)]
     pub calibration: Option<Calibration>,
+    /// A procedural world's layouts: `suite` or `training` (the run's own; absent: a fixed world or an older file).
+    #[serde(default)]
+    pub layouts: Option<String>,
     /// The JSON file this was read from (not in the file).
     #[serde(skip)]
     pub path: PathBuf,
@@ -356,6 +359,11 @@ impl Eval {
             None | Some("-") | Some("greedy") => self.agent.clone(),
             Some(mode) => format!("{} ({mode})", self.agent),
         }
+    }
+
+    /// Whether this evaluation replayed the layouts its agent trained on (`navrl eval --layouts training`).
+    pub fn on_training_layouts(&self) -> bool {
+        self.layouts.as_deref() == Some("training")
     }
 
     /// Whether this is the classical baseline rather than a learned agent.

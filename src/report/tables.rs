@@ -150,6 +150,15 @@ pub struct TableRow {
     pub extra: Extra,
     /// The paper's numbers.
     pub paper: Option<&'static PaperResult>,
+    /// The rate on the layouts the agent trained on (`navrl eval --layouts training`), if evaluated.
+    pub training: Option<Aggregate>,
+}
+
+impl TableRow {
+    /// The generalisation gap: the training-layout rate minus this (unseen) rate, IQMs over seeds.
+    pub fn gap(&self) -> Option<f64> {
+        self.training.map(|t| t.iqm - self.rate.iqm)
+    }
 }
 
 /// Metrics beside the paper's two, IQM over seeds.
@@ -194,19 +203,35 @@ pub fn build_tables(evals: &[Eval], resamples: usize, seed: u64) -> Vec<WorldTab
     worlds
         .into_iter()
         .map(|world| {
-            let here: Vec<&Eval> = evals.iter().filter(|e| e.world == world).collect();
-            let rate = rate_for(world, &here);
+            let all: Vec<&Eval> = evals.iter().filter(|e| e.world == world).collect();
+            let rate = rate_for(world, &all);
+            // Evaluations on the agent's own training layouts are the gap column of its row (or a
+            // row of their own, labelled so, when the agent has no evaluation on the suite).
+            let label_of = |e: &Eval| {
+                let unseen = all.iter().any(|u| !u.on_training_layouts() && u.label() == e.label());
+                if e.on_training_layouts() && !unseen {
+                    format!("{} (training layouts)", e.label())
+                } else {
+                    e.label()
+                }
+            };
+            let here: Vec<&Eval> = all.iter().copied().filter(|e| !e.on_training_layouts() || label_of(e) != e.label()).collect();
             // A row per agent and act mode: greedy and noisy evaluations of one agent are different policies.
             let mut labels: Vec<String> = Vec::new();
             for e in &here {
-                if !labels.contains(&e.label()) {
-                    labels.push(e.label());
+                if !labels.contains(&label_of(e)) {
+                    labels.push(label_of(e));
                 }
             }
             let rows = labels
                 .into_iter()
                 .map(|label| {
-                    let mine: Vec<&Eval> = here.iter().copied().filter(|e| e.label() == label).collect();
+                    let mine: Vec<&Eval> = here.iter().copied().filter(|e| label_of(e) == label).collect();
+                    let seen: Vec<&Eval> = all.iter().copied().filter(|e| e.on_training_layouts() && e.label() == label).collect();
+                    let mut training = Aggregate::of(&seen.iter().map(|e| rate.of(e)).collect::<Vec<_>>(), resamples, seed);
+                    if let (Some(t), [one]) = (training.as_mut(), seen.as_slice()) {
+                        t.ci = rate.ci_of(one).map(|c| (c[0], c[1]));
+                    }
                     let agent = mine[0].agent.as_str();
                     let rates: Vec<f64> = mine.iter().map(|e| rate.of(e)).collect();
                     let steps: Vec<f64> = mine.iter().map(|e| e.avg_steps).collect();
@@ -228,6 +253,7 @@ pub fn build_tables(evals: &[Eval], resamples: usize, seed: u64) -> Vec<WorldTab
                             spl: iqm_of(&mine, |e| e.spl),
                         },
                         paper: paper_result(world, agent),
+                        training,
                     }
                 })
                 .collect();
@@ -244,8 +270,11 @@ impl WorldTable {
     /// The table as Markdown: the paper's form first, then the other metrics.
     pub fn markdown(&self) -> String {
         let h = self.rate.heading();
+        let gaps = self.rows.iter().any(|r| r.training.is_some());
+        let (gap_head, gap_rule) =
+            if gaps { (format!(" training layouts {h} | generalisation gap |"), "---:|---:|") } else { (String::new(), "") };
         let mut s = format!(
-            "| agent | evaluations | navrl {h} | interval | navrl average steps | paper {h} | paper average steps |\n|---|---:|---:|---|---:|---:|---:|\n"
+            "| agent | evaluations | navrl {h} | interval | navrl average steps | paper {h} | paper average steps |{gap_head}\n|---|---:|---:|---|---:|---:|---:|{gap_rule}\n"
         );
         for r in &self.rows {
             let name = if r.baseline { format!("{} (Dijkstra/A* + DWA)", r.agent) } else { r.agent.clone() };
@@ -258,7 +287,16 @@ impl WorldTable {
                 (1, Some(_)) => "95 % Wilson, over episodes",
                 _ => "95 % bootstrap of the IQM, over seeds",
             };
-            s += &format!("| {name} | {} | {} | {interval} | {} | {pp} | {ps} |\n", r.rate.n, r.rate.cell(2), r.steps.cell(1));
+            let gap = match (gaps, r.training, r.gap()) {
+                (false, ..) => String::new(),
+                (true, Some(t), Some(g)) => format!(" {} | {g:+.2} |", t.cell(2)),
+                (true, ..) => " – | – |".into(),
+            };
+            s += &format!("| {name} | {} | {} | {interval} | {} | {pp} | {ps} |{gap}\n", r.rate.n, r.rate.cell(2), r.steps.cell(1));
+        }
+        if gaps {
+            s += "\nGeneralisation gap: the rate on the layouts the agent trained on (`navrl eval --layouts training`) \
+                  minus the rate on the suite's unseen layouts, IQMs over the same seeds.\n";
         }
         s += "\n| agent | collision % | goal % | timeout % | path length (m) | SPL |\n|---|---:|---:|---:|---:|---:|\n";
         for r in &self.rows {
@@ -315,6 +353,44 @@ mod tests {
         assert_eq!(t.rows.len(), 2);
         assert_eq!(t.rows[1].agent, "simple_rainbow (noisy)");
         assert_eq!(t.rows[1].paper.map(|p| p.paper_name), Some("SimpleRainbow"));
+    }
+
+    #[test]
+    fn training_layout_evaluations_are_the_gap_column_of_their_agents_row() {
+        let eval = |agent: &str, pct: f64, layouts: &str| -> Eval {
+            serde_json::from_str(&format!(
+                r#"{{"agent":"{agent}","policy":"rainbow","world":"procedural_obstacles_test","episodes":600,"collision_pct":{pct},"goal_pct":0,"avg_steps":80,"collision_ci95":[{lo},{hi}],"act":"greedy","layouts":"{layouts}"}}"#,
+                lo = pct - 3.0,
+                hi = pct + 3.0
+            ))
+            .unwrap()
+        };
+        let evals = [
+            eval("proc", 30.0, "suite"),
+            eval("proc", 26.0, "suite"),
+            eval("proc", 34.0, "suite"),
+            eval("proc", 20.0, "training"),
+            eval("proc", 22.0, "training"),
+            eval("proc", 24.0, "training"),
+            eval("fixed", 40.0, "suite"),
+            eval("only_seen", 10.0, "training"),
+        ];
+        let t = &build_tables(&evals, 200, 0)[0];
+        let labels: Vec<&str> = t.rows.iter().map(|r| r.agent.as_str()).collect();
+        assert_eq!(labels, ["proc", "fixed", "only_seen (training layouts)"]);
+        // IQM of three is their mean: training 22, unseen 30, gap -8.
+        assert_eq!(t.rows[0].rate.iqm, 30.0);
+        assert_eq!(t.rows[0].training.map(|a| (a.iqm, a.n)), Some((22.0, 3)));
+        assert_eq!(t.rows[0].gap(), Some(-8.0));
+        assert_eq!(t.rows[1].gap(), None);
+        assert_eq!(t.rows[2].rate.iqm, 10.0);
+        let md = t.markdown();
+        assert!(md.contains("training layouts collision % | generalisation gap |"), "{md}");
+        assert!(md.contains("| -8.00 |"), "{md}");
+        assert!(md.contains("| fixed | 1 | 40.00 [37.00, 43.00] |"), "{md}");
+        // No training-layout evaluation: no gap columns.
+        let plain = &build_tables(&evals[..3], 200, 0)[0];
+        assert!(!plain.markdown().contains("generalisation gap"));
     }
 
     #[test]

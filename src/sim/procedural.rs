@@ -310,6 +310,15 @@ impl Procedural {
         }
     }
 
+    /// Whether `other` draws the same layouts from the same seed: every key of the distribution
+    /// equal (the rules, the split and the list may differ, as a suite's do from its training file).
+    pub fn same_distribution(&self, other: &Procedural) -> bool {
+        (self.arena, self.arena_min, self.obstacles, &self.kinds, &self.sizes, self.clearance, self.yaw)
+            == (other.arena, other.arena_min, other.obstacles, &other.kinds, &other.sizes, other.clearance, other.yaw)
+            && (self.starts, self.start_clearance, self.goals, self.goal_min_distance)
+                == (other.starts, other.start_clearance, other.goals, other.goal_min_distance)
+    }
+
     /// Starts per layout.
     pub fn starts_per_layout(&self) -> usize {
         self.starts

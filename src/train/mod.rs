@@ -356,8 +356,7 @@ impl Session {
             let ep_clock = Instant::now();
             if let Some(every) = self.env.world().procedural.as_ref().map(|l| l.spec.resample_every) {
                 // A procedural world's layout is a function of the run seed and the episode index.
-                let hash = derive_seed(t.seed, streams::TRAIN_LAYOUT, ep / every);
-                self.env.use_layout(crate::sim::procedural::train_layout_seed(hash))?;
+                self.env.use_layout(crate::episodes::training_layout_seed(t.seed, ep / every))?;
             }
             let first = self.env.reset(derive_seed(t.seed, streams::TRAIN_ENV, ep))?;
             obs.clear();
@@ -527,6 +526,7 @@ impl Session {
                 out_dir: self.run.join(format!("eval-{}", sanitize(&world))),
                 act: crate::eval::ActMode::Greedy,
                 collision_arc_deg: None,
+                layouts: Default::default(),
             };
             let checkpoint = self.last_checkpoint.clone().unwrap_or_default();
             let result = crate::eval::evaluate_agent(&self.config, self.agent.learner_mut(), &checkpoint, &opts)?;
