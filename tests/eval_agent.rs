@@ -157,3 +157,27 @@ fn training_layouts_replay_the_runs_own_layouts() {
     let err = evaluate_agent(&nav, &mut learner, Path::new("none"), &opts("nav", Layouts::Training { run_seed: 5 })).unwrap_err();
     assert!(err.to_string().contains("not drawn like"), "{err}");
 }
+
+/// The oracle plays a procedural suite with each layout's own map (built per env as the layout
+/// changes): on unseen navigation rooms it reaches the goals without collisions, which it could
+/// not do driving by another room's map.
+#[test]
+fn the_oracle_plays_each_procedural_layout_with_its_own_map() {
+    use navrl::eval::evaluate_oracle;
+    let config = Config::find("negative_rainbow").unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let opts = EvalOptions {
+        world: "procedural_navigation_test".into(),
+        episodes: Some(16),
+        seed: 1_000_000,
+        envs: 2,
+        out_dir: tmp.path().join("oracle"),
+        act: ActMode::Greedy,
+        collision_arc_deg: None,
+        layouts: Default::default(),
+    };
+    let r = evaluate_oracle(&config.env, &opts).unwrap();
+    assert_eq!((r.episodes, r.layouts.as_deref()), (16, Some("suite")));
+    assert_eq!(r.collision_pct, 0.0, "{}", r.one_line());
+    assert!(r.goal_pct >= 80.0, "{}", r.one_line());
+}

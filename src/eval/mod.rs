@@ -182,6 +182,8 @@ struct Slot {
     discount: f64,
     /// A procedural world's layout seeds by layout index ([`layout_seeds`]).
     layouts: Arc<[u64]>,
+    /// The oracle of the current procedural layout, with that layout's seed.
+    layout_oracle: Option<(u64, Oracle)>,
 }
 
 impl Slot {
@@ -275,6 +277,7 @@ fn make_slots(env_cfg: &EnvConfig, list: &[EpisodeSpec], envs: usize, goal_featu
                 rng: Pcg64::seed_from_u64(0),
                 discount: 1.0,
                 layouts: layouts.clone(),
+                layout_oracle: None,
             })
         })
         .collect()
@@ -284,7 +287,7 @@ fn make_slots(env_cfg: &EnvConfig, list: &[EpisodeSpec], envs: usize, goal_featu
 fn refuse_procedural(world: &World, who: &str) -> Result<()> {
     match &world.procedural {
         Some(_) => Err(Error::Argument(format!(
-            "{who} does not play procedural worlds yet (world {} draws a layout per episode); use --policy agent or random",
+            "{who} does not play procedural worlds yet (world {} draws a layout per episode); use --policy agent, random or oracle",
             world.name
         ))),
         None => Ok(()),
@@ -359,8 +362,8 @@ enum Driver<'a> {
     Agent { learner: &'a mut Learner, act: ActMode, gamma: f64 },
     /// Uniform random actions.
     Random,
-    /// The privileged reactive policy.
-    Oracle(Box<Oracle>),
+    /// The privileged reactive policy: one for a fixed world, else one per layout, built by each env.
+    Oracle { fixed: Option<Box<Oracle>>, actions: Vec<(f32, f32)>, substeps: usize },
 }
 
 /// Evaluates `learner` for the agent `config` on `opts.world` in mode `opts.act`,
@@ -404,9 +407,13 @@ pub fn evaluate_random(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<EvalRe
 /// read beside the random floor, on the same episode list as the agents.
 pub fn evaluate_oracle(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<EvalReport> {
     let world = World::load(&opts.world)?;
-    refuse_procedural(&world, "the oracle")?;
-    let oracle = Oracle::new(&world, &env_cfg.actions, env_cfg.physics.substeps)?;
-    evaluate_discrete(&eval_env(env_cfg, opts), "oracle", "oracle", "", Driver::Oracle(Box::new(oracle)), opts)
+    // A procedural world's oracle knows each layout's map: every env builds its layout's.
+    let fixed = match world.procedural {
+        Some(_) => None,
+        None => Some(Box::new(Oracle::new(&world, &env_cfg.actions, env_cfg.physics.substeps)?)),
+    };
+    let driver = Driver::Oracle { fixed, actions: env_cfg.actions.clone(), substeps: env_cfg.physics.substeps };
+    evaluate_discrete(&eval_env(env_cfg, opts), "oracle", "oracle", "", driver, opts)
 }
 
 /// Index and value of the largest of `q` (the first on ties).
@@ -520,7 +527,7 @@ fn evaluate_discrete(
             }
         }
         let oracle = match &driver {
-            Driver::Oracle(o) => Some(&**o),
+            Driver::Oracle { fixed, actions, substeps } => Some((fixed.as_deref(), actions.as_slice(), *substeps)),
             _ => None,
         };
         let ended: Vec<Result<Option<EpisodeOutcome>>> = slots
@@ -531,7 +538,15 @@ fn evaluate_discrete(
                 let goal = spec.goal;
                 let a = match (*a, oracle) {
                     (Some(a), _) => a,
-                    (None, Some(o)) => o.act(s.env.pose(), s.env.drive(), goal),
+                    (None, Some((Some(o), ..))) => o.act(s.env.pose(), s.env.drive(), goal),
+                    (None, Some((None, actions, substeps))) => {
+                        let seed = s.env.world().procedural.as_ref().map(|l| l.seed).expect("a procedural world's env has a layout");
+                        if s.layout_oracle.as_ref().is_none_or(|(k, _)| *k != seed) {
+                            s.layout_oracle = Some((seed, Oracle::new(s.env.world(), actions, substeps)?));
+                        }
+                        let (_, o) = s.layout_oracle.as_ref().expect("just built");
+                        o.act(s.env.pose(), s.env.drive(), goal)
+                    }
                     (None, None) => s.rng.random_range(0..na),
                 };
                 if s.step(a, gamma)? {

@@ -12,6 +12,8 @@ if grep -q 'reward = "negative"\|reward = "positive"' $R/config.toml; then
 else
   ev obstacles_eval obstacles_eval; ev circuit circuit; ev obstacles obstacles --episodes 100
   ev procedural_obstacles_test procedural_obstacles_test
+  # a run trained on procedural rooms: the same suite on its own training layouts (the gap)
+  grep -q '^world = "procedural_obstacles"' $R/config.toml && ev procedural_obstacles_test procedural_obstacles_test-training --layouts training
   # a run trained on a front arc: also its own count (eval.json's collision_arc_deg says which)
   arc=$(sed -n 's/^collision_arc_deg = \([0-9.]*\).*/\1/p' $R/config.toml)
   [ -n "$arc" ] && [ "$arc" != "360" ] && [ "$arc" != "360.0" ] && ev obstacles_eval obstacles_eval-arc$arc --collision-arc-deg $arc
