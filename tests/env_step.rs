@@ -465,4 +465,29 @@ fn domain_randomisation_is_seeded_switchable_and_does_what_it_says() {
     assert_ne!(oa.frames, ob.frames);
     assert_eq!(a.pose(), b.pose());
     assert!(VecEnv::new(&c, 1).is_err(), "VecEnv refuses per-episode cameras");
+    // Camera pitch: the first frame is the plain one moved by whole rows (the edge row repeated
+    // into the gap), by different amounts per episode, the same for the same seed.
+    let c = with(&|r| r.camera_pitch_jitter_deg = 5.0);
+    let (w, h) = (c.width, c.height);
+    let shift_of = |seed: u64| -> i32 {
+        let (mut a, mut b) = (Env::new(&plain).unwrap(), Env::new(&c).unwrap());
+        let (fa, fb) = (a.reset(seed).unwrap().frames[..w * h].to_vec(), b.reset(seed).unwrap().frames[..w * h].to_vec());
+        let shifted = |k: i32| -> Vec<f32> {
+            (0..h)
+                .flat_map(|y| {
+                    let s = (y as i32 + k).clamp(0, h as i32 - 1) as usize;
+                    fa[s * w..(s + 1) * w].to_vec()
+                })
+                .collect()
+        };
+        // f = 40 px / tan 29° = 72 px at 80 px wide: 5° is at most 6.3 rows.
+        let ks: Vec<i32> = (-7..=7).filter(|&k| shifted(k) == fb).collect();
+        assert!(!ks.is_empty(), "seed {seed}: the pitched frame is not a row shift of the plain one");
+        assert_eq!(a.pose(), b.pose());
+        ks[0]
+    };
+    let shifts: Vec<i32> = (0..8).map(shift_of).collect();
+    assert!(shifts.iter().any(|&k| k > 0) && shifts.iter().any(|&k| k < 0), "pitched both ways: {shifts:?}");
+    assert!(shifts.iter().all(|k| k.abs() <= 7), "{shifts:?}");
+    assert_eq!(shift_of(3), shifts[3], "seeded");
 }

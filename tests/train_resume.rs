@@ -246,7 +246,7 @@ fn procedural_world_resume_is_bit_exact() {
     // With every domain randomisation on: each is drawn from the episode's seed.
     let text = TINY.replace("ALGO", "rainbow").replace(
         "world = \"obstacles\"",
-        "world = \"procedural_obstacles\"\ndepth_dropout = 0.05\ndepth_edge_holes = 0.5\ncamera_height_jitter_m = 0.03\ncontrol_delay_max = 1\nvelocity_noise = 0.2",
+        "world = \"procedural_obstacles\"\ndepth_dropout = 0.05\ndepth_edge_holes = 0.5\ncamera_height_jitter_m = 0.03\ncamera_pitch_jitter_deg = 2\ncontrol_delay_max = 1\nvelocity_noise = 0.2",
     );
     let path = dir.path().join("tiny_procedural.toml");
     std::fs::write(&path, &text).unwrap();

@@ -164,6 +164,7 @@ fn env_table(e: &EnvConfig) -> toml::Table {
     t.insert("depth_dropout".into(), float(dr.depth_dropout));
     t.insert("depth_edge_holes".into(), float(dr.depth_edge_holes));
     t.insert("camera_height_jitter_m".into(), float(dr.camera_height_jitter_m));
+    t.insert("camera_pitch_jitter_deg".into(), float(dr.camera_pitch_jitter_deg));
     t.insert("control_delay_max".into(), Value::Integer(dr.control_delay_max as i64));
     t.insert("velocity_noise".into(), float(dr.velocity_noise));
     t

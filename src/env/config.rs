@@ -56,6 +56,8 @@ pub struct RawEnvConfig {
     pub depth_edge_holes: Option<f32>,
     /// Domain randomisation: per-episode camera height offset, uniform in ±this, m (0).
     pub camera_height_jitter_m: Option<f32>,
+    /// Domain randomisation: per-episode camera pitch, uniform in ±this, ° (0).
+    pub camera_pitch_jitter_deg: Option<f32>,
     /// Domain randomisation: per-episode control delay, uniform in 0..=this, steps (0).
     pub control_delay_max: Option<usize>,
     /// Domain randomisation: per-episode scales of v and ω, each uniform in 1 ± this (0).
@@ -136,6 +138,9 @@ pub struct Randomisation {
     pub depth_edge_holes: f32,
     /// The camera's mount height moves by a uniform offset in ±this per episode, m.
     pub camera_height_jitter_m: f32,
+    /// The camera pitches by a uniform angle in ±this per episode, °: the image moves by
+    /// `round(f·tan δ)` rows (f: the focal length in pixels), the edge row repeated into the gap.
+    pub camera_pitch_jitter_deg: f32,
     /// Each episode delays the commands by a number of control steps uniform in 0..=this.
     pub control_delay_max: usize,
     /// Each episode scales the executed v and ω by factors uniform in 1 ± this.
@@ -286,12 +291,14 @@ impl EnvConfig {
         dr.depth_dropout = raw.depth_dropout.unwrap_or(0.0);
         dr.depth_edge_holes = raw.depth_edge_holes.unwrap_or(0.0);
         dr.camera_height_jitter_m = raw.camera_height_jitter_m.unwrap_or(0.0);
+        dr.camera_pitch_jitter_deg = raw.camera_pitch_jitter_deg.unwrap_or(0.0);
         dr.control_delay_max = raw.control_delay_max.unwrap_or(0);
         dr.velocity_noise = raw.velocity_noise.unwrap_or(0.0);
         for (k, v, hi) in [
             ("depth_dropout", dr.depth_dropout, 0.5),
             ("depth_edge_holes", dr.depth_edge_holes, 1.0),
             ("camera_height_jitter_m", dr.camera_height_jitter_m, 0.1),
+            ("camera_pitch_jitter_deg", dr.camera_pitch_jitter_deg, 10.0),
             ("velocity_noise", dr.velocity_noise, 0.5),
         ] {
             if !(v.is_finite() && (0.0..=hi).contains(&v)) {

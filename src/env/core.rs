@@ -64,6 +64,8 @@ pub(super) struct EnvCore {
     pub steps: usize,
     pub times: StageTimes,
     pixels: usize,
+    /// The camera's focal length, pixels (the pitch jitter's rows per radian, to first order).
+    focal_px: f32,
 }
 
 impl EnvCore {
@@ -80,6 +82,7 @@ impl EnvCore {
             steps: 0,
             times: StageTimes::default(),
             pixels,
+            focal_px: 0.5 * cfg.width as f32 / crate::render::CameraModel::turtlebot(cfg.width, cfg.height).tan_half_h(),
             cfg: cfg.clone(),
             world,
         }
@@ -131,7 +134,8 @@ impl EnvCore {
         self.steps = 0;
         // Noise gets its own stream derived from the episode seed.
         self.noise = self.cfg.depth_noise.then(|| DepthNoise::new(seed ^ 0x9E37_79B9_7F4A_7C15));
-        self.dr = self.cfg.randomise.any().then(|| EpisodeRandomisation::new(&self.cfg.randomise, seed ^ 0xD1B5_4A32_D192_ED03));
+        self.dr =
+            self.cfg.randomise.any().then(|| EpisodeRandomisation::new(&self.cfg.randomise, seed ^ 0xD1B5_4A32_D192_ED03, self.focal_px));
         self.laser.scan(pose);
     }
 
@@ -142,6 +146,9 @@ impl EnvCore {
 
     /// Fills every slot of the stack with the first frame.
     pub fn finish_reset(&mut self, raw: &mut [f32]) {
+        if let Some(d) = &self.dr {
+            d.pitch(raw, self.cfg.width);
+        }
         if let Some(n) = &mut self.noise {
             n.apply(raw);
         }
@@ -192,6 +199,9 @@ impl EnvCore {
 
     /// Shifts the stack by one frame and writes the newest from `raw` (z-depth, m).
     pub fn push_frame(&mut self, raw: &mut [f32]) {
+        if let Some(d) = &self.dr {
+            d.pitch(raw, self.cfg.width);
+        }
         if let Some(n) = &mut self.noise {
             n.apply(raw);
         }
@@ -225,20 +235,51 @@ impl EnvCore {
 struct EpisodeRandomisation {
     rng: Pcg64Mcg,
     camera_dz: f32,
+    /// Image rows the episode's camera pitch moves the view by (positive: pitched down, the scene moves up).
+    pitch_rows: i32,
     /// Commands not yet executed, oldest first (length = this episode's delay).
     queue: std::collections::VecDeque<(f32, f32)>,
     scale: (f32, f32),
 }
 
 impl EpisodeRandomisation {
-    fn new(r: &super::config::Randomisation, seed: u64) -> Self {
+    /// `focal_px`: the camera's focal length in pixels, for the pitch.
+    fn new(r: &super::config::Randomisation, seed: u64, focal_px: f32) -> Self {
         let mut rng = Pcg64Mcg::seed_from_u64(seed);
         let mut sym = |h: f32| if h > 0.0 { rng.random_range(-h..=h) } else { 0.0 };
         let camera_dz = sym(r.camera_height_jitter_m);
         let scale = (1.0 + sym(r.velocity_noise), 1.0 + sym(r.velocity_noise));
         let delay = if r.control_delay_max > 0 { rng.random_range(0..=r.control_delay_max) } else { 0 };
+        // Drawn last, so that the other draws keep their bits when pitch jitter is added.
+        let pitch =
+            if r.camera_pitch_jitter_deg > 0.0 { rng.random_range(-r.camera_pitch_jitter_deg..=r.camera_pitch_jitter_deg) } else { 0.0 };
+        let pitch_rows = (focal_px * pitch.to_radians().tan()).round() as i32;
         // The robot starts at rest: a delayed episode first executes stops.
-        EpisodeRandomisation { rng, camera_dz, queue: std::iter::repeat_n((0.0, 0.0), delay).collect(), scale }
+        EpisodeRandomisation { rng, camera_dz, pitch_rows, queue: std::iter::repeat_n((0.0, 0.0), delay).collect(), scale }
+    }
+
+    /// Moves the rendered view (`raw`, rows of `width`) by the episode's pitch: a small rotation
+    /// about the camera's x axis is, to first order, a vertical shift of the image (exact for the
+    /// centre row; depths are not re-projected, an error of at most 1 − cos δ plus the camera-height
+    /// term y·sin δ: about 1 cm for the floor at 2°). The edge row fills the rows moved in.
+    fn pitch(&self, raw: &mut [f32], width: usize) {
+        let k = self.pitch_rows;
+        let h = raw.len() / width;
+        if k == 0 || h == 0 {
+            return;
+        }
+        let src = |y: usize| (y as i64 + k as i64).clamp(0, h as i64 - 1) as usize;
+        if k > 0 {
+            for y in 0..h {
+                let s = src(y);
+                raw.copy_within(s * width..(s + 1) * width, y * width);
+            }
+        } else {
+            for y in (0..h).rev() {
+                let s = src(y);
+                raw.copy_within(s * width..(s + 1) * width, y * width);
+            }
+        }
     }
 
     /// The command the wheels execute this step for the chosen (v, ω).
