@@ -7,7 +7,7 @@
 //! only modules before it in this order (checked by `tests/layers.rs`, drawn in
 //! docs/ARCHITECTURE.md): `error`, `fsutil`, `resources`, `tomlfile`, `shipped`, `tensor`,
 //! `checkpoint`, `sim`, `planner`, `render`, `env`, `nn`, `replay`, `config`, `agent`,
-//! `episodes`, `eval`, `report`, `train`, `sweep`, `cli`.
+//! `episodes`, `eval`, `export`, `report`, `train`, `sweep`, `cli`.
 #![warn(missing_docs)]
 
 pub mod agent;
@@ -18,6 +18,7 @@ pub mod env;
 pub mod episodes;
 pub mod error;
 pub mod eval;
+pub mod export;
 pub mod fsutil;
 pub mod nn;
 pub mod planner;

@@ -7,7 +7,7 @@ use std::path::Path;
 #[rustfmt::skip]
 const ORDER: &[&str] = &[
     "error", "fsutil", "resources", "tomlfile", "shipped", "tensor", "checkpoint", "sim", "planner", "render", "env", "nn", "replay",
-    "config", "agent", "episodes", "eval", "report", "train", "sweep", "cli",
+    "config", "agent", "episodes", "eval", "export", "report", "train", "sweep", "cli",
 ];
 
 fn rust_files(dir: &Path, out: &mut Vec<std::path::PathBuf>) {

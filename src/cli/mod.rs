@@ -6,6 +6,7 @@
 mod bench;
 mod completions;
 mod eval;
+mod export;
 mod list;
 mod plan;
 mod render;
@@ -32,6 +33,8 @@ pub enum Command {
     Train(train::TrainArgs),
     /// Evaluate a trained agent (or the classical baseline) on a world's protocol.
     Eval(eval::EvalArgs),
+    /// Write a trained agent's Q-network as an ONNX model (docs/ONNX.md).
+    Export(export::ExportArgs),
     /// Render a depth image (and a top-down map) of a world.
     Render(render::RenderArgs),
     /// Plan and drive one episode with the classical baseline and draw it.
@@ -65,6 +68,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Train(args) => train::run(args),
         Command::Eval(args) => eval::run(args),
+        Command::Export(args) => export::run(args),
         Command::Render(args) => render::run(args),
         Command::Plan(args) => plan::run(args),
         Command::Report(args) => report::run(args),

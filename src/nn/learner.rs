@@ -300,6 +300,12 @@ impl Learner {
         &self.q_out[..batch * self.net.cfg.actions]
     }
 
+    /// The network's output of the last [`Learner::q_values`] call: Rainbow's log-probabilities
+    /// `[B, A, atoms]` (D3QN: its Q-values `[B, A]`).
+    pub fn last_q_output(&self, batch: usize) -> &[f32] {
+        &self.acts_infer.out[..batch * self.net.cfg.actions * self.net.cfg.atoms_out()]
+    }
+
     /// Double-DQN bootstrap from `s'`: D3QN → `[B]` = `Q_target(s', argmax_a Q_online(s', a))`;
     /// Rainbow → `[B, N]` = `p_target(s', a*)` with `a* = argmax_a E[Z_online(s', a)]`.
     ///
