@@ -327,6 +327,9 @@ pub struct Eval {
     /// Predicted against realised returns, when the evaluation measured them (absent or null: none).
     #[serde(default)]
     pub calibration: Option<Calibration>,
+    /// The laser arc that counted a collision, ° (absent in older files: the whole ring).
+    #[serde(default)]
+    pub collision_arc_deg: Option<f32>,
     /// A procedural world's layouts: `suite` or `training` (the run's own; absent: a fixed world or an older file).
     #[serde(default)]
     pub layouts: Option<String>,
@@ -353,12 +356,17 @@ impl Eval {
         Ok(eval)
     }
 
-    /// The name a table row and a chart show: the agent, with its act mode when not greedy.
+    /// The name a table row and a chart show: the agent, with its act mode when not greedy and
+    /// its collision arc when not the whole ring (a different count, so a different row).
     pub fn label(&self) -> String {
-        match self.act.as_deref() {
+        let mut label = match self.act.as_deref() {
             None | Some("-") | Some("greedy") => self.agent.clone(),
             Some(mode) => format!("{} ({mode})", self.agent),
+        };
+        if let Some(arc) = self.collision_arc_deg.filter(|&a| a < 360.0) {
+            label += &format!(" (collisions on a {arc}° arc)");
         }
+        label
     }
 
     /// Whether this evaluation replayed the layouts its agent trained on (`navrl eval --layouts training`).

@@ -349,10 +349,16 @@ mod tests {
         a.act = Some("noisy".into());
         let g = a.clone();
         a.act = Some("greedy".into());
-        let t = &build_tables(&[a, g], 200, 0)[0];
+        let t = &build_tables(&[a.clone(), g], 200, 0)[0];
         assert_eq!(t.rows.len(), 2);
         assert_eq!(t.rows[1].agent, "simple_rainbow (noisy)");
         assert_eq!(t.rows[1].paper.map(|p| p.paper_name), Some("SimpleRainbow"));
+        // A count on a front arc (navrl eval --collision-arc-deg) is its own row too.
+        let mut arc = a.clone();
+        arc.collision_arc_deg = Some(180.0);
+        let t = &build_tables(&[a, arc], 200, 0)[0];
+        let labels: Vec<&str> = t.rows.iter().map(|r| r.agent.as_str()).collect();
+        assert_eq!(labels, ["simple_rainbow", "simple_rainbow (collisions on a 180° arc)"]);
     }
 
     #[test]
