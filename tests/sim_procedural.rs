@@ -147,7 +147,9 @@ fn a_test_suite_evaluates_its_fixed_layouts_reproducibly() {
         })
         .collect();
     assert!(layouts.len() >= 2, "episodes from {} layouts", layouts.len());
-    let o = navrl(tmp.path(), &["eval", "--world", "procedural_obstacles_test", "--policy", "oracle", "--episodes", "2"]);
+    // The baseline plans on one known map and refuses a world of many (the oracle plays them:
+    // tests/eval_agent.rs).
+    let o = navrl(tmp.path(), &["eval", "--world", "procedural_navigation_test", "--policy", "baseline", "--episodes", "2"]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("procedural"));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("procedural"), "{}", String::from_utf8_lossy(&o.stderr));
 }

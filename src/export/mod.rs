@@ -132,8 +132,11 @@ pub fn export_onnx(target: &Path, out: &Path) -> Result<Exported> {
     Ok(Exported { checkpoint, warning, net, bytes: encoded.len() })
 }
 
-/// The F32 tensors of a safetensors file by name: (shape, values).
-fn read_tensors(path: &Path, bytes: &[u8]) -> Result<HashMap<String, (Vec<usize>, Vec<f32>)>> {
+/// A checkpoint's F32 tensors by name: (shape, values).
+type Tensors = HashMap<String, (Vec<usize>, Vec<f32>)>;
+
+/// The F32 tensors of a safetensors file by name.
+fn read_tensors(path: &Path, bytes: &[u8]) -> Result<Tensors> {
     let bad = |m: String| Error::Invalid { path: path.to_path_buf(), line: None, field: "tensors".into(), message: m };
     let st = SafeTensors::deserialize(bytes).map_err(|e| bad(e.to_string()))?;
     let mut out = HashMap::new();
@@ -151,7 +154,7 @@ fn read_tensors(path: &Path, bytes: &[u8]) -> Result<HashMap<String, (Vec<usize>
 struct Graph<'a> {
     nodes: Vec<NodeProto>,
     initializers: Vec<TensorProto>,
-    tensors: &'a HashMap<String, (Vec<usize>, Vec<f32>)>,
+    tensors: &'a Tensors,
     weights_path: &'a Path,
 }
 
@@ -237,12 +240,7 @@ fn conv_out(n: usize, k: usize, s: usize) -> usize {
     (n - k) / s + 1
 }
 
-fn build_model(
-    net: &NetSpec,
-    tensors: &HashMap<String, (Vec<usize>, Vec<f32>)>,
-    config: Option<&Config>,
-    weights_path: &Path,
-) -> Result<ModelProto> {
+fn build_model(net: &NetSpec, tensors: &Tensors, config: Option<&Config>, weights_path: &Path) -> Result<ModelProto> {
     let mut g = Graph { nodes: Vec::new(), initializers: Vec::new(), tensors, weights_path };
     // The Nature-DQN body (valid convolutions, ReLU after each).
     let convs = [(32, 8, 4), (64, 4, 2), (64, 3, 1)];
