@@ -1,10 +1,12 @@
 //! GEMM on the networks' shapes: navrl's kernel vs the `gemm` and `matrixmultiply` crates.
 //!
-//! `cargo bench --bench nn_gemm`. Shapes (80×64 input, batch 32; M×N×K, row-major A[M,K],
-//! B[K,N] as the learner lays them out): conv1/2/3 forward (im2row · Wᵀ), the 1536→512 and
-//! 12288→512 linear forwards (W · Xᵀ, the thin N = 32 case) and the 1536→512 weight gradient
-//! (K = 32). Both crates allocate packing buffers on every call, which the learner step may
-//! not do; this bench is the measurement behind writing `tensor::gemm`.
+//! `cargo bench --bench nn_gemm` times navrl's kernel; `--features compare-gemm` adds the two
+//! crates (optional dependencies, off by default). Shapes (80×64 input, batch 32; M×N×K,
+//! row-major A[M,K], B[K,N] as the learner lays them out): conv1/2/3 forward (im2row · Wᵀ),
+//! the 1536→512 and 12288→512 linear forwards (W · Xᵀ, the thin N = 32 case) and the
+//! 1536→512 weight gradient (K = 32). Both crates allocate packing buffers on every call,
+//! which the learner step may not do; this bench is the measurement behind writing
+//! `tensor::gemm`.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use navrl::tensor::{gemm, MatMut, MatRef, Par, ThreadPool};
@@ -31,6 +33,7 @@ fn bench(c: &mut Criterion) {
         g.bench_function(BenchmarkId::new("navrl", name), |bch| {
             bch.iter(|| gemm(Par::Pool(&pool), m, n, k, MatRef::rows(&a, k), MatRef::rows(&b, n), MatMut::rows(&mut cbuf, n), false))
         });
+        #[cfg(feature = "compare-gemm")]
         g.bench_function(BenchmarkId::new("gemm_crate", name), |bch| {
             bch.iter(|| unsafe {
                 ::gemm::gemm(
@@ -56,6 +59,7 @@ fn bench(c: &mut Criterion) {
                 )
             })
         });
+        #[cfg(feature = "compare-gemm")]
         g.bench_function(BenchmarkId::new("matrixmultiply", name), |bch| {
             bch.iter(|| unsafe {
                 matrixmultiply::sgemm(
