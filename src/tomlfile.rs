@@ -44,7 +44,7 @@ pub fn locate_key(text: &str, field: &str) -> Option<usize> {
         let line = raw.trim();
         if line.starts_with('[') {
             table = line.trim_matches(|c| c == '[' || c == ']').trim().to_string();
-            if segments.len() >= 1 && table.rsplit('.').next() == Some(key) {
+            if !segments.is_empty() && table.rsplit('.').next() == Some(key) {
                 fallback.get_or_insert(i + 1);
             }
             continue;

@@ -61,7 +61,7 @@ fn a_flipped_byte_in_the_weights_is_refused_by_eval_and_resume() {
 
     flip_a_byte(&latest.join("agent/learner/online.safetensors"));
     for target in [&run, &latest] {
-        let err = navrl::eval::load_checkpoint(target, "obstacles_eval").err().expect("corrupt weights refused").to_string();
+        let err = navrl::eval::load_checkpoint(target, "obstacles_eval").expect_err("corrupt weights refused").to_string();
         assert!(err.contains("online.safetensors") && err.contains("corrupted"), "{err}");
     }
     let err = train::resume(&run, &opts(run.clone(), Some(1))).unwrap_err().to_string();
@@ -136,7 +136,7 @@ fn a_network_mismatch_names_the_fields_that_differ() {
     train::train(&tiny(tmp.path()), &opts(run.clone(), Some(1))).unwrap();
     let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
     std::fs::write(run.join("config.toml"), config.replace("hidden = 16", "hidden = 24")).unwrap();
-    let err = navrl::eval::load_checkpoint(&run, "obstacles_eval").err().expect("a mismatch").to_string();
+    let err = navrl::eval::load_checkpoint(&run, "obstacles_eval").expect_err("a mismatch").to_string();
     assert!(err.contains("learner.json") && err.contains("`hidden` is 16 in the file, 24 here"), "{err}");
     assert!(!err.contains("QNetConfig") && !err.contains("D3qn") && !err.contains("Rainbow"), "{err}");
 }

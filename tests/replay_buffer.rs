@@ -113,17 +113,17 @@ fn check_stream(lanes: usize, capacity: usize, stack: usize, n: usize, episode_l
     assert!(lanes * stride <= 256, "frame ids must fit in a u8");
     let mut k = vec![0usize; lanes];
     for _ in 0..frames_per_lane {
-        for l in 0..lanes {
-            let kk = k[l];
+        for (l, kl) in k.iter_mut().enumerate() {
+            let kk = *kl;
             let id = l * stride + kk;
-            if kk % per_ep == 0 {
+            if kk.is_multiple_of(per_ep) {
                 r.start_episode(l, &frame(id), &[]).unwrap();
             } else {
                 let end = kk % per_ep == episode_len;
                 let ep = kk / per_ep;
-                r.push_step(l, kk % 10, (kk - 1) as f32, &frame(id), &[], end && ep % 2 == 0, end && ep % 2 == 1).unwrap();
+                r.push_step(l, kk % 10, (kk - 1) as f32, &frame(id), &[], end && ep.is_multiple_of(2), end && ep % 2 == 1).unwrap();
             }
-            k[l] += 1;
+            *kl += 1;
         }
     }
     let newest: Vec<usize> = k.iter().map(|&x| x - 1).collect();
@@ -140,7 +140,7 @@ fn check_stream(lanes: usize, capacity: usize, stack: usize, n: usize, episode_l
             seen.insert((lane, kt));
             let ep_start = kt / per_ep * per_ep;
             let ep_end = ep_start + episode_len;
-            let terminal_ep = (kt / per_ep) % 2 == 0;
+            let terminal_ep = (kt / per_ep).is_multiple_of(2);
             assert!(kt < ep_end, "sampled an episode's final frame as a state");
             // The oldest frame still stored in this lane.
             let oldest = (newest[lane] + 1).saturating_sub(capacity / lanes);
@@ -162,9 +162,9 @@ fn check_stream(lanes: usize, capacity: usize, stack: usize, n: usize, episode_l
     }
     // Every stored transition whose stack is complete was reachable.
     let mut expected = std::collections::BTreeSet::new();
-    for lane in 0..lanes {
-        let oldest = (newest[lane] + 1).saturating_sub(capacity / lanes);
-        for kt in oldest..newest[lane] {
+    for (lane, &last) in newest.iter().enumerate() {
+        let oldest = (last + 1).saturating_sub(capacity / lanes);
+        for kt in oldest..last {
             let ep_start = kt / per_ep * per_ep;
             if kt % per_ep != episode_len && (kt + 1).saturating_sub(stack).max(ep_start) >= oldest {
                 expected.insert((lane, kt));

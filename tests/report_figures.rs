@@ -37,7 +37,11 @@ fn synthetic_scene() -> Scene {
 
 /// The world loader handed to the report in tests (instead of world files).
 fn synthetic_world(name: &str) -> navrl::Result<MapWorld> {
-    let starts = vec![Pose2 { x: -2.0, y: 0.0, yaw: 0.0 }, Pose2 { x: 0.0, y: -2.0, yaw: 1.57 }, Pose2 { x: 2.0, y: 0.2, yaw: 3.14 }];
+    let starts = vec![
+        Pose2 { x: -2.0, y: 0.0, yaw: 0.0 },
+        Pose2 { x: 0.0, y: -2.0, yaw: 1.57 },
+        Pose2 { x: 2.0, y: 0.2, yaw: std::f32::consts::PI },
+    ];
     let goals = if name.starts_with("navigation") { vec![[1.8, 1.9], [-1.9, 1.9]] } else { vec![] };
     Ok(MapWorld { name: name.into(), scene: synthetic_scene(), starts, goals, goal_radius: 0.4 })
 }
@@ -109,7 +113,9 @@ fn write_eval(dir: &Path, agent: &str, policy: &str, world: &str, seed: u64, col
     let actions: Vec<serde_json::Value> = if policy == "baseline" {
         vec![]
     } else {
-        let omegas = [0.5236, 0.2618, 0.0, -0.2618, -0.5236];
+        // The action set's ω (src/env/config.rs).
+        use std::f64::consts::PI;
+        let omegas = [PI / 6.0, PI / 12.0, 0.0, -PI / 12.0, -PI / 6.0];
         (0..10)
             .map(|i| {
                 serde_json::json!({"index": i, "v": if i < 5 { 0.2 } else { 0.4 }, "omega": omegas[i % 5],

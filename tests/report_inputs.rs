@@ -43,7 +43,7 @@ fn missing_episodes_csv_names_the_file() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("run");
     std::fs::create_dir_all(&dir).unwrap();
-    let e = err(&[dir.clone()], &[], &tmp.path().join("out"));
+    let e = err(std::slice::from_ref(&dir), &[], &tmp.path().join("out"));
     assert!(e.contains(&dir.join("episodes.csv").display().to_string()) && e.starts_with("reading"), "{e}");
     let e = err(&[tmp.path().join("nope")], &[], &tmp.path().join("out"));
     assert!(e.contains("nope") && e.contains("does not exist"), "{e}");
@@ -64,7 +64,7 @@ fn malformed_rows_name_file_line_and_column() {
     ];
     for (k, (csv, want)) in cases.iter().enumerate() {
         let dir = run_dir(tmp.path(), &format!("r{k}"), csv);
-        let e = err(&[dir.clone()], &[], &out);
+        let e = err(std::slice::from_ref(&dir), &[], &out);
         let path = dir.join("episodes.csv").display().to_string();
         assert!(e.starts_with(&path) && e.contains(want), "case {k}: {e}\nwanted {path}{want}");
     }
@@ -75,20 +75,20 @@ fn bad_eval_and_trajectory_files_are_named() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("out");
     let json = tmp.path().join("eval.json");
-    let e = err(&[], &[json.clone()], &out);
+    let e = err(&[], std::slice::from_ref(&json), &out);
     assert!(e.contains(&json.display().to_string()), "{e}");
     std::fs::write(&json, "{\n  \"agent\": \"a\",\n  \"policy\": 3\n}").unwrap();
-    let e = err(&[], &[json.clone()], &out);
+    let e = err(&[], std::slice::from_ref(&json), &out);
     assert!(e.starts_with(&format!("{}:3:", json.display())), "JSON error with line: {e}");
     let eval = r#"{"agent": "a", "policy": "rainbow", "world": "w", "episodes": 2, "collision_pct": 150.0,
                   "goal_pct": 0.0, "avg_steps": 3.0}"#;
     std::fs::write(&json, eval).unwrap();
-    let e = err(&[], &[json.clone()], &out);
+    let e = err(&[], std::slice::from_ref(&json), &out);
     assert!(e.contains("field `collision_pct`: 150 is not a percentage"), "{e}");
     let eval = eval.replace("150.0", "50.0").replace("3.0}", "3.0, \"trajectories_csv\": \"t.csv\"}");
     std::fs::write(&json, eval).unwrap();
     // A missing trajectories file (committed results keep only eval.json) is named in a note.
-    let s = write_report(&[], &[json.clone()], &out).unwrap();
+    let s = write_report(&[], std::slice::from_ref(&json), &out).unwrap();
     assert!(
         s.notes.iter().any(|n| n.contains(&tmp.path().join("t.csv").display().to_string())),
         "missing trajectories named: {:?}",
@@ -96,10 +96,10 @@ fn bad_eval_and_trajectory_files_are_named() {
     );
     let header = "episode,step,x,y,yaw,action,collided,goal_reached,goal_x,goal_y\n";
     std::fs::write(tmp.path().join("t.csv"), format!("{header}0,0,0,0,0,,0,0,,\n0,2,1,0,0,3,0,0,,\n")).unwrap();
-    let e = err(&[], &[json.clone()], &out);
+    let e = err(&[], std::slice::from_ref(&json), &out);
     assert!(e.contains("t.csv:3: field `step`: expected step 1 of episode 0, found 2"), "{e}");
     std::fs::write(tmp.path().join("t.csv"), format!("{header}0,0,0,0,0,,0,0,,\n0,1,1,0,0,3,0,0,,\n")).unwrap();
-    let s = write_report(&[], &[json.clone()], &out).unwrap();
+    let s = write_report(&[], std::slice::from_ref(&json), &out).unwrap();
     assert!(s.notes.iter().any(|n| n.contains("map of `w` drawn without obstacles")), "{:?}", s.notes);
 }
 

@@ -306,7 +306,7 @@ impl Agent {
         self.replay.push_step(0, action, reward, next_frame, next_goal, terminated, truncated)?;
         self.state.env_steps += 1;
         let due = self.state.env_steps > self.cfg.initial_random_steps
-            && self.state.env_steps % self.cfg.learn_every == 0
+            && self.state.env_steps.is_multiple_of(self.cfg.learn_every)
             && self.replay.len() >= self.cfg.batch;
         if due {
             self.learn().map(Some)

@@ -52,7 +52,7 @@ mod tests {
         let log_p: Vec<f32> = [0.25f32, 0.5, 0.25, 0.2, 0.6, 0.2].iter().map(|p| p.ln()).collect();
         let ce = [cross_entropy(&m[..3], &log_p[..3]), cross_entropy(&m[3..], &log_p[3..])];
         assert!((ce[0] - 1.0397208).abs() < 1e-6 && (ce[1] - 0.5108256).abs() < 1e-6, "{ce:?}");
-        assert!((entropy(&m[..3]) - 0.6931472).abs() < 1e-6 && entropy(&m[3..]) == 0.0);
+        assert!((entropy(&m[..3]) - std::f32::consts::LN_2).abs() < 1e-6 && entropy(&m[3..]) == 0.0);
         let kl = mean_kl(&ce, &m, 3);
         assert!((kl - (0.3465736 + 0.5108256) / 2.0).abs() < 1e-6, "{kl}");
         // The same as the direct Σ m (ln m − ln p).

@@ -50,7 +50,7 @@ impl ExponentialEpsilon {
         if !(fraction > 0.0 && fraction <= 1.0) {
             return Err(Error::Argument(format!("epsilon schedule: fraction = {fraction} must be in (0, 1]")));
         }
-        if !(min > 0.0) {
+        if min.is_nan() || min <= 0.0 {
             return Err(Error::Argument(format!("epsilon schedule: min = {min} must be > 0 to be reached geometrically")));
         }
         let steps = (fraction * budget_steps as f64).round().max(1.0);

@@ -272,7 +272,7 @@ impl EpisodeRecord {
 
     /// The step limit ended the episode: no goal and no terminating collision.
     pub fn timed_out(&self, collision_ends_episode: bool) -> bool {
-        !self.goal_reached && !(collision_ends_episode && self.any_collision())
+        !(self.goal_reached || (collision_ends_episode && self.any_collision()))
     }
 }
 

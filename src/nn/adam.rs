@@ -198,8 +198,9 @@ mod tests {
         assert!((p[0] - 0.9).abs() < 1e-7, "{}", p[0]);
         let p1 = p[0];
         adam_step(Par::Seq, &cfg, 2, 0.0, AdamState { params: &mut p, grads: &[-1.0], m: &mut m, v: &mut v, target: None });
-        let (m2, v2) = (0.9 * 0.05 + 0.1 * -1.0, 0.999 * 0.00025 + 0.001 * 1.0);
-        let want = p1 - 0.1 / (1.0 - 0.81) * m2 / ((v2 as f64).sqrt() / (1.0f64 - 0.998001).sqrt() + 1e-8);
+        let g2 = -1.0;
+        let (m2, v2) = (0.9 * 0.05 + 0.1 * g2, 0.999 * 0.00025 + 0.001 * g2 * g2);
+        let want = p1 - 0.1 / (1.0 - 0.81) * m2 / (f64::sqrt(v2) / (1.0f64 - 0.998001).sqrt() + 1e-8);
         assert!((p[0] - want).abs() < 1e-12 && (m[0] - m2).abs() < 1e-14 && (v[0] - v2).abs() < 1e-14);
     }
 

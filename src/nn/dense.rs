@@ -18,9 +18,12 @@ pub struct DenseParams<'a, T> {
     pub w: &'a [T],
     /// `[out]` bias (μ for noisy layers).
     pub b: &'a [T],
-    /// Noisy layers: `(σ_w [out, in], σ_b [out], ε_in [in], ε_out [out])`; `None` = plain or μ only.
-    pub noise: Option<(&'a [T], &'a [T], &'a [T], &'a [T])>,
+    /// Noisy layers' tensors; `None` = plain or μ only.
+    pub noise: Option<NoisyParams<'a, T>>,
 }
+
+/// A noisy layer's `(σ_w [out, in], σ_b [out], ε_in [in], ε_out [out])`.
+pub type NoisyParams<'a, T> = (&'a [T], &'a [T], &'a [T], &'a [T]);
 
 /// Gradients of a dense layer (all overwritten).
 #[derive(Debug)]

@@ -117,7 +117,7 @@ impl Learner {
     /// A learner with PyTorch-default initial weights (drawn from `cfg.seed`), the target net
     /// a copy of the online net, fresh noise for both, and buffers for `cfg.batch`.
     pub fn new(net: QNetConfig, cfg: LearnerConfig) -> Result<Learner> {
-        if cfg.batch == 0 || !(cfg.lr > 0.0) || !(cfg.adam_eps > 0.0) || !(0.0..=1.0).contains(&cfg.tau) {
+        if cfg.batch == 0 || !(cfg.lr > 0.0 && cfg.adam_eps > 0.0) || !(0.0..=1.0).contains(&cfg.tau) {
             return Err(Error::Argument(format!(
                 "learner config: batch = {}, lr = {}, adam_eps = {}, tau = {} (need batch ≥ 1, lr > 0, adam_eps > 0, 0 ≤ tau ≤ 1)",
                 cfg.batch, cfg.lr, cfg.adam_eps, cfg.tau

@@ -212,7 +212,7 @@ impl CostGrid {
     /// Builds the grid covering `scene.bounds` with `config`.
     pub fn from_scene(scene: &Scene, config: GridConfig) -> crate::Result<CostGrid> {
         let [x0, y0, x1, y1] = scene.bounds;
-        if !(config.resolution > 0.0) || !(x1 > x0) || !(y1 > y0) {
+        if !(config.resolution > 0.0 && x1 > x0 && y1 > y0) {
             return Err(crate::Error::Argument(format!(
                 "cost grid: need resolution > 0 and non-empty bounds, got resolution {} and bounds {:?}",
                 config.resolution, scene.bounds

@@ -47,7 +47,7 @@ fn solid_colour(s: &Solid) -> Rgb<u8> {
         Shape::Cylinder { half_height, .. } => s.center[2] + half_height,
         Shape::Sphere { radius } => s.center[2] + radius,
     };
-    let k = (1.0 - (top / 1.5).clamp(0.0, 1.0) * 0.6) as f32;
+    let k = 1.0 - (top / 1.5).clamp(0.0, 1.0) * 0.6;
     match s.shape {
         Shape::Cuboid { .. } => Rgb([(120.0 * k) as u8, (120.0 * k) as u8, (130.0 * k) as u8]),
         Shape::Cylinder { .. } => Rgb([(60.0 * k) as u8, (110.0 * k) as u8, (200.0 * k) as u8]),

@@ -328,7 +328,7 @@ impl WgpuRenderer {
                 multiview_mask: None,
             });
             pass.set_bind_group(0, &self.bind_group, &[]);
-            for k in 0..n {
+            for (k, &pose) in poses.iter().enumerate() {
                 let (x, y) = ((k % t.cols * w) as u32, (k / t.cols * h) as u32);
                 pass.set_viewport(x as f32, y as f32, w as f32, h as f32, 0.0, 1.0);
                 pass.set_scissor_rect(x, y, w as u32, h as u32);
@@ -340,7 +340,7 @@ impl WgpuRenderer {
                 if let (Some(vb), Some(ib)) = (&self.vertices, &self.indices) {
                     // Only the solids whose bounding circle meets this view's frustum:
                     // on a software rasteriser, vertex work is most of the cost.
-                    visible_runs(cam, &cam.frame(poses[k]), &self.parts, &mut self.runs);
+                    visible_runs(cam, &cam.frame(pose), &self.parts, &mut self.runs);
                     if !self.runs.is_empty() {
                         pass.set_pipeline(&self.scene_pipeline);
                         pass.set_vertex_buffer(0, vb.slice(..));

@@ -74,7 +74,7 @@ impl ReplayConfig {
         if self.lanes == 0 {
             return bad("lanes", "must be at least 1".into());
         }
-        if self.capacity % self.lanes != 0 {
+        if !self.capacity.is_multiple_of(self.lanes) {
             return bad("capacity", format!("= {} must be a multiple of lanes = {}", self.capacity, self.lanes));
         }
         if self.frame_height == 0 || self.frame_width == 0 {

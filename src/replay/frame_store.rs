@@ -21,6 +21,7 @@ pub struct FrameStore {
 /// Quantises one normalised depth value: `round(x · 255)`, saturating to
 /// [0, 255]; NaN (never produced by the renderer) maps to 0 = "no return".
 #[inline]
+#[allow(clippy::manual_clamp)] // max then min, as the comment below says: `max` drops NaN
 pub fn quantise(x: f32) -> u8 {
     // `max` drops NaN; within [0, 255] the fractional part is exact, so this is
     // exactly `round` (half away from zero) but branch-free, so the row loop

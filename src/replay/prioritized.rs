@@ -208,6 +208,7 @@ impl PrioritizedReplay {
     /// `next_goal`), and whether the episode `terminated` (terminal state, no
     /// bootstrap) or was `truncated` (step limit, bootstrap). The transition
     /// becomes sampleable at the current max priority.
+    #[allow(clippy::too_many_arguments)] // the lane and one env step's fields, as Agent::observe
     pub fn push_step(
         &mut self,
         lane: usize,
@@ -402,7 +403,7 @@ impl PrioritizedReplay {
             return Err(Error::Argument(format!("replay sample: beta = {beta} must be finite and >= 0")));
         }
         let total = self.tree.total();
-        if self.eligible == 0 || !(total > 0.0) {
+        if self.eligible == 0 || total.is_nan() || total <= 0.0 {
             return Err(Error::Argument("replay sample: the buffer holds no transition yet".into()));
         }
         let (s, hw, gf) = (self.cfg.stack, self.store.frame_len(), self.cfg.goal_features);

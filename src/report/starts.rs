@@ -14,6 +14,9 @@ use super::data::Eval;
 use super::figure::{colour, de, size, text, tick, DrawResult, Figure, GRID};
 use super::tables::Rate;
 
+/// One series of a [`StartsFigure`]: label, colour index, and (rate, Wilson interval) per start.
+pub type StartsSeries = (String, usize, Vec<(f64, [f64; 2])>);
+
 /// The per-start chart of one world.
 pub struct StartsFigure {
     /// Figure title.
@@ -21,7 +24,7 @@ pub struct StartsFigure {
     /// The rate shown.
     pub rate: Rate,
     /// Per series: label, colour index, and (rate, Wilson interval) per start.
-    pub series: Vec<(String, usize, Vec<(f64, [f64; 2])>)>,
+    pub series: Vec<StartsSeries>,
     /// Number of starts.
     pub starts: usize,
 }

@@ -184,11 +184,12 @@ mod tests {
         for (j, pose) in [(0.1, 0.2, 0.3), (-0.5, 0.0, 3.0), (1.0, -1.0, -2.0), (0.0, 2.5, 1.57)].iter().enumerate() {
             let pose = Pose2 { x: pose.0, y: pose.1, yaw: pose.2 };
             let got = laser.scan(pose).to_vec();
-            for k in 0..LASER_BEAMS {
+            assert_eq!(got.len(), LASER_BEAMS);
+            for (k, &g) in got.iter().enumerate() {
                 let a = pose.yaw + k as f32 * TAU / LASER_BEAMS as f32;
                 let dir = [a.cos(), a.sin()];
                 let want = laser.sections.iter().filter_map(|s| s.ray([pose.x, pose.y], dir)).fold(LASER_MAX_RANGE, f32::min);
-                assert!((got[k] - want).abs() < 1e-4, "pose {j} beam {k}: {} vs {}", got[k], want);
+                assert!((g - want).abs() < 1e-4, "pose {j} beam {k}: {g} vs {want}");
             }
         }
     }

@@ -179,7 +179,7 @@ pub(super) fn resolve(cx: &Ctx, p: &RawProcedural, arena: ArenaSpec, rules: Epis
         }
     };
     let total: f32 = weights.iter().map(|w| w.1).sum();
-    if hi > 0 && !(total > 0.0) {
+    if hi > 0 && (total.is_nan() || total <= 0.0) {
         return Err(cx.top("procedural.kinds", "needs at least one kind with a weight > 0"));
     }
     let mut acc = 0.0;

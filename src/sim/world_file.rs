@@ -299,7 +299,7 @@ pub(super) fn resolve(raw: RawWorld, path: &Path, text: &str) -> Result<World> {
         }
         inside_arena(&cx, line, &field, bounds, [x, y], "start")?;
         if let Some((d, who)) = nearest(&scene, &owners, [x, y]) {
-            if !(d >= need) {
+            if d.is_nan() || d < need {
                 return Err(cx.err(
                     line,
                     field,
@@ -326,7 +326,7 @@ pub(super) fn resolve(raw: RawWorld, path: &Path, text: &str) -> Result<World> {
         }
         inside_arena(&cx, line, &field, bounds, [x, y], "goal")?;
         if let Some((d, who)) = nearest(&scene, &owners, [x, y]) {
-            if !(d >= goal_need) {
+            if d.is_nan() || d < goal_need {
                 return Err(cx.err(
                     line,
                     field,

@@ -417,8 +417,8 @@ pub fn conv_backward_nhwc<T: Real>(
                         if contiguous {
                             *(d as *mut [T; MR]) = *(src.add(base + offs[0]) as *const [T; MR]);
                         } else {
-                            for r in 0..MR {
-                                *d.add(r) = *src.add(base + offs[r]);
+                            for (r, &off) in offs.iter().enumerate() {
+                                *d.add(r) = *src.add(base + off);
                             }
                         }
                     }
@@ -458,6 +458,7 @@ pub fn column_sums<T: Real>(par: Par, x: &[T], n: usize, out: &mut [T]) {
 /// A k×k stride-s convolution of the input is then a (k/s)×(k/s) stride-1 convolution of this
 /// tensor, whose im2row copies runs of `C·s·s` contiguous values instead of `k` — for conv1
 /// (8×8 stride 4 on 4 channels) 2 runs of 128 floats per row instead of 32 runs of 8.
+#[allow(clippy::too_many_arguments)] // a kernel: shapes, input and output as plain arguments
 pub fn space_to_depth<T: Real>(par: Par, c: usize, h: usize, w: usize, s: usize, src: &[T], batch: usize, out: &mut [T]) {
     let (hs, ws, cs) = (h / s, w / s, c * s * s);
     assert!(src.len() >= batch * c * h * w && out.len() >= batch * hs * ws * cs, "space_to_depth: buffers too short");
@@ -533,7 +534,7 @@ impl ConvShape {
     /// the stride divides the kernel and the input size.
     pub fn space_to_depth(&self) -> Option<ConvShape> {
         let s = self.stride;
-        (s > 1 && self.k % s == 0 && self.h % s == 0 && self.w % s == 0).then(|| ConvShape {
+        (s > 1 && self.k.is_multiple_of(s) && self.h.is_multiple_of(s) && self.w.is_multiple_of(s)).then(|| ConvShape {
             cin: self.cin * s * s,
             cout: self.cout,
             k: self.k / s,
@@ -734,7 +735,7 @@ mod grad_tests {
             let mut got = vec![f32::NAN; batch * s.in_len()];
             conv_input_grad_relu(Par::Pool(&pool), &s, &w, &dy, batch, Some(&y), &mut got);
             assert!(want.iter().zip(&got).all(|(a, b)| a.to_bits() == b.to_bits()), "{s:?}");
-            assert!(want.iter().any(|&v| v == 0.0) && want.iter().any(|&v| v != 0.0));
+            assert!(want.contains(&0.0) && want.iter().any(|&v| v != 0.0));
         }
     }
 }

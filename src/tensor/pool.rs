@@ -278,6 +278,7 @@ impl<T> SharedMut<T> {
     ///
     /// # Safety
     /// No other thread may access `range` at the same time, and it must be in bounds.
+    #[allow(clippy::mut_from_ref)] // the type's purpose: disjoint mutable views from shared threads
     pub unsafe fn slice(&self, range: std::ops::Range<usize>) -> &mut [T] {
         std::slice::from_raw_parts_mut(self.0.add(range.start), range.end - range.start)
     }

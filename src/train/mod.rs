@@ -435,7 +435,7 @@ impl Session {
             };
             self.log.write(&row)?;
             progress.update(position(&self), ep, row.env_steps, &self.rolling, row.exploration);
-            if t.checkpoint_every > 0 && self.episodes % t.checkpoint_every == 0 && !self.budget_spent() {
+            if t.checkpoint_every > 0 && self.episodes.is_multiple_of(t.checkpoint_every) && !self.budget_spent() {
                 if let Err(e) = self.checkpoint(wall(&self)) {
                     match e {
                         Error::NonFinite { .. } => {

@@ -129,8 +129,8 @@ fn measure(cfg: &EnvConfig, args: &BenchEnvArgs) -> anyhow::Result<(String, Stag
             for (d, o) in done.iter_mut().zip(outs) {
                 *d = o.terminated || o.truncated;
             }
-            for i in 0..n {
-                if done[i] {
+            for (i, &d) in done.iter().enumerate() {
+                if d {
                     if n == 1 {
                         // A procedural world draws a new layout for every episode, as training does.
                         venv.use_layout(crate::sim::procedural::train_layout_seed(episode_seed))?;

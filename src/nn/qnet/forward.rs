@@ -23,6 +23,7 @@ impl QNet {
     /// `noise = None` uses μ only (evaluation; always the case for D3QN). The result —
     /// `Q [B, A]` (D3QN) or `log p [B, A, N]` (Rainbow) — is `acts.out`; `acts` keeps what the
     /// backward pass needs.
+    #[allow(clippy::too_many_arguments)] // the net's buffers and shapes, as forward_input
     pub fn forward<T: Real>(&self, par: Par, params: &[T], noise: Option<&[T]>, obs: &[T], goals: &[T], batch: usize, acts: &mut Acts<T>) {
         self.forward_input(par, params, noise, NetInput::Obs { obs, goals }, batch, acts, None)
     }

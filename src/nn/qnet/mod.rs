@@ -120,10 +120,10 @@ impl QNetConfig {
             if self.atoms < 2 {
                 return bad(format!("atoms = {} (need at least 2)", self.atoms));
             }
-            if !(self.v_min < self.v_max) || !self.v_min.is_finite() || !self.v_max.is_finite() {
+            if !(self.v_min < self.v_max && self.v_min.is_finite() && self.v_max.is_finite()) {
                 return bad(format!("v_min = {} must be below v_max = {}", self.v_min, self.v_max));
             }
-            if !(self.sigma0 >= 0.0) {
+            if self.sigma0.is_nan() || self.sigma0 < 0.0 {
                 return bad(format!("sigma0 = {} must be ≥ 0", self.sigma0));
             }
         }

@@ -73,7 +73,7 @@ pub use kernel::{f32_fast_kernel, has_avx512};
 use pack::*;
 pub use pack::{pack_b_full, pack_b_full_par, packed_b_len};
 use sink::*;
-pub use sink::{gemm_implicit_a, gemm_rows_sink, gemm_sink, APacker, TileSink};
+pub use sink::{gemm_implicit_a, gemm_rows_sink, gemm_sink, APacker, StripSink, TileSink};
 
 /// A strided read-only matrix view: element `(i, j)` is `data[i*rs + j*cs]`.
 #[derive(Clone, Copy, Debug)]
@@ -151,6 +151,7 @@ impl<T> Epilogue<'_, T> {
 /// `C[m,n] = A[m,k]·B[k,n]`, or `C += A·B` when `accumulate`.
 ///
 /// Panics if a view is too short for its shape (an internal invariant: layers check shapes first).
+#[allow(clippy::too_many_arguments)] // BLAS-style: shapes, operands and output as plain arguments
 pub fn gemm<T: Real>(par: Par, m: usize, n: usize, k: usize, a: MatRef<T>, b: MatRef<T>, c: MatMut<T>, accumulate: bool) {
     gemm_ex(par, m, n, k, a, b, c, accumulate, Epilogue::none())
 }

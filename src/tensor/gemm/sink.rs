@@ -9,6 +9,7 @@ pub type APacker<'a, T> = &'a (dyn Fn(usize, usize, usize, usize, *mut T) + Sync
 
 /// `C[m,n] = A·B` (or `+=`) where A exists only through `pack_a` (e.g. the im2row matrix of a
 /// convolution, read straight from the input). Rows of C are split across threads.
+#[allow(clippy::too_many_arguments)] // BLAS-style, as gemm
 pub fn gemm_implicit_a<T: Real>(par: Par, m: usize, n: usize, k: usize, pack_a: APacker<T>, b: MatRef<T>, c: MatMut<T>, accumulate: bool) {
     check_bounds("B", b.data.len(), k, n, b.rs, b.cs);
     check_bounds("C", c.data.len(), m, n, c.rs, c.cs);
@@ -29,6 +30,10 @@ pub fn gemm_implicit_a<T: Real>(par: Par, m: usize, n: usize, k: usize, pack_a: 
 /// ld)` is the block `C[i0..i0+rows, j0..j0+cols]`, element `(i, j)` at `data[i·ld + j]` (e.g.
 /// to apply Adam to a weight gradient while it is in cache, without ever storing it).
 pub type TileSink<'a, T> = &'a (dyn Fn(usize, usize, usize, usize, &[T], usize) + Sync);
+
+/// Receives the row strips of [`gemm_rows_sink`]: `(i0, mr, strip, ld)` holds rows
+/// `i0..i0+mr`, element `(i, j)` at `strip[i·ld + j]`.
+pub type StripSink<'a, T> = &'a mut dyn FnMut(usize, usize, &[T], usize);
 
 /// The blocks of `A[m,k]·B[k,n]` handed to `sink` (each element once, on one thread, with the
 /// bits [`gemm`] would store). With `k ≤ KC` (a weight gradient at batch ≤ 256) the blocks are
@@ -64,14 +69,7 @@ pub fn gemm_sink<T: Real>(par: Par, m: usize, n: usize, k: usize, a: MatRef<T>, 
 ///
 /// # Safety
 /// `A` must hold rows `rows` (`A(i, p)` at `a.data[i·rs + p·cs]`, bounds not checked here).
-pub unsafe fn gemm_rows_sink<T: Real>(
-    rows: std::ops::Range<usize>,
-    n: usize,
-    k: usize,
-    a: MatRef<T>,
-    b_packed: &[T],
-    sink: &mut dyn FnMut(usize, usize, &[T], usize),
-) {
+pub unsafe fn gemm_rows_sink<T: Real>(rows: std::ops::Range<usize>, n: usize, k: usize, a: MatRef<T>, b_packed: &[T], sink: StripSink<T>) {
     assert!(k <= KC && k > 0 && b_packed.len() >= packed_b_len(k, n), "gemm_rows_sink: k must be in 1..=KC, B packed for [k, n]");
     let kernel = T::fast_kernel().unwrap_or(generic_kernel::<T>);
     let ld = n.div_ceil(NR) * NR;
