@@ -1,5 +1,5 @@
 """Writes tests/golden/{d3qn,rainbow}.safetensors: PyTorch's forward outputs, losses, gradients
-and one Adam step of the whole networks on fixed weights and inputs; tests/nn_golden.rs
+and one Adam step of the whole networks on fixed weights and inputs; tests/suite/nn_golden.rs
 checks navrl against them (1e-4 relative).
 
 Run from the repository root:  python3 benches/pytorch_golden.py

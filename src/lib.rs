@@ -4,7 +4,7 @@
 //! tensor/CNN library (`tensor`, `nn`), the RL algorithms (`replay`, `agent`),
 //! the training and evaluation loops (`train`, `eval`), the classical baseline
 //! (`planner`) and the reports (`report`). Dependencies flow one way; each module imports
-//! only modules before it in this order (checked by `tests/layers.rs`, drawn in
+//! only modules before it in this order (checked by `tests/suite/layers.rs`, drawn in
 //! docs/ARCHITECTURE.md): `error`, `fsutil`, `resources`, `tomlfile`, `shipped`, `tensor`,
 //! `checkpoint`, `sim`, `planner`, `render`, `env`, `nn`, `replay`, `config`, `agent`,
 //! `episodes`, `eval`, `report`, `train`, `sweep`, `cli`.

@@ -484,7 +484,7 @@ impl Learner {
         if fused {
             // The two big layers' weight gradients go from the GEMM's tiles straight into Adam,
             // never to memory: for the 160×128 nets that saves writing and re-reading 50–100 MB
-            // per step. Same elementwise update, same bits (tests/nn_net.rs).
+            // per step. Same elementwise update, same bits (tests/suite/nn_net.rs).
             let fc1 = self.net.fc1_weight_ranges();
             rest = [0..fc1[0].start, fc1[0].end..fc1[1].start, fc1[1].end..total];
             let (p, m, v, t) = (

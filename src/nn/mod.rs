@@ -1,7 +1,7 @@
 //! The neural-network layer: layers, heads, losses, Adam, the Q-networks and the learner.
 //!
 //! Built on [`crate::tensor`]. Every layer is generic over [`crate::tensor::Real`] and is
-//! gradient-checked in f64; the whole networks match PyTorch (`tests/nn_golden.rs`, produced by
+//! gradient-checked in f64; the whole networks match PyTorch (`tests/suite/nn_golden.rs`, produced by
 //! `benches/pytorch_golden.py`). Checkpoints are safetensors with PyTorch `state_dict` names
 //! (see `docs/PYTORCH.md`).
 

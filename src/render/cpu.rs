@@ -18,7 +18,7 @@
 //! The floor depth `−h/v_j` depends on the row only; spheres are solved per
 //! pixel of their projected bounding rectangle. The nearest surface wins. No
 //! approximation is made anywhere, so this is the reference the GPU meshes are
-//! compared against; `tests/render_reference.rs` also checks it against parry3d
+//! compared against; `tests/suite/render_reference.rs` also checks it against parry3d
 //! ray casts ([`super::RefRenderer`]).
 
 use super::{check_render_args, CameraModel, DepthRenderer};

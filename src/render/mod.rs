@@ -4,7 +4,7 @@
 //! boxes, vertical cylinders, spheres); [`WgpuRenderer`] rasterises meshes of
 //! the same primitives off screen, many views per submit, on any Vulkan/Metal/
 //! DX12 adapter including Mesa's lavapipe CPU driver. Both return z-depth in
-//! metres and agree within the tolerance stated in `tests/render_agreement.rs`.
+//! metres and agree within the tolerance stated in `tests/suite/render_agreement.rs`.
 //! [`RefRenderer`] casts parry3d rays per pixel: slow, for tests only.
 //!
 //! ```

@@ -5,7 +5,7 @@
 //! ([`crate::agent::derive_seed`]): episode `e` resets the env with sub-seed
 //! `e` of the training stream, so a run resumed from an episode-boundary
 //! checkpoint continues bit-exactly (weights, replay, RNGs and CSV rows equal
-//! to a run that never stopped; `tests/train_resume.rs`).
+//! to a run that never stopped; `tests/suite/train_resume.rs`).
 
 pub mod checkpoint;
 pub mod diagnostics;

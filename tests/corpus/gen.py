@@ -2,7 +2,7 @@
 `# key: NAME` or `# key: -`, names the key whose line the error must point at (- : only the
 file); a world's optional second line, `# commands: ...`, limits the commands that must refuse
 it (default: render with a map, plan, and eval); `# unlocated: ...` names commands whose
-refusal is about an option's cost (a map too big), not a place in the file. tests/robust_corpus.rs runs every file through the binary: exit 2, the file named,
+refusal is about an option's cost (a map too big), not a place in the file. tests/suite/robust_corpus.rs runs every file through the binary: exit 2, the file named,
 no panic, no abort."""
 import os
 here = os.path.dirname(os.path.abspath(__file__))

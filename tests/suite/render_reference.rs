@@ -4,14 +4,13 @@
 //! centre lies within rounding of a silhouette or face boundary; we allow
 //! 0.05 % such pixels and require 1 mm elsewhere.
 
-mod render_common;
 use navrl::render::scenes::{free_poses, room, room_without_floor};
 use navrl::render::{CameraModel, CpuRenderer, DepthRenderer, RefRenderer};
 use navrl::sim::{Pose2, Scene};
 
 fn compare(scene: &Scene, cam: &CameraModel, poses: &[Pose2]) -> (usize, usize, f32) {
     let (mut cpu, mut reference) = (CpuRenderer::new(), RefRenderer::new());
-    let (bad, n, _) = render_common::compare(&mut cpu, &mut reference, scene, cam, poses, 1e-3);
+    let (bad, n, _) = crate::common::compare(&mut cpu, &mut reference, scene, cam, poses, 1e-3);
     // Worst difference, for the log.
     let n_img = poses.len() * cam.pixels();
     let (mut a, mut b) = (vec![0.0; n_img], vec![0.0; n_img]);

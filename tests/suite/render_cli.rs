@@ -1,10 +1,6 @@
 //! `navrl render` smoke tests in a temporary directory.
 
-use std::process::Command;
-
-fn navrl(dir: &std::path::Path, args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_navrl")).current_dir(dir).args(args).output().expect("runs navrl")
-}
+use crate::common::navrl;
 
 #[test]
 fn render_writes_depth_and_map_pngs() {

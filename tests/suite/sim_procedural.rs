@@ -7,6 +7,8 @@ use navrl::sim::procedural::{train_layout_seed, Split, EVAL_LAYOUTS, TEST_LAYOUT
 use navrl::sim::robot::ROBOT_RADIUS;
 use navrl::sim::World;
 
+use crate::common::{navrl, navrl_ok, stderr};
+
 #[test]
 fn a_layout_is_a_function_of_its_seed() {
     let w = World::load("procedural_obstacles").unwrap();
@@ -105,19 +107,14 @@ fn bad_procedural_tables_name_the_key() {
     assert!(e.contains("field `starts`") && e.contains("samples its starts"), "{e}");
 }
 
-fn navrl(dir: &std::path::Path, args: &[&str]) -> std::process::Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_navrl")).args(args).current_dir(dir).output().unwrap()
-}
-
 #[test]
 fn a_test_suite_evaluates_its_fixed_layouts_reproducibly() {
     let tmp = tempfile::tempdir().unwrap();
     let run = |out: &str| {
-        let o = navrl(
+        navrl_ok(
             tmp.path(),
             &["eval", "--world", "procedural_obstacles_test", "--policy", "random", "--episodes", "18", "--envs", "2", "--out", out],
         );
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let mut j: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(tmp.path().join(out).join("eval.json")).unwrap()).unwrap();
         j.as_object_mut().unwrap().remove("wall_time_s");
@@ -149,5 +146,5 @@ fn a_test_suite_evaluates_its_fixed_layouts_reproducibly() {
     assert!(layouts.len() >= 2, "episodes from {} layouts", layouts.len());
     let o = navrl(tmp.path(), &["eval", "--world", "procedural_obstacles_test", "--policy", "oracle", "--episodes", "2"]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("procedural"));
+    assert!(stderr(&o).contains("procedural"));
 }

@@ -1,29 +1,21 @@
 //! `navrl plan` smoke tests in a temporary directory.
 
-use std::process::Command;
+use std::ffi::OsStr;
 
-fn navrl() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_navrl"))
-}
+use crate::common::{navrl, navrl_stdout, stderr};
 
 #[test]
 fn plan_draws_png_and_all_writes_eval_json() {
     let dir = tempfile::tempdir().unwrap();
     let png = dir.path().join("traj.png");
-    let out = navrl().args(["plan", "--world", "navigation_eval", "--start", "0", "--goal", "0", "--out"]).arg(&png).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let stdout = String::from_utf8_lossy(&out.stdout);
+    let args = ["plan", "--world", "navigation_eval", "--start", "0", "--goal", "0", "--out"].map(OsStr::new);
+    let stdout = navrl_stdout(dir.path(), &[&args[..], &[png.as_os_str()]].concat());
     assert!(stdout.contains("given the map"), "{stdout}");
     let img = image::open(&png).unwrap();
     assert_eq!((img.width(), img.height()), (480, 480));
 
-    let out = navrl()
-        .args(["plan", "--world", "navigation_eval", "--all", "--episodes", "3", "--json", "--out-dir"])
-        .arg(dir.path())
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let stdout = String::from_utf8_lossy(&out.stdout);
+    let args = ["plan", "--world", "navigation_eval", "--all", "--episodes", "3", "--json", "--out-dir"].map(OsStr::new);
+    let stdout = navrl_stdout(dir.path(), &[&args[..], &[dir.path().as_os_str()]].concat());
     let last: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
     assert_eq!(last["episodes"], 3);
     assert_eq!(last["policy"], "baseline");
@@ -35,10 +27,11 @@ fn plan_draws_png_and_all_writes_eval_json() {
 
 #[test]
 fn plan_rejects_bad_indices_and_goalless_worlds() {
-    let out = navrl().args(["plan", "--world", "navigation_eval", "--start", "99"]).output().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let out = navrl(dir.path(), &["plan", "--world", "navigation_eval", "--start", "99"]);
     assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("out of range"));
-    let out = navrl().args(["plan", "--world", "circuit"]).output().unwrap();
+    assert!(stderr(&out).contains("out of range"));
+    let out = navrl(dir.path(), &["plan", "--world", "circuit"]);
     assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("no goals"));
+    assert!(stderr(&out).contains("no goals"));
 }

@@ -4,10 +4,12 @@
 //! split). A tiny network and image keep it to seconds.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use navrl::config::Config;
-use navrl::train::{self, TrainOptions};
+use navrl::train;
+
+use crate::common::{episode_rows, navrl_command, navrl_stderr, train_opts};
 
 /// A tiny Rainbow on the obstacle world: 36x36 images, 16 hidden units, learning from step 40.
 pub const TINY: &str = r#"
@@ -42,10 +44,6 @@ fn tiny(dir: &Path, algo: &str) -> Config {
     Config::load(&path).unwrap()
 }
 
-fn opts(out: PathBuf, session: Option<u64>) -> TrainOptions {
-    TrainOptions { out: Some(out), quiet: true, session_episodes: session, skip_extras: true, ..Default::default() }
-}
-
 /// Every file of a checkpoint except the loop state (which holds wall time) and the manifest
 /// (which holds the loop state's checksum), by relative path.
 fn checkpoint_files(run: &Path) -> BTreeMap<String, Vec<u8>> {
@@ -65,34 +63,29 @@ fn checkpoint_files(run: &Path) -> BTreeMap<String, Vec<u8>> {
     out
 }
 
-/// CSV rows without the wall-clock columns (wall_time_s, steps_per_s).
-fn rows(run: &Path) -> Vec<String> {
-    std::fs::read_to_string(run.join("episodes.csv"))
-        .unwrap()
-        .lines()
-        .map(|l| l.split(',').enumerate().filter(|(i, _)| *i != 8 && *i != 9).map(|(_, c)| c).collect::<Vec<_>>().join(","))
-        .collect()
-}
-
 fn straight_equals_split(algo: &str) {
     let dir = tempfile::tempdir().unwrap();
     let cfg = tiny(dir.path(), algo);
     let a = dir.path().join("straight");
     let b = dir.path().join("split");
-    let full = train::train(&cfg, &opts(a.clone(), None)).unwrap();
+    let full = train::train(&cfg, &train_opts(a.clone(), None)).unwrap();
     assert!(!full.interrupted);
     assert!(full.summary.learner_steps > 20, "the test must cover learning: {:?}", full.summary);
     assert!(full.summary.episodes >= 3, "need several episodes to split: {:?}", full.summary);
     let half = full.summary.episodes / 2;
-    let first = train::train(&cfg, &opts(b.clone(), Some(half))).unwrap();
+    let first = train::train(&cfg, &train_opts(b.clone(), Some(half))).unwrap();
     assert!(first.interrupted);
     assert_eq!(first.summary.episodes, half);
-    let second = train::resume(&b, &opts(b.clone(), None)).unwrap();
+    let second = train::resume(&b, &train_opts(b.clone(), None)).unwrap();
     assert!(!second.interrupted);
     assert_eq!(second.summary.env_steps, full.summary.env_steps);
     assert_eq!(second.summary.learner_steps, full.summary.learner_steps);
-    assert_eq!(rows(&a), rows(&b), "CSV rows differ");
-    assert!(rows(&a).iter().skip(1).any(|r| r.ends_with(",1") || r.ends_with(",0")), "collision columns filled: {:?}", rows(&a));
+    assert_eq!(episode_rows(&a), episode_rows(&b), "CSV rows differ");
+    assert!(
+        episode_rows(&a).iter().skip(1).any(|r| r.ends_with(",1") || r.ends_with(",0")),
+        "collision columns filled: {:?}",
+        episode_rows(&a)
+    );
     let (da, db) =
         (std::fs::read_to_string(a.join("diagnostics.csv")).unwrap(), std::fs::read_to_string(b.join("diagnostics.csv")).unwrap());
     assert_eq!(da, db, "diagnostics.csv differs between straight and resumed runs");
@@ -124,8 +117,8 @@ fn checkpoint_keeps_previous_and_resume_refuses_a_used_out_dir() {
     let dir = tempfile::tempdir().unwrap();
     let cfg = tiny(dir.path(), "d3qn");
     let run = dir.path().join("run");
-    train::train(&cfg, &opts(run.clone(), Some(1))).unwrap();
-    train::resume(&run, &opts(run.clone(), Some(1))).unwrap();
+    train::train(&cfg, &train_opts(run.clone(), Some(1))).unwrap();
+    train::resume(&run, &train_opts(run.clone(), Some(1))).unwrap();
     assert!(run.join("checkpoints/latest/loop.json").is_file());
     assert!(run.join("checkpoints/previous/loop.json").is_file());
     let leftovers: Vec<_> = std::fs::read_dir(run.join("checkpoints"))
@@ -134,7 +127,7 @@ fn checkpoint_keeps_previous_and_resume_refuses_a_used_out_dir() {
         .filter(|n| n.starts_with("tmp-"))
         .collect();
     assert!(leftovers.is_empty(), "{leftovers:?}");
-    let err = train::train(&cfg, &opts(run.clone(), None)).unwrap_err().to_string();
+    let err = train::train(&cfg, &train_opts(run.clone(), None)).unwrap_err().to_string();
     assert!(err.contains("--resume"), "{err}");
     let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(run.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["episodes"], 2);
@@ -155,7 +148,7 @@ fn an_episode_budget_counts_learning_episodes_unless_told_otherwise() {
         std::fs::write(&path, &text).unwrap();
         let cfg = Config::load(&path).unwrap();
         let run = tmp.path().join(name);
-        let out = train::train(&cfg, &opts(run.clone(), None)).unwrap();
+        let out = train::train(&cfg, &train_opts(run.clone(), None)).unwrap();
         let s = &out.summary;
         // Random episodes here last a few steps, so 150 warm-up steps take several episodes.
         assert!(s.warmup_episodes >= 2, "{s:?}");
@@ -168,18 +161,11 @@ fn an_episode_budget_counts_learning_episodes_unless_told_otherwise() {
         // Resuming a split run gives the same count (the warm-up episodes are in the checkpoint).
         if !counts {
             let split = tmp.path().join("split");
-            train::train(&cfg, &opts(split.clone(), Some(s.warmup_episodes))).unwrap();
-            let resumed = train::resume(&split, &opts(split.clone(), None)).unwrap();
+            train::train(&cfg, &train_opts(split.clone(), Some(s.warmup_episodes))).unwrap();
+            let resumed = train::resume(&split, &train_opts(split.clone(), None)).unwrap();
             assert_eq!((resumed.summary.episodes, resumed.summary.warmup_episodes), (s.episodes, s.warmup_episodes));
         }
     }
-}
-
-/// `navrl train ARGS` in `dir`, quiet; returns (success, stderr).
-fn navrl_train(dir: &Path, args: &[&str]) -> (bool, String) {
-    let out =
-        std::process::Command::new(env!("CARGO_BIN_EXE_navrl")).arg("train").args(args).arg("--quiet").current_dir(dir).output().unwrap();
-    (out.status.success(), String::from_utf8_lossy(&out.stderr).into_owned())
 }
 
 fn summary_counts(run: &Path) -> (u64, u64) {
@@ -198,9 +184,7 @@ fn ctrl_c_mid_episode_resumes_bit_exactly() {
     let mut landed_mid_episode = None;
     for attempt in 0..6u64 {
         let run = format!("interrupted{attempt}");
-        let child = std::process::Command::new(env!("CARGO_BIN_EXE_navrl"))
-            .args(["train", "--config", "tiny.toml", "--out", &run, "--quiet"])
-            .current_dir(dir.path())
+        let child = navrl_command(dir.path(), &["train", "--config", "tiny.toml", "--out", &run, "--quiet"])
             .stderr(std::process::Stdio::piped())
             .spawn()
             .unwrap();
@@ -219,17 +203,15 @@ fn ctrl_c_mid_episode_resumes_bit_exactly() {
     let (run, stderr) = landed_mid_episode.expect("no interrupt of 6 landed mid-episode");
     let (episodes, env_steps) = summary_counts(&run);
     assert!(episodes >= 2, "interrupted too early to test anything: {episodes} episodes; {stderr}");
-    let lengths: u64 = rows(&run).iter().skip(1).map(|r| r.split(',').nth(3).unwrap().parse::<u64>().unwrap()).sum();
+    let lengths: u64 = episode_rows(&run).iter().skip(1).map(|r| r.split(',').nth(3).unwrap().parse::<u64>().unwrap()).sum();
     assert_eq!(lengths, env_steps, "no env step may be dropped: sum of episode lengths vs env_steps");
     // Resume for 3 more episodes; a straight run of the same total must equal it.
-    let (ok, err) = navrl_train(&run, &["--resume", ".", "--session-episodes", "3"]);
-    assert!(ok, "resume failed: {err}");
+    navrl_stderr(&run, &["train", "--resume", ".", "--session-episodes", "3", "--quiet"]);
     let total = (episodes + 3).to_string();
-    let (ok, err) = navrl_train(dir.path(), &["--config", "tiny.toml", "--out", "straight", "--session-episodes", &total]);
-    assert!(ok, "straight run failed: {err}");
+    navrl_stderr(dir.path(), &["train", "--config", "tiny.toml", "--out", "straight", "--session-episodes", &total, "--quiet"]);
     let straight = dir.path().join("straight");
     assert_eq!(summary_counts(&run), summary_counts(&straight));
-    assert_eq!(rows(&run), rows(&straight), "episodes.csv differs after a mid-episode Ctrl-C and resume");
+    assert_eq!(episode_rows(&run), episode_rows(&straight), "episodes.csv differs after a mid-episode Ctrl-C and resume");
     let (fa, fb) = (checkpoint_files(&straight), checkpoint_files(&run));
     assert_eq!(fa.keys().collect::<Vec<_>>(), fb.keys().collect::<Vec<_>>());
     for (k, v) in &fa {
@@ -252,11 +234,11 @@ fn procedural_world_resume_is_bit_exact() {
     std::fs::write(&path, &text).unwrap();
     let cfg = Config::load(&path).unwrap();
     let (a, b) = (dir.path().join("straight"), dir.path().join("split"));
-    let full = train::train(&cfg, &opts(a.clone(), None)).unwrap();
+    let full = train::train(&cfg, &train_opts(a.clone(), None)).unwrap();
     assert!(full.summary.episodes >= 4, "{:?}", full.summary);
-    train::train(&cfg, &opts(b.clone(), Some(full.summary.episodes / 2))).unwrap();
-    train::resume(&b, &opts(b.clone(), None)).unwrap();
-    assert_eq!(rows(&a), rows(&b), "CSV rows differ");
+    train::train(&cfg, &train_opts(b.clone(), Some(full.summary.episodes / 2))).unwrap();
+    train::resume(&b, &train_opts(b.clone(), None)).unwrap();
+    assert_eq!(episode_rows(&a), episode_rows(&b), "CSV rows differ");
     let (fa, fb) = (checkpoint_files(&a), checkpoint_files(&b));
     for (k, v) in &fa {
         assert!(v == &fb[k], "checkpoint file {k} differs between straight and resumed procedural runs");
@@ -269,6 +251,6 @@ fn procedural_world_resume_is_bit_exact() {
     })
     .unwrap();
     let c = dir.path().join("fixed");
-    train::train(&fixed, &opts(c.clone(), None)).unwrap();
-    assert_ne!(rows(&a), rows(&c));
+    train::train(&fixed, &train_opts(c.clone(), None)).unwrap();
+    assert_ne!(episode_rows(&a), episode_rows(&c));
 }

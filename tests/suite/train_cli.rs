@@ -1,7 +1,6 @@
 //! `navrl train` and `navrl eval` end to end in a temporary directory, with tiny budgets.
 
-use std::path::Path;
-use std::process::Command;
+use crate::common::{navrl, navrl_ok, stderr, stdout};
 
 const TINY: &str = r#"
 [env]
@@ -25,24 +24,13 @@ env_steps = 120
 checkpoint_every = 1
 "#;
 
-fn navrl(dir: &Path, args: &[&str]) -> std::process::Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_navrl")).args(args).current_dir(dir).output().unwrap();
-    assert!(
-        out.status.success(),
-        "navrl {args:?} failed:\nstdout: {}\nstderr: {}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
-
 #[test]
 fn train_then_eval_newest_run() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("tiny.toml"), TINY).unwrap();
-    let out = navrl(dir.path(), &["train", "--config", "tiny.toml", "--seed", "3"]);
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(stdout.contains("run directory: runs/tiny-"), "{stdout}");
+    let out = navrl_ok(dir.path(), &["train", "--config", "tiny.toml", "--seed", "3"]);
+    let said = stdout(&out);
+    assert!(said.contains("run directory: runs/tiny-"), "{said}");
     let run = std::fs::read_dir(dir.path().join("runs")).unwrap().next().unwrap().unwrap().path();
     for f in ["config.toml", "episodes.csv", "diagnostics.csv", "summary.json", "checkpoints/latest/loop.json"] {
         assert!(run.join(f).exists(), "{f} missing in {}", run.display());
@@ -61,11 +49,10 @@ fn train_then_eval_newest_run() {
     assert_eq!(summary["algo"], "rainbow");
     assert!(summary["env_steps"].as_u64().unwrap() >= 120);
 
-    let out = navrl(dir.path(), &["eval", "--world", "obstacles_eval", "--episodes", "3", "--envs", "2", "--json"]);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains("evaluating the newest run"), "{stderr}");
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    let report: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+    let out = navrl_ok(dir.path(), &["eval", "--world", "obstacles_eval", "--episodes", "3", "--envs", "2", "--json"]);
+    let progress = stderr(&out);
+    assert!(progress.contains("evaluating the newest run"), "{progress}");
+    let report: serde_json::Value = serde_json::from_str(stdout(&out).lines().last().unwrap()).unwrap();
     assert_eq!(report["episodes"], 3);
     assert_eq!(report["world"], "obstacles_eval");
     let pct = report["collision_pct"].as_f64().unwrap() + report["goal_pct"].as_f64().unwrap() + report["timeout_pct"].as_f64().unwrap();
@@ -79,19 +66,18 @@ fn train_then_eval_newest_run() {
 fn bad_config_names_file_line_and_field() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("bad.toml"), TINY.replace("hidden = 16", "hidden = 16\ntau = 2.0")).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_navrl")).args(["train", "--config", "bad.toml"]).current_dir(dir.path()).output().unwrap();
+    let out = navrl(dir.path(), &["train", "--config", "bad.toml"]);
     assert_eq!(out.status.code(), Some(2));
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains("bad.toml:12: field `agent.tau`"), "{stderr}");
+    let err = stderr(&out);
+    assert!(err.contains("bad.toml:12: field `agent.tau`"), "{err}");
 }
 
 #[test]
 fn eval_without_runs_says_so() {
     let dir = tempfile::tempdir().unwrap();
-    let out =
-        Command::new(env!("CARGO_BIN_EXE_navrl")).args(["eval", "--world", "obstacles_eval"]).current_dir(dir.path()).output().unwrap();
+    let out = navrl(dir.path(), &["eval", "--world", "obstacles_eval"]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("no run with a checkpoint"));
+    assert!(stderr(&out).contains("no run with a checkpoint"));
 }
 
 #[test]
@@ -102,8 +88,8 @@ fn random_policy_is_seeded_and_independent_of_the_env_count() {
     std::fs::write(dir.path().join("tiny.toml"), nav).unwrap();
     let eval = |envs: &str, seed: &str, out: &str| {
         let args = ["eval", "--policy", "random", "--config", "tiny.toml", "--world", "navigation_eval", "--episodes", "12"];
-        let out = navrl(dir.path(), &[&args[..], &["--envs", envs, "--seed", seed, "--out", out, "--json"]].concat());
-        let v: serde_json::Value = serde_json::from_str(String::from_utf8_lossy(&out.stdout).lines().last().unwrap()).unwrap();
+        let out = navrl_ok(dir.path(), &[&args[..], &["--envs", envs, "--seed", seed, "--out", out, "--json"]].concat());
+        let v: serde_json::Value = serde_json::from_str(stdout(&out).lines().last().unwrap()).unwrap();
         v
     };
     let (a, b, c) = (eval("1", "7", "a"), eval("3", "7", "b"), eval("1", "8", "c"));

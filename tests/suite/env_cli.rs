@@ -1,17 +1,12 @@
 //! `navrl bench env` smoke test in a temporary directory.
 
-use std::process::Command;
+use crate::common::{navrl, navrl_stdout, stderr, stdout};
 
 #[test]
 fn bench_env_prints_json_last() {
     let dir = tempfile::tempdir().unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_navrl"))
-        .current_dir(dir.path())
-        .args(["bench", "env", "--world", "circuit", "--steps", "50", "--envs", "2", "--threads", "2", "--json"])
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "stderr: {}", String::from_utf8_lossy(&out.stderr));
-    let stdout = String::from_utf8(out.stdout).unwrap();
+    let stdout =
+        navrl_stdout(dir.path(), &["bench", "env", "--world", "circuit", "--steps", "50", "--envs", "2", "--threads", "2", "--json"]);
     let last = stdout.lines().last().unwrap();
     let v: serde_json::Value = serde_json::from_str(last).unwrap();
     assert_eq!(v["bench"], "env");
@@ -27,14 +22,15 @@ fn bench_env_prints_json_last() {
 
 #[test]
 fn bench_env_rejects_bad_arguments() {
-    let run = |args: &[&str]| Command::new(env!("CARGO_BIN_EXE_navrl")).args(["bench", "env"]).args(args).output().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let run = |args: &[&str]| navrl(dir.path(), &[&["bench", "env"], args].concat());
     let out = run(&["--size", "80by64"]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--size"));
+    assert!(stderr(&out).contains("--size"));
     let out = run(&["--world", "no_such_world"]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("no_such_world"));
+    assert!(stderr(&out).contains("no_such_world"));
     let out = run(&["--help"]);
-    let help = String::from_utf8_lossy(&out.stdout);
+    let help = stdout(&out);
     assert!(help.contains("--envs") && help.contains("[default: 80x64]"), "{help}");
 }

@@ -101,7 +101,7 @@ fn small_rainbow() -> Learner {
 }
 
 /// Writes the checkpoint that `benches/pytorch_golden.py --check-navrl` loads (run with
-/// `cargo test --test nn_golden -- --ignored`, then the script, then copy its output to
+/// `cargo test --release --test suite nn_golden:: -- --ignored`, then the script, then copy its output to
 /// `tests/golden/navrl_load.safetensors`).
 #[test]
 #[ignore]

@@ -3,9 +3,10 @@
 //! SYNTHETIC files written by the tests.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use navrl::report::write_report;
+
+use crate::common::{navrl, navrl_stdout, stderr};
 
 const HEADER: &str = "episode,env_steps,return,length,collided,goal_reached,mean_loss,exploration,wall_time_s,steps_per_s\n";
 
@@ -113,10 +114,7 @@ fn no_inputs_is_an_error() {
 fn cli_writes_the_report_into_the_run_and_fails_cleanly() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = run_dir(tmp.path(), "quick-20261213T000000", &good_csv());
-    let bin = env!("CARGO_BIN_EXE_navrl");
-    let o = Command::new(bin).arg("report").arg(&dir).current_dir(tmp.path()).output().unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let stdout = String::from_utf8_lossy(&o.stdout);
+    let stdout = navrl_stdout(tmp.path(), &[Path::new("report"), &dir]);
     let md = dir.join("figures").join("report.md");
     assert!(stdout.contains(&md.display().to_string()), "{stdout}");
     let text = std::fs::read_to_string(&md).unwrap();
@@ -124,8 +122,8 @@ fn cli_writes_the_report_into_the_run_and_fails_cleanly() {
     assert!(dir.join("figures/train_collision.svg").is_file());
 
     std::fs::write(dir.join("episodes.csv"), format!("{HEADER}0,1,x,1,0,0,,1,1,1\n")).unwrap();
-    let o = Command::new(bin).arg("report").arg(&dir).arg("--out").arg(tmp.path().join("o")).output().unwrap();
+    let o = navrl(tmp.path(), &[Path::new("report"), &dir, Path::new("--out"), &tmp.path().join("o")]);
     assert_eq!(o.status.code(), Some(2));
-    let stderr = String::from_utf8_lossy(&o.stderr);
-    assert!(stderr.contains("episodes.csv:2: field `return`"), "{stderr}");
+    let err = stderr(&o);
+    assert!(err.contains("episodes.csv:2: field `return`"), "{err}");
 }

@@ -1,11 +1,12 @@
 //! The bad-input corpus in `tests/corpus/` (configs and worlds, written by its `gen.py`):
 //! every file is refused by every command that reads it with exit 2 and an error naming the
 //! file (and the offending key's line where the file's header names a key): never a panic
-//! (exit 101) or an abort (134). Damaged checkpoints are covered by `tests/robust_inputs.rs`
-//! and `tests/checkpoint_integrity.rs`.
+//! (exit 101) or an abort (134). Damaged checkpoints are covered by `tests/suite/robust_inputs.rs`
+//! and `tests/suite/checkpoint_integrity.rs`.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
+
+use crate::common::{navrl, stderr};
 
 fn corpus(kind: &str) -> Vec<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/corpus").join(kind);
@@ -24,8 +25,8 @@ fn header<'a>(text: &'a str, name: &str) -> Option<&'a str> {
 /// file (and the key's line), else it refuses an option's consequence (a map too big).
 fn refused(dir: &Path, file: &Path, args: &[&str], located: bool) {
     let text = std::fs::read_to_string(file).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_navrl")).args(args).current_dir(dir).output().unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
+    let out = navrl(dir, args);
+    let err = stderr(&out);
     let name = file.file_name().unwrap().to_string_lossy();
     assert_eq!(out.status.code(), Some(2), "{name}, {args:?}: expected exit 2, got {:?}: {err}", out.status.code());
     assert!(!err.contains("panicked") && !err.contains("memory allocation"), "{name}, {args:?}: {err}");

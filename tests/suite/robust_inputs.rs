@@ -2,17 +2,10 @@
 //! hold give a clear error (exit 2) instead of a silent result, a panic (101) or an abort (134).
 
 use std::path::Path;
-use std::process::{Command, Output};
 
-fn run(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_navrl")).args(args).current_dir(dir).output().expect("runs navrl")
-}
+use crate::common::{navrl, stderr};
 
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
-
-/// A tiny obstacle-avoidance config (as tests/train_resume.rs's TINY), `extra` lines appended
+/// A tiny obstacle-avoidance config (as train_resume.rs's TINY), `extra` lines appended
 /// to its `[agent]` table by replacing `threads = 1`.
 const TINY: &str = r#"
 [env]
@@ -48,13 +41,13 @@ fn zero_counts_are_errors_not_empty_results() {
         &["eval", "--world", "circuit", "--policy", "random", "--episodes", "0"][..],
         &["train", "--config", "quick", "--session-episodes", "0"][..],
     ] {
-        let out = run(dir, args);
+        let out = navrl(dir, args);
         let err = stderr(&out);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
         let flag = args[args.len() - 2];
         assert!(err.contains(flag) && err.contains("must be at least 1"), "{args:?}: {err}");
     }
-    let out = run(dir, &["train", "--config", "quick", "--allow-config-change"]);
+    let out = navrl(dir, &["train", "--config", "quick", "--allow-config-change"]);
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
     assert!(stderr(&out).contains("--allow-config-change applies to --resume only"), "{}", stderr(&out));
     assert!(!dir.join("runs").exists(), "nothing was written");
@@ -66,13 +59,13 @@ fn a_warm_up_longer_than_the_step_budget_is_warned_about() {
     let dir = tmp.path();
     let text = TINY.replace("initial_random_steps = 40", "initial_random_steps = 240").replace("env_steps = 240", "env_steps = 60");
     std::fs::write(dir.join("warm.toml"), text).unwrap();
-    let out = run(dir, &["train", "--config", "warm.toml", "--quiet", "--out", "run"]);
+    let out = navrl(dir, &["train", "--config", "warm.toml", "--quiet", "--out", "run"]);
     let err = stderr(&out);
     assert!(out.status.success(), "{err}");
     assert!(err.contains("warning: agent.initial_random_steps = 240 is at least the whole train.env_steps = 60"), "{err}");
 
     std::fs::write(dir.join("fine.toml"), TINY.replace("env_steps = 240", "env_steps = 60")).unwrap();
-    let out = run(dir, &["train", "--config", "fine.toml", "--quiet", "--out", "run2"]);
+    let out = navrl(dir, &["train", "--config", "fine.toml", "--quiet", "--out", "run2"]);
     assert!(out.status.success(), "{}", stderr(&out));
     assert!(!stderr(&out).contains("warning"), "{}", stderr(&out));
 }
@@ -102,7 +95,7 @@ fn with_key(text: &str, after: &str, key: &str, value: &str) -> String {
 /// `file:LINE: field `field``: exit 2, never a panic (101) or an abort (134).
 fn refuses(dir: &Path, args: &[&str], file: &str, field: &str, text: &str) {
     std::fs::write(dir.join(file), text).unwrap();
-    let out = run(dir, args);
+    let out = navrl(dir, args);
     let err = stderr(&out);
     assert_eq!(out.status.code(), Some(2), "{args:?} on {file}: {err}");
     assert!(!err.contains("panicked") && !err.contains("memory allocation"), "{err}");
@@ -115,7 +108,7 @@ fn refuses(dir: &Path, args: &[&str], file: &str, field: &str, text: &str) {
 fn configs_and_worlds_the_machine_cannot_hold_are_refused_naming_the_field() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();
-    let base = String::from_utf8(run(dir, &["show", "config", "quick"]).stdout).unwrap();
+    let base = String::from_utf8(navrl(dir, &["show", "config", "quick"]).stdout).unwrap();
     let configs = [
         // 20 TB of frames (the issue's 50 000 000 needs 258 GB: some machines have that).
         ("buffer.toml", "[agent]", "buffer", "4000000000", "agent.buffer", "would need about"),
@@ -127,7 +120,7 @@ fn configs_and_worlds_the_machine_cannot_hold_are_refused_naming_the_field() {
     for (file, table, key, value, field, says) in configs {
         let text = with_key(&base, table, key, value);
         refuses(dir, &["train", "--config", file, "--quiet", "--out", "never"], file, field, &text);
-        let err = stderr(&run(dir, &["train", "--config", file, "--quiet", "--out", "never"]));
+        let err = stderr(&navrl(dir, &["train", "--config", file, "--quiet", "--out", "never"]));
         assert!(err.contains(says), "{file}: {err}");
     }
     // Both image sides at the renderer's limit: the network alone is too big.
@@ -135,7 +128,7 @@ fn configs_and_worlds_the_machine_cannot_hold_are_refused_naming_the_field() {
     refuses(dir, &["train", "--config", "image.toml", "--quiet", "--out", "never"], "image.toml", "env.width", &text);
     assert!(!dir.join("never").exists(), "nothing was started");
 
-    let world = String::from_utf8(run(dir, &["show", "world", "navigation_eval"]).stdout).unwrap();
+    let world = String::from_utf8(navrl(dir, &["show", "world", "navigation_eval"]).stdout).unwrap();
     let huge = with_key(&world, "[arena]", "size", "[1e7, 1e7]");
     for args in [
         &["plan", "--world", "./huge.toml"][..],
@@ -151,7 +144,7 @@ fn configs_and_worlds_the_machine_cannot_hold_are_refused_naming_the_field() {
         renders.push((&["render", "--world", "obstacles", "--out", "d.png", "--size", "4096x4096", "--scale", "64"][..], "--scale 64"));
     }
     for (args, says) in renders {
-        let out = run(dir, args);
+        let out = navrl(dir, args);
         let err = stderr(&out);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
         assert!(err.contains(says) && err.contains("would need about"), "{args:?}: {err}");
@@ -165,7 +158,7 @@ fn a_missing_or_unsuitable_eval_world_fails_before_training() {
     let dir = tmp.path();
     let nowhere = TINY.replace("checkpoint_every = 0", "checkpoint_every = 0\neval_world = \"nowhere\"");
     std::fs::write(dir.join("nowhere.toml"), &nowhere).unwrap();
-    let out = run(dir, &["train", "--config", "nowhere.toml", "--quiet", "--out", "run"]);
+    let out = navrl(dir, &["train", "--config", "nowhere.toml", "--quiet", "--out", "run"]);
     let err = stderr(&out);
     let line = nowhere.lines().position(|l| l.starts_with("eval_world")).unwrap() + 1;
     assert_eq!(out.status.code(), Some(2), "{err}");
@@ -178,7 +171,7 @@ fn a_missing_or_unsuitable_eval_world_fails_before_training() {
         .replace("reward = \"simple\"", "reward = \"negative\"")
         .replace("checkpoint_every = 0", "checkpoint_every = 0\neval_world = \"obstacles_eval\"");
     std::fs::write(dir.join("goal.toml"), &goal).unwrap();
-    let out = run(dir, &["train", "--config", "goal.toml", "--quiet", "--out", "run"]);
+    let out = navrl(dir, &["train", "--config", "goal.toml", "--quiet", "--out", "run"]);
     let err = stderr(&out);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("field `train.eval_world`") && err.contains("has none"), "{err}");
@@ -189,13 +182,13 @@ fn a_missing_or_unsuitable_eval_world_fails_before_training() {
 fn messages_hold_no_rust_debug_output_or_doubled_prefixes() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();
-    let out = run(dir, &["plan", "--world", "navigation_eval"]);
+    let out = navrl(dir, &["plan", "--world", "navigation_eval"]);
     let text = String::from_utf8_lossy(&out.stdout).into_owned();
     assert!(out.status.success(), "{}", stderr(&out));
     assert!(text.contains("(A*)") && text.contains(" m, 0 steps in collision, shortest path "), "{text}");
     assert!(!text.contains("Some(") && !text.contains("AStar"), "{text}");
 
-    let out = run(dir, &["report"]);
+    let out = navrl(dir, &["report"]);
     let err = stderr(&out);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.starts_with("error: report: no run directories") && !err.contains("report: report:"), "{err}");
@@ -219,7 +212,7 @@ fn damaged_checkpoints_are_refused_naming_the_file_never_a_panic() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();
     std::fs::write(dir.join("tiny.toml"), TINY).unwrap();
-    let out = run(dir, &["train", "--config", "tiny.toml", "--quiet", "--out", "good", "--session-episodes", "1"]);
+    let out = navrl(dir, &["train", "--config", "tiny.toml", "--quiet", "--out", "good", "--session-episodes", "1"]);
     assert!(out.status.success(), "{}", stderr(&out));
     type Damage = fn(&Path);
     let truncate: Damage = |p| {
@@ -251,7 +244,7 @@ fn damaged_checkpoints_are_refused_naming_the_file_never_a_panic() {
             commands.push(vec!["eval", "--checkpoint", ckpt_arg, "--world", "obstacles_eval", "--episodes", "1"]);
         }
         for args in commands {
-            let out = run(dir, &args);
+            let out = navrl(dir, &args);
             let err = stderr(&out);
             assert_eq!(out.status.code(), Some(2), "{file} damaged, {args:?}: {err}");
             assert!(!err.contains("panicked"), "{err}");

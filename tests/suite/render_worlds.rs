@@ -3,11 +3,11 @@
 //! justified in `render_agreement.rs`). Also checks the CPU renderer against
 //! parry3d ray casts on each world.
 
-mod render_common;
 use navrl::render::scenes::free_poses;
 use navrl::render::{CameraModel, CpuRenderer, RefRenderer};
 use navrl::sim::{Pose2, World};
-use render_common::{compare, wgpu_or_skip};
+
+use crate::common::{compare, wgpu_or_skip};
 
 fn worlds() -> Vec<World> {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("worlds");

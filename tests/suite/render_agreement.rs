@@ -20,8 +20,7 @@
 use navrl::render::scenes::{free_poses, room, room_without_floor};
 use navrl::render::{make_renderer, CameraModel, CpuRenderer, DepthRenderer, RendererKind};
 
-mod render_common;
-use render_common::{compare, wgpu_or_skip};
+use crate::common::{compare, ensure_xdg_runtime_dir, wgpu_or_skip};
 
 #[test]
 fn wgpu_agrees_with_cpu_on_hand_made_scenes() {
@@ -69,7 +68,7 @@ fn wgpu_batches_match_single_views() {
 
 #[test]
 fn auto_says_which_renderer_it_picked() {
-    navrl::render::wgpu::ensure_xdg_runtime_dir();
+    ensure_xdg_runtime_dir();
     let r = make_renderer(RendererKind::Auto).unwrap();
     let name = r.name();
     println!("auto picked: {name}");

@@ -58,7 +58,7 @@ fn every_import_points_down_the_documented_order() {
     }
     assert!(
         violations.is_empty(),
-        "imports against the documented order (tests/layers.rs ORDER, docs/ARCHITECTURE.md):\n{}",
+        "imports against the documented order (tests/suite/layers.rs ORDER, docs/ARCHITECTURE.md):\n{}",
         violations.join("\n")
     );
     assert!(seen_modules.len() >= 18, "the check saw only {seen_modules:?}");

@@ -3,36 +3,19 @@
 //! makes; bad sweep files are refused naming file, line and field; SLURM scripts (dry run).
 
 use std::path::Path;
-use std::process::{Command, Output};
 
-fn navrl(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_navrl")).args(args).current_dir(dir).output().unwrap()
-}
-
-fn ok(out: &Output) -> String {
-    assert!(out.status.success(), "stdout: {}\nstderr: {}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
+use crate::common::{episode_rows, navrl, navrl_command, navrl_stdout};
 
 fn smoke(dir: &Path) {
     std::fs::create_dir_all(dir.join("sweeps")).unwrap();
     std::fs::copy(concat!(env!("CARGO_MANIFEST_DIR"), "/sweeps/smoke.toml"), dir.join("sweeps/smoke.toml")).unwrap();
 }
 
-/// episodes.csv rows without the wall-clock columns.
-fn rows(run: &Path) -> Vec<String> {
-    std::fs::read_to_string(run.join("episodes.csv"))
-        .unwrap()
-        .lines()
-        .map(|l| l.split(',').enumerate().filter(|(i, _)| *i != 8 && *i != 9).map(|(_, c)| c).collect::<Vec<_>>().join(","))
-        .collect()
-}
-
 #[test]
 fn the_smoke_sweep_runs_everything_once() {
     let tmp = tempfile::tempdir().unwrap();
     smoke(tmp.path());
-    let out = ok(&navrl(tmp.path(), &["sweep", "sweeps/smoke.toml", "--backend", "local"]));
+    let out = navrl_stdout(tmp.path(), &["sweep", "sweeps/smoke.toml", "--backend", "local"]);
     assert!(out.contains("4 runs, 0 trained already, 2 at a time"), "{out}");
     let root = tmp.path().join("runs/sweeps/smoke");
     for run in ["quick-s1", "quick-s2", "simple_d3qn-s1", "simple_d3qn-s2"] {
@@ -46,11 +29,11 @@ fn the_smoke_sweep_runs_everything_once() {
     }
     let report = std::fs::read_to_string(root.join("report/report.md")).unwrap();
     assert!(report.contains("quick") && report.contains("simple_d3qn"), "{report:.400}");
-    let status = ok(&navrl(tmp.path(), &["sweep", "status", "sweeps/smoke.toml"]));
+    let status = navrl_stdout(tmp.path(), &["sweep", "status", "sweeps/smoke.toml"]);
     assert!(status.contains("runs: 4 trained, 0 partial, 0 not started; report: written"), "{status}");
     // A rerun trains and evaluates nothing again.
     let before = std::fs::metadata(root.join("quick-s1/episodes.csv")).unwrap().modified().unwrap();
-    let out = ok(&navrl(tmp.path(), &["sweep", "sweeps/smoke.toml"]));
+    let out = navrl_stdout(tmp.path(), &["sweep", "sweeps/smoke.toml"]);
     assert!(out.contains("4 trained already") && out.contains("0 evaluations to run"), "{out}");
     assert_eq!(std::fs::metadata(root.join("quick-s1/episodes.csv")).unwrap().modified().unwrap(), before);
 }
@@ -67,12 +50,7 @@ fn a_sweep_killed_in_the_middle_continues_to_the_straight_sweeps_runs() {
     let (a, b) = (text.replace("runs/sweeps/smoke", "runs/killed"), text.replace("runs/sweeps/smoke", "runs/straight"));
     std::fs::write(tmp.path().join("sweeps/killed.toml"), a).unwrap();
     std::fs::write(tmp.path().join("sweeps/straight.toml"), b).unwrap();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_navrl"))
-        .args(["sweep", "sweeps/killed.toml"])
-        .current_dir(tmp.path())
-        .stdout(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut child = navrl_command(tmp.path(), &["sweep", "sweeps/killed.toml"]).stdout(std::process::Stdio::null()).spawn().unwrap();
     // Kill -9 once a run has a checkpoint and before every run is done.
     let root = tmp.path().join("runs/killed");
     let t0 = std::time::Instant::now();
@@ -86,12 +64,12 @@ fn a_sweep_killed_in_the_middle_continues_to_the_straight_sweeps_runs() {
     child.kill().unwrap();
     child.wait().unwrap();
     std::thread::sleep(std::time::Duration::from_millis(300)); // the children die with the sweep
-    let status = ok(&navrl(tmp.path(), &["sweep", "status", "sweeps/killed.toml"]));
+    let status = navrl_stdout(tmp.path(), &["sweep", "status", "sweeps/killed.toml"]);
     assert!(!status.contains("report: written"), "the kill came before the end: {status}");
-    ok(&navrl(tmp.path(), &["sweep", "sweeps/killed.toml"]));
-    ok(&navrl(tmp.path(), &["sweep", "sweeps/straight.toml"]));
+    navrl_stdout(tmp.path(), &["sweep", "sweeps/killed.toml"]);
+    navrl_stdout(tmp.path(), &["sweep", "sweeps/straight.toml"]);
     for run in ["quick-s1", "quick-s2", "simple_d3qn-s1", "simple_d3qn-s2"] {
-        let (k, s) = (rows(&root.join(run)), rows(&tmp.path().join("runs/straight").join(run)));
+        let (k, s) = (episode_rows(&root.join(run)), episode_rows(&tmp.path().join("runs/straight").join(run)));
         assert_eq!(k, s, "{run}: the killed and rerun sweep's episodes differ from the straight sweep's");
     }
     assert!(root.join("report/report.md").exists());
@@ -128,7 +106,7 @@ fn bad_sweep_files_are_refused_naming_the_field() {
 fn the_slurm_backend_writes_a_requeueable_array_and_a_dependent_job() {
     let tmp = tempfile::tempdir().unwrap();
     smoke(tmp.path());
-    let out = ok(&navrl(tmp.path(), &["sweep", "sweeps/smoke.toml", "--backend", "slurm", "--dry-run"]));
+    let out = navrl_stdout(tmp.path(), &["sweep", "sweeps/smoke.toml", "--backend", "slurm", "--dry-run"]);
     for want in [
         "#SBATCH --array=0-3",
         "#SBATCH --cpus-per-task=1",
@@ -143,8 +121,8 @@ fn the_slurm_backend_writes_a_requeueable_array_and_a_dependent_job() {
     }
     assert!(tmp.path().join("runs/sweeps/smoke/slurm/train.sbatch").exists());
     // An array task trains its one run; the finishing job evaluates and reports.
-    ok(&navrl(tmp.path(), &["sweep", "sweeps/smoke.toml", "--task", "2"]));
-    let status = ok(&navrl(tmp.path(), &["sweep", "status", "sweeps/smoke.toml"]));
+    navrl_stdout(tmp.path(), &["sweep", "sweeps/smoke.toml", "--task", "2"]);
+    let status = navrl_stdout(tmp.path(), &["sweep", "status", "sweeps/smoke.toml"]);
     assert!(status.contains("runs: 1 trained, 0 partial, 3 not started"), "{status}");
     let out = navrl(tmp.path(), &["sweep", "sweeps/smoke.toml", "--finish"]);
     assert_eq!(out.status.code(), Some(2), "finishing before every run is trained is an error");
@@ -155,7 +133,7 @@ fn the_shipped_paper_sweep_is_valid_and_evaluates_each_agent_on_its_worlds() {
     let tmp = tempfile::tempdir().unwrap();
     std::fs::create_dir_all(tmp.path().join("sweeps")).unwrap();
     std::fs::copy(concat!(env!("CARGO_MANIFEST_DIR"), "/sweeps/paper.toml"), tmp.path().join("sweeps/paper.toml")).unwrap();
-    let status = ok(&navrl(tmp.path(), &["sweep", "status", "sweeps/paper.toml"]));
+    let status = navrl_stdout(tmp.path(), &["sweep", "status", "sweeps/paper.toml"]);
     assert!(status.contains("runs: 0 trained, 0 partial, 27 not started"), "{status}");
     assert!(status.lines().any(|l| l.contains("simple_rainbow-s1") && l.ends_with("evaluations 0/3")), "{status}");
     assert!(status.lines().any(|l| l.contains("negative_rainbow-s3") && l.ends_with("evaluations 0/2")), "{status}");

@@ -2,7 +2,9 @@
 //! message, writes the summary, and keeps the last good checkpoint.
 
 use navrl::config::Config;
-use navrl::train::{self, TrainOptions};
+use navrl::train;
+
+use crate::common::train_opts;
 
 const EXPLODING: &str = r#"
 [env]
@@ -34,8 +36,7 @@ fn diverging_learner_stops_with_a_message_and_keeps_the_checkpoint() {
     std::fs::write(&path, EXPLODING).unwrap();
     let cfg = Config::load(&path).unwrap();
     let run = dir.path().join("run");
-    let opts = TrainOptions { out: Some(run.clone()), quiet: true, skip_extras: true, ..Default::default() };
-    let err = train::train(&cfg, &opts).unwrap_err().to_string();
+    let err = train::train(&cfg, &train_opts(run.clone(), None)).unwrap_err().to_string();
     eprintln!("{err}");
     assert!(err.contains("non-finite"), "{err}");
     assert!(err.contains("training stopped"), "{err}");

@@ -323,7 +323,7 @@ fn runs_without_summary_and_a_torn_last_row_still_report() {
 }
 
 /// Writes the fixture's report where it survives the test, for looking at
-/// every figure by eye: `cargo test --test report_figures -- --ignored`,
+/// every figure by eye: `cargo test --release --test suite report_figures:: -- --ignored`,
 /// then open target/tmp/report_fixture/report.md.
 #[test]
 #[ignore]

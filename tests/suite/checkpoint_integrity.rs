@@ -2,12 +2,14 @@
 //! load with an error naming the file, and a corrupt `latest` with an intact `previous`
 //! resumes from `previous` with a warning.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use navrl::config::Config;
 use navrl::nn::checkpoint::{load_weights, save_weights};
 use navrl::nn::params::{ParamKind, ParamLayout};
 use navrl::train::{self, TrainOptions};
+
+use crate::common::train_opts;
 
 const TINY: &str = r#"
 [env]
@@ -39,10 +41,6 @@ fn tiny(dir: &Path) -> Config {
     Config::load(&path).unwrap()
 }
 
-fn opts(out: PathBuf, session: Option<u64>) -> TrainOptions {
-    TrainOptions { out: Some(out), quiet: true, session_episodes: session, skip_extras: true, ..Default::default() }
-}
-
 fn flip_a_byte(path: &Path) {
     let mut bytes = std::fs::read(path).unwrap();
     let i = bytes.len() - 5; // inside the tensor data, past the safetensors header
@@ -54,7 +52,7 @@ fn flip_a_byte(path: &Path) {
 fn a_flipped_byte_in_the_weights_is_refused_by_eval_and_resume() {
     let tmp = tempfile::tempdir().unwrap();
     let run = tmp.path().join("run");
-    train::train(&tiny(tmp.path()), &opts(run.clone(), Some(1))).unwrap();
+    train::train(&tiny(tmp.path()), &train_opts(run.clone(), Some(1))).unwrap();
     let latest = run.join("checkpoints/latest");
     assert!(latest.join("manifest.json").is_file());
     navrl::eval::load_checkpoint(&run, "obstacles_eval").expect("an intact checkpoint loads");
@@ -64,7 +62,7 @@ fn a_flipped_byte_in_the_weights_is_refused_by_eval_and_resume() {
         let err = navrl::eval::load_checkpoint(target, "obstacles_eval").expect_err("corrupt weights refused").to_string();
         assert!(err.contains("online.safetensors") && err.contains("corrupted"), "{err}");
     }
-    let err = train::resume(&run, &opts(run.clone(), Some(1))).unwrap_err().to_string();
+    let err = train::resume(&run, &train_opts(run.clone(), Some(1))).unwrap_err().to_string();
     assert!(err.contains("online.safetensors") && err.contains("corrupted"), "{err}");
 }
 
@@ -88,8 +86,8 @@ fn non_finite_weights_are_refused_naming_the_tensor() {
 fn a_corrupt_latest_falls_back_to_an_intact_previous_with_a_warning() {
     let tmp = tempfile::tempdir().unwrap();
     let run = tmp.path().join("run");
-    train::train(&tiny(tmp.path()), &opts(run.clone(), Some(1))).unwrap();
-    train::resume(&run, &opts(run.clone(), Some(1))).unwrap();
+    train::train(&tiny(tmp.path()), &train_opts(run.clone(), Some(1))).unwrap();
+    train::resume(&run, &train_opts(run.clone(), Some(1))).unwrap();
     flip_a_byte(&run.join("checkpoints/latest/agent/learner/target.safetensors"));
 
     let loaded = navrl::eval::load_checkpoint(&run, "obstacles_eval").unwrap();
@@ -97,7 +95,7 @@ fn a_corrupt_latest_falls_back_to_an_intact_previous_with_a_warning() {
     let warning = loaded.warning.expect("a warning");
     assert!(warning.contains("target.safetensors") && warning.contains("previous"), "{warning}");
 
-    let resumed = train::resume(&run, &opts(run.clone(), Some(1))).unwrap();
+    let resumed = train::resume(&run, &train_opts(run.clone(), Some(1))).unwrap();
     assert_eq!(resumed.summary.episodes, 2, "resumed from previous (1 episode) and played 1 more");
     assert!(resumed.warnings.iter().any(|w| w.contains("target.safetensors") && w.contains("corrupted")), "{:?}", resumed.warnings);
     // The corrupt one is set aside, so the new checkpoint did not rotate it over the good previous.
@@ -118,12 +116,12 @@ fn unfinished_checkpoints_of_dead_sessions_are_removed_on_start_and_on_resume() 
     let run = tmp.path().join("run");
     std::fs::create_dir_all(run.join(DEAD_TMP).join("agent")).unwrap();
     std::fs::write(run.join(DEAD_TMP).join("agent/junk"), b"25 MB once").unwrap();
-    let first = train::train(&tiny(tmp.path()), &opts(run.clone(), Some(1))).unwrap();
+    let first = train::train(&tiny(tmp.path()), &train_opts(run.clone(), Some(1))).unwrap();
     assert!(!run.join(DEAD_TMP).exists(), "removed on start");
     assert!(first.warnings.iter().any(|w| w.contains("tmp-4194305")), "{:?}", first.warnings);
 
     std::fs::create_dir_all(run.join(DEAD_TMP)).unwrap();
-    let resumed = train::resume(&run, &opts(run.clone(), Some(1))).unwrap();
+    let resumed = train::resume(&run, &train_opts(run.clone(), Some(1))).unwrap();
     assert!(!run.join(DEAD_TMP).exists(), "removed on resume");
     assert!(resumed.warnings.iter().any(|w| w.contains("tmp-4194305")), "{:?}", resumed.warnings);
     assert!(run.join("checkpoints/latest/manifest.json").is_file());
@@ -133,7 +131,7 @@ fn unfinished_checkpoints_of_dead_sessions_are_removed_on_start_and_on_resume() 
 fn a_network_mismatch_names_the_fields_that_differ() {
     let tmp = tempfile::tempdir().unwrap();
     let run = tmp.path().join("run");
-    train::train(&tiny(tmp.path()), &opts(run.clone(), Some(1))).unwrap();
+    train::train(&tiny(tmp.path()), &train_opts(run.clone(), Some(1))).unwrap();
     let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
     std::fs::write(run.join("config.toml"), config.replace("hidden = 16", "hidden = 24")).unwrap();
     let err = navrl::eval::load_checkpoint(&run, "obstacles_eval").expect_err("a mismatch").to_string();
@@ -145,20 +143,20 @@ fn a_network_mismatch_names_the_fields_that_differ() {
 fn resume_refuses_an_edited_config_unless_allowed_listing_the_edits() {
     let tmp = tempfile::tempdir().unwrap();
     let run = tmp.path().join("run");
-    train::train(&tiny(tmp.path()), &opts(run.clone(), Some(1))).unwrap();
+    train::train(&tiny(tmp.path()), &train_opts(run.clone(), Some(1))).unwrap();
     let path = run.join("config.toml");
     let config = std::fs::read_to_string(&path).unwrap();
     let lr = config.lines().find(|l| l.starts_with("lr = ")).unwrap().to_string();
     std::fs::write(&path, config.replace(&lr, "lr = 0.125")).unwrap();
 
-    let err = train::resume(&run, &opts(run.clone(), Some(1))).unwrap_err().to_string();
+    let err = train::resume(&run, &train_opts(run.clone(), Some(1))).unwrap_err().to_string();
     assert!(err.contains("was edited") && err.contains("agent.lr = 0.125, was ") && err.contains("--allow-config-change"), "{err}");
     assert!(!err.contains("agent.hidden"), "only the edited key is listed: {err}");
 
-    let allowed = TrainOptions { allow_config_change: true, ..opts(run.clone(), Some(1)) };
+    let allowed = TrainOptions { allow_config_change: true, ..train_opts(run.clone(), Some(1)) };
     let resumed = train::resume(&run, &allowed).unwrap();
     assert_eq!(resumed.summary.episodes, 2);
     assert!(resumed.warnings.iter().any(|w| w.contains("agent.lr = 0.125")), "{:?}", resumed.warnings);
     // The next checkpoint records the edited config: resuming again needs no flag.
-    train::resume(&run, &opts(run.clone(), Some(1))).unwrap();
+    train::resume(&run, &train_opts(run.clone(), Some(1))).unwrap();
 }
