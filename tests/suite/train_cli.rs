@@ -1,4 +1,5 @@
-//! `navrl train` and `navrl eval` end to end in a temporary directory, with tiny budgets.
+//! `navrl train`, `navrl eval` and `navrl report` end to end in a temporary directory, with
+//! tiny budgets.
 
 use crate::common::{navrl, navrl_ok, stderr, stdout};
 
@@ -103,4 +104,75 @@ fn random_policy_is_seeded_and_independent_of_the_env_count() {
     assert!((goal + timeout - 100.0).abs() < 1e-9, "{a}");
     let steps: u64 = a["actions"].as_array().unwrap().iter().map(|x| x["count"].as_u64().unwrap()).sum();
     assert_eq!(steps as f64, a["avg_steps"].as_f64().unwrap() * 12.0);
+}
+
+/// The rows of the Markdown table in `md` whose header line starts with `first`, each as
+/// (column heading, cell) pairs in the table's order.
+fn markdown_table(md: &str, first: &str) -> Vec<Vec<(String, String)>> {
+    let cells = |line: &str| -> Vec<String> { line.trim().trim_matches('|').split('|').map(|c| c.trim().to_string()).collect() };
+    let mut lines = md.lines().skip_while(|l| !l.starts_with(first));
+    let header = cells(lines.next().unwrap_or_else(|| panic!("no table starting `{first}` in:\n{md}")));
+    lines.next(); // the |---| line
+    lines.take_while(|l| l.starts_with('|')).map(|l| header.iter().cloned().zip(cells(l)).collect()).collect()
+}
+
+/// The cell under `heading` in a row of [`markdown_table`].
+fn cell<'a>(row: &'a [(String, String)], heading: &str) -> &'a str {
+    &row.iter().find(|(h, _)| h == heading).unwrap_or_else(|| panic!("no column `{heading}` in {row:?}")).1
+}
+
+/// Train, eval and report on real outputs: the report's tables hold what `train` wrote to
+/// summary.json (read back through episodes.csv) and what `eval` wrote to eval.json, so the
+/// writer and the reader of each file cannot drift apart.
+#[test]
+fn report_tables_hold_what_train_and_eval_wrote() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("tiny.toml"), TINY).unwrap();
+    navrl_ok(dir.path(), &["train", "--config", "tiny.toml", "--seed", "5", "--out", "run", "--quiet"]);
+    navrl_ok(dir.path(), &["eval", "--checkpoint", "run", "--world", "obstacles_eval", "--episodes", "12"]);
+    navrl_ok(dir.path(), &["report", "run"]);
+    let run = dir.path().join("run");
+    let json = |p: &str| -> serde_json::Value { serde_json::from_slice(&std::fs::read(run.join(p)).unwrap()).unwrap() };
+    let (summary, eval) = (json("summary.json"), json("eval-obstacles_eval/eval.json"));
+    let md = std::fs::read_to_string(run.join("figures/report.md")).unwrap();
+
+    // The runs table: the report reads episodes.csv; train counted the same episodes into summary.json.
+    let runs = markdown_table(&md, "| run |");
+    assert_eq!(runs.len(), 1, "{runs:?}");
+    let row = &runs[0];
+    assert_eq!(cell(row, "run"), "`run`");
+    assert_eq!(cell(row, "config"), summary["config"].as_str().unwrap());
+    assert_eq!(cell(row, "seed"), summary["seed"].to_string());
+    assert_eq!(cell(row, "algo"), summary["algo"].as_str().unwrap());
+    assert_eq!(cell(row, "world"), summary["world"].as_str().unwrap());
+    assert_eq!(cell(row, "episodes"), summary["episodes"].to_string());
+    assert_eq!(cell(row, "env steps"), summary["env_steps"].to_string());
+    // Fewer episodes than the rolling window (100): the last-100 figures cover the whole run.
+    assert!(summary["episodes"].as_u64().unwrap() < summary["rolling_window"].as_u64().unwrap(), "{summary}");
+    let pct = |key: &str, d: usize| format!("{:.d$}", summary[key].as_f64().unwrap());
+    assert_eq!(cell(row, "collision % (last 100)"), pct("final_collision_pct", 1));
+    assert_eq!(cell(row, "goal % (last 100)"), pct("final_goal_pct", 1));
+    assert_eq!(cell(row, "return (last 100)"), pct("final_mean_return", 1));
+
+    // The results table of obstacles_eval: one evaluation, read from eval.json.
+    let world = md.split_once("### World `obstacles_eval`").unwrap_or_else(|| panic!("no section for obstacles_eval in:\n{md}")).1;
+    let of = |key: &str, d: usize| format!("{:.d$}", eval[key].as_f64().unwrap());
+    let ci = &eval["collision_ci95"];
+    let rows = markdown_table(world, "| agent | evaluations |");
+    assert_eq!(rows.len(), 1, "{rows:?}");
+    let row = &rows[0];
+    assert_eq!(cell(row, "agent"), eval["agent"].as_str().unwrap());
+    assert_eq!(cell(row, "evaluations"), "1");
+    let interval = format!("{} [{:.2}, {:.2}]", of("collision_pct", 2), ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
+    assert_eq!(cell(row, "navrl collision %"), interval);
+    assert_eq!(cell(row, "interval"), "95 % Wilson, over episodes");
+    assert_eq!(cell(row, "navrl average steps"), of("avg_steps", 1));
+    let rows = markdown_table(world, "| agent | collision % |");
+    assert_eq!(rows.len(), 1, "{rows:?}");
+    for (heading, key) in
+        [("collision %", "collision_pct"), ("goal %", "goal_pct"), ("timeout %", "timeout_pct"), ("path length (m)", "avg_path_length_m")]
+    {
+        assert_eq!(cell(&rows[0], heading), of(key, 2), "{heading}");
+    }
+    assert_eq!(eval["episodes"], 12);
 }
