@@ -117,7 +117,7 @@ impl Learner {
     /// A learner with PyTorch-default initial weights (drawn from `cfg.seed`), the target net
     /// a copy of the online net, fresh noise for both, and buffers for `cfg.batch`.
     pub fn new(net: QNetConfig, cfg: LearnerConfig) -> Result<Learner> {
-        if cfg.batch == 0 || !(cfg.lr > 0.0) || !(cfg.adam_eps > 0.0) || !(0.0..=1.0).contains(&cfg.tau) {
+        if cfg.batch == 0 || !(cfg.lr > 0.0 && cfg.adam_eps > 0.0) || !(0.0..=1.0).contains(&cfg.tau) {
             return Err(Error::Argument(format!(
                 "learner config: batch = {}, lr = {}, adam_eps = {}, tau = {} (need batch ≥ 1, lr > 0, adam_eps > 0, 0 ≤ tau ≤ 1)",
                 cfg.batch, cfg.lr, cfg.adam_eps, cfg.tau
@@ -490,7 +490,7 @@ impl Learner {
         if fused {
             // The two big layers' weight gradients go from the GEMM's tiles straight into Adam,
             // never to memory: for the 160×128 nets that saves writing and re-reading 50–100 MB
-            // per step. Same elementwise update, same bits (tests/nn_net.rs).
+            // per step. Same elementwise update, same bits (tests/suite/nn_net.rs).
             let fc1 = self.net.fc1_weight_ranges();
             rest = [0..fc1[0].start, fc1[0].end..fc1[1].start, fc1[1].end..total];
             let (p, m, v, t) = (

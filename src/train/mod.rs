@@ -5,7 +5,7 @@
 //! ([`crate::agent::derive_seed`]): episode `e` resets the env with sub-seed
 //! `e` of the training stream, so a run resumed from an episode-boundary
 //! checkpoint continues bit-exactly (weights, replay, RNGs and CSV rows equal
-//! to a run that never stopped; `tests/train_resume.rs`).
+//! to a run that never stopped; `tests/suite/train_resume.rs`).
 
 pub mod checkpoint;
 pub mod diagnostics;
@@ -434,7 +434,7 @@ impl Session {
             };
             self.log.write(&row)?;
             progress.update(position(&self), ep, row.env_steps, &self.rolling, row.exploration);
-            if t.checkpoint_every > 0 && self.episodes % t.checkpoint_every == 0 && !self.budget_spent() {
+            if t.checkpoint_every > 0 && self.episodes.is_multiple_of(t.checkpoint_every) && !self.budget_spent() {
                 if let Err(e) = self.checkpoint(wall(&self)) {
                     match e {
                         Error::NonFinite { .. } => {

@@ -11,9 +11,7 @@ use navrl::export::proto::ModelProto;
 use navrl::nn::{Algo, Learner, LearnerConfig, QNetConfig};
 use prost::Message;
 
-fn navrl() -> std::process::Command {
-    std::process::Command::new(env!("CARGO_BIN_EXE_navrl"))
-}
+use crate::common::{navrl, navrl_ok};
 
 /// A learner of `algo` saved as a checkpoint's learner directory under `dir` (`run/…/learner`).
 fn saved_learner(dir: &Path, algo: Algo, goals: usize) -> Learner {
@@ -31,8 +29,7 @@ fn export(dir: &Path) -> ModelProto {
     let onnx = dir.join("policy.onnx");
     let learner = dir.join("run/checkpoints/latest/agent/learner");
     let target = if learner.is_dir() && !dir.join("run/checkpoints/latest/loop.json").exists() { learner } else { dir.join("run") };
-    let out = navrl().args(["export", "--checkpoint"]).arg(&target).arg("--onnx").arg(&onnx).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    navrl_ok(dir, &["export".as_ref(), "--checkpoint".as_ref(), target.as_os_str(), "--onnx".as_ref(), onnx.as_os_str()]);
     ModelProto::decode(std::fs::read(&onnx).unwrap().as_slice()).unwrap()
 }
 
@@ -92,8 +89,8 @@ fn a_trained_run_exports_what_a_robot_needs_to_feed_it() {
          [agent]\nalgo = \"d3qn\"\nhidden = 16\nbatch = 8\nbuffer = 600\nthreads = 1\ninitial_random_steps = 50\n[train]\nepisodes = 2\n",
     )
     .unwrap();
-    let out = navrl().args(["train", "--quiet", "--config"]).arg(&cfg).arg("--out").arg(dir.path().join("run")).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let run = dir.path().join("run");
+    navrl_ok(dir.path(), &["train".as_ref(), "--quiet".as_ref(), "--config".as_ref(), cfg.as_os_str(), "--out".as_ref(), run.as_os_str()]);
     let m = export(dir.path());
     let meta: std::collections::HashMap<&str, &str> = m.metadata_props.iter().map(|e| (e.key.as_str(), e.value.as_str())).collect();
     assert_eq!(meta["navrl.algo"], "d3qn");
@@ -102,8 +99,8 @@ fn a_trained_run_exports_what_a_robot_needs_to_feed_it() {
     assert_eq!(meta["navrl.no_return"], "1.0");
     assert!(meta["navrl.actions"].starts_with("[[0.2, 0.5235988]"), "{}", meta["navrl.actions"]);
     // A missing checkpoint is an error naming it, not a panic.
-    let out = navrl().args(["export", "--checkpoint", "/nonexistent/run", "--onnx"]).arg(dir.path().join("x.onnx")).output().unwrap();
-    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = navrl(dir.path(), &["export", "--checkpoint", "/nonexistent/run", "--onnx", "x.onnx"]);
+    assert_eq!(out.status.code(), Some(2), "{}", crate::common::stderr(&out));
 }
 
 fn python_with_onnxruntime() -> Option<String> {
