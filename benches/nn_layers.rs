@@ -2,7 +2,7 @@
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use navrl::nn::dense::{dense_backward, dense_forward, DenseGrads, DenseParams};
-use navrl::nn::qnet::{Acts, BackWs};
+use navrl::nn::qnet::{Activations, BackwardScratch};
 use navrl::nn::{Algo, QNet, QNetConfig};
 use navrl::tensor::conv::{conv_backward, conv_forward, im2row, ConvShape, Layout};
 use navrl::tensor::{Par, ThreadPool};
@@ -63,7 +63,7 @@ fn bench(c: &mut Criterion) {
         let noise = vec![0.5f32; net.noise_len];
         let nz = (algo == Algo::Rainbow).then_some(&noise[..]);
         let obs = vec![0.5f32; b * net.obs_len()];
-        let (mut acts, mut ws) = (Acts::new(), BackWs::new());
+        let (mut acts, mut ws) = (Activations::new(), BackwardScratch::new());
         let mut grads = vec![0f32; net.num_params()];
         let dout = vec![0.01f32; b * net.out_len()];
         g.throughput(Throughput::Elements((net.forward_flops() * b) as u64));

@@ -27,7 +27,7 @@ use crate::tensor::alloc;
 use super::adam::{adam_chunk_fast, adam_step_observed, adam_step_with, clip_coefficient, AdamConfig, AdamConsts, AdamState, ADAM_CHUNK};
 use super::dense::scale_noise;
 use super::head::{cross_entropy_loss, huber_loss};
-use super::qnet::{Acts, Algo, BackWs, NetInput, QNet, QNetConfig};
+use super::qnet::{Activations, Algo, BackwardScratch, NetInput, QNet, QNetConfig};
 use crate::error::{Error, Result};
 use crate::tensor::pool::current_tid;
 use crate::tensor::{Par, SharedMut, ThreadPool};
@@ -69,9 +69,9 @@ pub struct Learner {
     pub(crate) noise_target: Vec<f32>,
     pub(crate) rng: Pcg64,
     pub(crate) step: u64,
-    acts_train: Acts<f32>,
-    acts_infer: Acts<f32>,
-    back: BackWs<f32>,
+    acts_train: Activations<f32>,
+    acts_infer: Activations<f32>,
+    back: BackwardScratch<f32>,
     support: Vec<f32>,
     q_out: Vec<f32>,
     boot: Vec<f32>,
@@ -148,9 +148,9 @@ impl Learner {
             noise_target: vec![0.0; net.noise_len],
             rng,
             step: 0,
-            acts_train: Acts::new(),
-            acts_infer: Acts::inference(),
-            back: BackWs::new(),
+            acts_train: Activations::new(),
+            acts_infer: Activations::inference(),
+            back: BackwardScratch::new(),
             support,
             q_out: Vec::new(),
             boot: Vec::new(),

@@ -12,10 +12,10 @@ impl QNet {
         par: Par,
         params: &[T],
         noise: Option<&[T]>,
-        acts: &Acts<T>,
+        acts: &Activations<T>,
         dout: &[T],
         grads: &mut [T],
-        ws: &mut BackWs<T>,
+        ws: &mut BackwardScratch<T>,
     ) {
         self.backward_impl(par, params, noise, acts, dout, grads, ws, true);
     }
@@ -29,10 +29,10 @@ impl QNet {
         par: Par,
         params: &[T],
         noise: Option<&[T]>,
-        acts: &Acts<T>,
+        acts: &Activations<T>,
         dout: &[T],
         grads: &mut [T],
-        ws: &mut BackWs<T>,
+        ws: &mut BackwardScratch<T>,
     ) {
         self.backward_impl(par, params, noise, acts, dout, grads, ws, false);
     }
@@ -60,8 +60,8 @@ impl QNet {
         &self,
         par: Par,
         noise: Option<&[T]>,
-        acts: &Acts<T>,
-        ws: &BackWs<T>,
+        acts: &Activations<T>,
+        ws: &BackwardScratch<T>,
         sink: &(dyn Fn(usize, &[T]) + Sync),
     ) {
         let batch = acts.batch;
@@ -84,10 +84,10 @@ impl QNet {
         par: Par,
         params: &[T],
         noise: Option<&[T]>,
-        acts: &Acts<T>,
+        acts: &Activations<T>,
         dout: &[T],
         grads: &mut [T],
-        ws: &mut BackWs<T>,
+        ws: &mut BackwardScratch<T>,
         fc1_weights: bool,
     ) {
         assert_eq!(grads.len(), self.layout.total, "backward: gradient buffer length");

@@ -5,7 +5,7 @@ use super::*;
 
 /// Activations of one forward pass (kept for the backward), sized for a batch capacity.
 #[derive(Debug, Default)]
-pub struct Acts<T> {
+pub struct Activations<T> {
     pub(super) cap: usize,
     /// Batch of the last forward.
     pub batch: usize,
@@ -34,15 +34,15 @@ pub struct Acts<T> {
     pub out: Vec<T>,
 }
 
-impl<T: Real> Acts<T> {
+impl<T: Real> Activations<T> {
     /// Empty buffers (they grow on first use).
     pub fn new() -> Self {
-        Acts { cap: 0, batch: 0, keep_rows: true, ..Default::default() }
+        Activations { cap: 0, batch: 0, keep_rows: true, ..Default::default() }
     }
 
     /// Buffers for inference only: the im2row matrices are never stored (no backward).
     pub fn inference() -> Self {
-        Acts { keep_rows: false, ..Acts::new() }
+        Activations { keep_rows: false, ..Activations::new() }
     }
 
     /// The space-to-depth input of samples `samples` of the last forward that built one (empty
@@ -96,7 +96,7 @@ impl<T: Real> Acts<T> {
 
 /// Scratch of the backward pass.
 #[derive(Debug, Default)]
-pub struct BackWs<T> {
+pub struct BackwardScratch<T> {
     pub(super) cap: usize,
     pub(super) dlogits: Vec<T>,
     pub(super) dv: Vec<T>,
@@ -109,10 +109,10 @@ pub struct BackWs<T> {
     pub(super) t2: Vec<T>,
 }
 
-impl<T: Real> BackWs<T> {
+impl<T: Real> BackwardScratch<T> {
     /// Empty buffers (they grow on first use).
     pub fn new() -> Self {
-        BackWs::default()
+        BackwardScratch::default()
     }
 
     /// Grows the buffers to hold `batch` samples.

@@ -24,7 +24,16 @@ impl QNet {
     /// `Q [B, A]` (D3QN) or `log p [B, A, N]` (Rainbow) — is `acts.out`; `acts` keeps what the
     /// backward pass needs.
     #[allow(clippy::too_many_arguments)] // the net's buffers and shapes, as forward_input
-    pub fn forward<T: Real>(&self, par: Par, params: &[T], noise: Option<&[T]>, obs: &[T], goals: &[T], batch: usize, acts: &mut Acts<T>) {
+    pub fn forward<T: Real>(
+        &self,
+        par: Par,
+        params: &[T],
+        noise: Option<&[T]>,
+        obs: &[T],
+        goals: &[T],
+        batch: usize,
+        acts: &mut Activations<T>,
+    ) {
         self.forward_input(par, params, noise, NetInput::Obs { obs, goals }, batch, acts, None)
     }
 
@@ -48,7 +57,7 @@ impl QNet {
         noise: Option<&[T]>,
         input: NetInput<T>,
         batch: usize,
-        acts: &mut Acts<T>,
+        acts: &mut Activations<T>,
         weights_key: Option<u64>,
     ) {
         assert_eq!(params.len(), self.layout.total, "forward: parameter buffer length");
@@ -185,7 +194,7 @@ pub enum NetInput<'a, T> {
         goals: [&'a [T]; 2],
     },
     /// An input already in conv1's space-to-depth form `[B, H/s, W/s, C·s²]` (see
-    /// [`Acts::space_to_depth`]).
+    /// [`Activations::space_to_depth`]).
     SpaceToDepth {
         /// The space-to-depth input.
         s2d: &'a [T],

@@ -31,7 +31,7 @@ mod backward;
 mod buffers;
 mod forward;
 
-pub use buffers::{Acts, BackWs};
+pub use buffers::{Activations, BackwardScratch};
 pub use forward::NetInput;
 
 /// Which learner: D3QN (dueling double DQN) or Rainbow (C51 + noisy + n-step + PER).
