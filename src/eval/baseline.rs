@@ -91,6 +91,25 @@ pub struct DriveStep {
     pub done: bool,
 }
 
+/// The jittered start pose and the goal of episode `spec` on `world`, for every driver.
+fn episode_start(world: &World, spec: &EpisodeSpec) -> Result<(Pose2, Option<[f32; 2]>)> {
+    let listed = *world
+        .starts
+        .get(spec.start)
+        .ok_or_else(|| crate::Error::Argument(format!("episode start {} out of range ({} starts)", spec.start, world.starts.len())))?;
+    Ok((world.rules.start_jitter.apply(listed, spec.jitter), spec.goal.and_then(|g| world.goals.get(g).copied())))
+}
+
+impl DriveStep {
+    /// The step that left the robot at `pose` after `steps` steps: the goal and the end of the
+    /// episode by the world's rules.
+    fn ended_by(rules: &crate::sim::EpisodeRules, goal: Option<[f32; 2]>, steps: usize, pose: Pose2, collided: bool) -> DriveStep {
+        let goal_reached = goal.is_some_and(|g| (pose.x - g[0]).hypot(pose.y - g[1]) < rules.goal_radius);
+        let done = goal_reached || (collided && rules.collision_ends_episode) || steps >= rules.max_steps;
+        DriveStep { pose, collided, goal_reached, done }
+    }
+}
+
 /// Something the baseline can drive: the rapier [`crate::env::Env`], or the kinematic model.
 pub trait Driver {
     /// Starts the episode `spec`; returns the start pose.
@@ -125,13 +144,8 @@ impl KinematicDriver {
 
 impl Driver for KinematicDriver {
     fn reset(&mut self, world: &World, spec: &EpisodeSpec) -> Result<Pose2> {
-        let start = world.rules.start_jitter.apply(
-            *world.starts.get(spec.start).ok_or_else(|| {
-                crate::Error::Argument(format!("episode start {} out of range ({} starts)", spec.start, world.starts.len()))
-            })?,
-            spec.jitter,
-        );
-        self.goal = spec.goal.and_then(|g| world.goals.get(g).copied());
+        let (start, goal) = episode_start(world, spec)?;
+        self.goal = goal;
         self.robot = crate::planner::kinematic::Unicycle::new(start);
         self.steps = 0;
         Ok(start)
@@ -144,9 +158,7 @@ impl Driver for KinematicDriver {
         // Laser range from the centre = clearance + nothing (the footprint distance is
         // measured from the robot centre), so a collision is clearance < collision distance.
         let collided = self.grid.exact_distance(p.x, p.y) < self.rules.collision_distance;
-        let goal_reached = self.goal.is_some_and(|g| (p.x - g[0]).hypot(p.y - g[1]) < self.rules.goal_radius);
-        let done = goal_reached || (collided && self.rules.collision_ends_episode) || self.steps >= self.rules.max_steps;
-        DriveStep { pose: p, collided, goal_reached, done }
+        DriveStep::ended_by(&self.rules, self.goal, self.steps, p, collided)
     }
 }
 
@@ -185,13 +197,8 @@ impl RapierDriver {
 
 impl Driver for RapierDriver {
     fn reset(&mut self, world: &World, spec: &EpisodeSpec) -> Result<Pose2> {
-        let start = world.rules.start_jitter.apply(
-            *world.starts.get(spec.start).ok_or_else(|| {
-                crate::Error::Argument(format!("episode start {} out of range ({} starts)", spec.start, world.starts.len()))
-            })?,
-            spec.jitter,
-        );
-        self.goal = spec.goal.and_then(|g| world.goals.get(g).copied());
+        let (start, goal) = episode_start(world, spec)?;
+        self.goal = goal;
         self.physics = Some(crate::sim::physics::Physics::new(&self.scene, start, Default::default()));
         self.steps = 0;
         Ok(start)
@@ -204,9 +211,7 @@ impl Driver for RapierDriver {
         let p = physics.pose();
         self.laser.scan(p);
         let collided = self.laser.min_range() < self.rules.collision_distance;
-        let goal_reached = self.goal.is_some_and(|g| (p.x - g[0]).hypot(p.y - g[1]) < self.rules.goal_radius);
-        let done = goal_reached || (collided && self.rules.collision_ends_episode) || self.steps >= self.rules.max_steps;
-        DriveStep { pose: p, collided, goal_reached, done }
+        DriveStep::ended_by(&self.rules, self.goal, self.steps, p, collided)
     }
 }
 
