@@ -26,9 +26,11 @@ pub fn quantise(x: f32) -> u8 {
     // `max` drops NaN; within [0, 255] the fractional part is exact, so this is
     // exactly `round` (half away from zero) but branch-free, so the row loop
     // vectorises (no libm `roundf` call).
+    // Through i32, not u32: f32 -> i32 has a SIMD instruction on every x86-64 (f32 -> u32 needs
+    // AVX-512), and on [0, 255] the two conversions agree.
     let y = (x * 255.0).max(0.0).min(255.0);
-    let i = y as u32;
-    (i + (y - i as f32 >= 0.5) as u32) as u8
+    let i = y as i32;
+    (i + (y - i as f32 >= 0.5) as i32) as u8
 }
 
 /// The value a quantised sample stands for: `q / 255` (as `q · (1/255)`, one
