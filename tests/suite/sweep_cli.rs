@@ -63,10 +63,24 @@ fn a_sweep_killed_in_the_middle_continues_to_the_straight_sweeps_runs() {
     }
     child.kill().unwrap();
     child.wait().unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(300)); // the children die with the sweep
+    // The children die with the sweep (a parent-death signal); on a loaded machine that can take
+    // a moment, and a rerun beside a dying child would share its run directory.
+    let t0 = std::time::Instant::now();
+    while processes_in(tmp.path()) > 0 && t0.elapsed().as_secs() < 20 {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    assert_eq!(processes_in(tmp.path()), 0, "the sweep's children outlived it");
     let status = navrl_stdout(tmp.path(), &["sweep", "status", "sweeps/killed.toml"]);
     assert!(!status.contains("report: written"), "the kill came before the end: {status}");
-    navrl_stdout(tmp.path(), &["sweep", "sweeps/killed.toml"]);
+    let rerun = navrl(tmp.path(), &["sweep", "sweeps/killed.toml"]);
+    if !rerun.status.success() {
+        let logs: Vec<String> = std::fs::read_dir(root.join("logs"))
+            .map(|d| {
+                d.flatten().map(|e| format!("{}:\n{}", e.path().display(), std::fs::read_to_string(e.path()).unwrap_or_default())).collect()
+            })
+            .unwrap_or_default();
+        panic!("the rerun failed: {}\n{}", String::from_utf8_lossy(&rerun.stderr), logs.join("\n"));
+    }
     navrl_stdout(tmp.path(), &["sweep", "sweeps/straight.toml"]);
     for run in ["quick-s1", "quick-s2", "simple_d3qn-s1", "simple_d3qn-s2"] {
         let (k, s) = (episode_rows(&root.join(run)), episode_rows(&tmp.path().join("runs/straight").join(run)));
@@ -137,4 +151,16 @@ fn the_shipped_paper_sweep_is_valid_and_evaluates_each_agent_on_its_worlds() {
     assert!(status.contains("runs: 0 trained, 0 partial, 27 not started"), "{status}");
     assert!(status.lines().any(|l| l.contains("simple_rainbow-s1") && l.ends_with("evaluations 0/3")), "{status}");
     assert!(status.lines().any(|l| l.contains("negative_rainbow-s3") && l.ends_with("evaluations 0/2")), "{status}");
+}
+
+/// Processes other than this one whose working directory is `dir` (a sweep's children run there).
+fn processes_in(dir: &Path) -> usize {
+    let dir = dir.canonicalize().unwrap_or_else(|_| dir.to_path_buf());
+    let me = std::process::id().to_string();
+    let Ok(procs) = std::fs::read_dir("/proc") else { return 0 };
+    procs
+        .flatten()
+        .filter(|p| p.file_name().to_str().is_some_and(|n| n.bytes().all(|b| b.is_ascii_digit()) && n != me))
+        .filter(|p| std::fs::read_link(p.path().join("cwd")).is_ok_and(|c| c == dir))
+        .count()
 }
