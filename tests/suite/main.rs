@@ -17,6 +17,7 @@ mod config_reference;
 mod env_cli;
 mod env_config;
 mod env_step;
+mod env_trace;
 mod eval_agent;
 mod layers;
 mod nn_checkpoint;
