@@ -5,6 +5,8 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Args;
 
+use crate::nn::Algo;
+
 /// Arguments of `navrl export`.
 #[derive(Debug, Args)]
 pub struct ExportArgs {
@@ -36,7 +38,7 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     }
     let n = &done.net;
     let goal = if n.goal_features > 0 { format!(", goal [batch, {}]", n.goal_features) } else { String::new() };
-    let dist = if n.algo == "rainbow" { format!(", distribution [batch, {}, {}]", n.actions, n.atoms) } else { String::new() };
+    let dist = if n.algo == Algo::Rainbow { format!(", distribution [batch, {}, {}]", n.actions, n.atoms) } else { String::new() };
     println!(
         "wrote {} ({} bytes, ONNX opset {}) from {}",
         args.onnx.display(),
@@ -46,7 +48,11 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     );
     println!(
         "{}: inputs depth [batch, {}, {}, {}]{goal}; outputs q_values [batch, {}]{dist}; mean weights (noise off)",
-        n.algo, n.in_channels, n.height, n.width, n.actions
+        n.algo.name(),
+        n.in_channels,
+        n.height,
+        n.width,
+        n.actions
     );
     println!("preprocessing and metadata: docs/ONNX.md");
     Ok(())

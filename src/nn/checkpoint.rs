@@ -134,6 +134,22 @@ struct LearnerState {
 
 const FORMAT: u32 = 1;
 
+/// A learner checkpoint's `learner.json` in `dir`, of this navrl's format.
+fn read_state(dir: &Path) -> Result<LearnerState> {
+    let jpath = dir.join("learner.json");
+    let text = std::fs::read_to_string(&jpath).map_err(|e| Error::io("reading", &jpath, e))?;
+    let state: LearnerState = serde_json::from_str(&text).map_err(|e| ck(&jpath, format!("invalid learner state: {e}")))?;
+    if state.format != FORMAT {
+        return Err(ck(&jpath, format!("format {} (this navrl reads {FORMAT})", state.format)));
+    }
+    Ok(state)
+}
+
+/// The network a learner checkpoint directory (written by [`Learner::save`]) was saved for.
+pub fn read_net_config(dir: &Path) -> Result<QNetConfig> {
+    Ok(read_state(dir)?.net)
+}
+
 impl Learner {
     /// Saves weights, target weights, Adam moments, noise, noise RNG and step count to `dir`,
     /// so that a learner loaded from it continues bit-exactly.
@@ -158,15 +174,10 @@ impl Learner {
     ///
     /// The learner settings (lr, τ, threads) are this learner's, not the file's.
     pub fn load(&mut self, dir: &Path) -> Result<()> {
-        let jpath = dir.join("learner.json");
-        let text = std::fs::read_to_string(&jpath).map_err(|e| Error::io("reading", &jpath, e))?;
-        let state: LearnerState = serde_json::from_str(&text).map_err(|e| ck(&jpath, format!("invalid learner state: {e}")))?;
-        if state.format != FORMAT {
-            return Err(ck(&jpath, format!("format {} (this navrl reads {FORMAT})", state.format)));
-        }
+        let state = read_state(dir)?;
         if state.net != self.net.cfg {
             let diff = crate::error::differences(&state.net, &self.net.cfg);
-            return Err(ck(&jpath, format!("the checkpoint's network differs from the config's: {diff}")));
+            return Err(ck(&dir.join("learner.json"), format!("the checkpoint's network differs from the config's: {diff}")));
         }
         let layout = &self.net.layout;
         let n = layout.total;

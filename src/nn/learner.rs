@@ -129,14 +129,7 @@ impl Learner {
         net.layout.init(&mut rng, &mut online);
         let target = alloc::copied(&online);
         let n = net.num_params();
-        let atoms = net.cfg.atoms_out();
-        let support = match net.cfg.algo {
-            Algo::D3qn => Vec::new(),
-            Algo::Rainbow => {
-                let (lo, hi) = (net.cfg.v_min as f64, net.cfg.v_max as f64);
-                (0..atoms).map(|i| (lo + (hi - lo) * i as f64 / (atoms - 1) as f64) as f32).collect()
-            }
-        };
+        let support = net.cfg.support();
         let mut l = Learner {
             pool: ThreadPool::new(cfg.threads)?,
             online,

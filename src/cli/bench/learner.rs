@@ -182,10 +182,7 @@ pub fn run(args: BenchLearnerArgs) -> anyhow::Result<()> {
     let act_gflops = flops / (act_ms * 1e6);
     println!(
         "navrl bench learner: {} {w}x{h}, batch {b}, {} threads, {:.2} M parameters, {:.2} MFLOP/sample forward",
-        match args.algo {
-            crate::nn::Algo::D3qn => "d3qn",
-            crate::nn::Algo::Rainbow => "rainbow",
-        },
+        args.algo.name(),
         args.threads,
         l.net().num_params() as f64 / 1e6,
         flops / 1e6

@@ -44,6 +44,16 @@ pub enum Algo {
     Rainbow,
 }
 
+impl Algo {
+    /// The lower-case name used in files (`"d3qn"`, `"rainbow"`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Algo::D3qn => "d3qn",
+            Algo::Rainbow => "rainbow",
+        }
+    }
+}
+
 impl std::str::FromStr for Algo {
     type Err = String;
     fn from_str(s: &str) -> std::result::Result<Self, String> {
@@ -105,6 +115,17 @@ impl QNetConfig {
         match self.algo {
             Algo::D3qn => 1,
             Algo::Rainbow => self.atoms,
+        }
+    }
+
+    /// The C51 support `z_i = V_min + i ΔZ` (f64 linspace rounded to f32; empty for D3QN).
+    pub fn support(&self) -> Vec<f32> {
+        match self.algo {
+            Algo::D3qn => Vec::new(),
+            Algo::Rainbow => {
+                let (lo, hi, atoms) = (self.v_min as f64, self.v_max as f64, self.atoms);
+                (0..atoms).map(|i| (lo + (hi - lo) * i as f64 / (atoms - 1) as f64) as f32).collect()
+            }
         }
     }
 
