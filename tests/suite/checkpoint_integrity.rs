@@ -9,36 +9,11 @@ use navrl::nn::checkpoint::{load_weights, save_weights};
 use navrl::nn::params::{ParamKind, ParamLayout};
 use navrl::train::{self, TrainOptions};
 
-use crate::common::train_opts;
+use crate::common::{tiny_toml, train_opts, write_config};
 
-const TINY: &str = r#"
-[env]
-world = "obstacles"
-reward = "simple"
-width = 36
-height = 36
-renderer = "cpu"
-
-[agent]
-algo = "rainbow"
-hidden = 16
-atoms = 11
-batch = 8
-buffer = 600
-initial_random_steps = 40
-learn_every = 2
-threads = 1
-
-[train]
-env_steps = 400
-seed = 7
-checkpoint_every = 0
-"#;
-
+/// The suite's tiny Rainbow, with room in its budget for the sessions these tests resume.
 fn tiny(dir: &Path) -> Config {
-    let path = dir.join("tiny.toml");
-    std::fs::write(&path, TINY).unwrap();
-    Config::load(&path).unwrap()
+    write_config(dir, "tiny.toml", &tiny_toml("rainbow", &[("env_steps = 240", "env_steps = 400")]))
 }
 
 fn flip_a_byte(path: &Path) {

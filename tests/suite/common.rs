@@ -1,11 +1,13 @@
-//! What the suite's test files share: the one way to run the built `navrl` binary, the
-//! training options and CSV views the training tests compare, and the render tests' helpers.
+//! What the suite's test files share: the one way to run the built `navrl` binary, the tiny
+//! training config, the training options and run outputs the training tests compare, and the
+//! render tests' helpers.
 
 use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::Once;
 
+use navrl::config::Config;
 use navrl::render::{CameraModel, DepthRenderer, WgpuRenderer};
 use navrl::sim::{Pose2, Scene};
 use navrl::train::TrainOptions;
@@ -56,6 +58,57 @@ pub fn stdout(out: &Output) -> String {
 /// A run's standard error as text (errors, warnings, progress such as `training ...`).
 pub fn stderr(out: &Output) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// The suite's tiny training config: Rainbow or D3QN (`ALGO`, see [`tiny_toml`]) on the obstacle
+/// world with 36x36 images and 16 hidden units, learning from step 40 on every second step, for
+/// 240 env steps, checkpointing only when a session ends. A run takes seconds.
+const TINY: &str = r#"
+[env]
+world = "obstacles"
+reward = "simple"
+width = 36
+height = 36
+renderer = "cpu"
+
+[agent]
+algo = "ALGO"
+hidden = 16
+atoms = 11
+batch = 8
+buffer = 600
+initial_random_steps = 40
+learn_every = 2
+threads = 1
+
+[train]
+env_steps = 240
+seed = 7
+checkpoint_every = 0
+diagnostics_every = 5
+"#;
+
+/// [`TINY`] for `algo` (`rainbow` or `d3qn`) with each `(text, replacement)` of `edits` made.
+/// An edit whose text is not there fails the test, which would otherwise run the unedited config.
+pub fn tiny_toml(algo: &str, edits: &[(&str, &str)]) -> String {
+    let mut text = TINY.replace("ALGO", algo);
+    for (from, to) in edits {
+        assert!(text.contains(from), "no `{from}` in the tiny config:\n{text}");
+        text = text.replacen(from, to, 1);
+    }
+    text
+}
+
+/// `text` written to `dir/name` and loaded as a config (its name is the file's stem).
+pub fn write_config(dir: &Path, name: &str, text: &str) -> Config {
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    Config::load(&path).unwrap()
+}
+
+/// A run's `summary.json`.
+pub fn summary(run: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(run.join("summary.json")).unwrap()).unwrap()
 }
 
 /// Training options for in-process runs: quiet, into `out`, ending the session after `session`

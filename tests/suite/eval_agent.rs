@@ -8,8 +8,14 @@ use navrl::agent::{make_learner, ObsShape};
 use navrl::config::Config;
 use navrl::eval::{evaluate_agent, ActMode, EvalOptions};
 
-const TINY: &str = "[env]\nworld = \"obstacles\"\nreward = \"simple\"\nwidth = 36\nheight = 36\nrenderer = \"cpu\"\n\
-[agent]\nalgo = \"rainbow\"\nhidden = 16\natoms = 11\nbatch = 8\nbuffer = 600\nthreads = 1\nsigma0 = 4.0\n[train]\nenv_steps = 10\n";
+use crate::common::tiny_toml;
+
+/// The suite's tiny Rainbow with a large σ0, so that its noise changes actions.
+fn tiny(world: &str) -> Config {
+    let world = format!("world = \"{world}\"");
+    let text = tiny_toml("rainbow", &[("world = \"obstacles\"", &world), ("threads = 1", "threads = 1\nsigma0 = 4.0")]);
+    Config::parse(Path::new("tiny.toml"), &text).unwrap()
+}
 
 fn outcomes(dir: &Path) -> String {
     std::fs::read_to_string(dir.join("trajectories.csv")).unwrap()
@@ -17,7 +23,7 @@ fn outcomes(dir: &Path) -> String {
 
 #[test]
 fn greedy_evaluation_ignores_the_learners_noise_and_noisy_evaluation_draws_its_own() {
-    let config = Config::parse(Path::new("tiny.toml"), TINY).unwrap();
+    let config = tiny("obstacles");
     let shape = ObsShape { width: 36, height: 36, stack: 4, goal_features: 0, actions: config.env.actions.len() };
     let mut learner = make_learner(&config.agent, &shape, 3).unwrap();
     let tmp = tempfile::tempdir().unwrap();
@@ -51,7 +57,7 @@ fn greedy_evaluation_ignores_the_learners_noise_and_noisy_evaluation_draws_its_o
 #[test]
 fn evaluation_counts_the_whole_ring_unless_given_an_arc() {
     use navrl::eval::{evaluate_random, PROTOCOL_COLLISION_ARC_DEG};
-    let mut config = Config::parse(Path::new("tiny.toml"), TINY).unwrap();
+    let mut config = tiny("obstacles");
     config.env.collision_arc_deg = 180.0;
     let shape = ObsShape { width: 36, height: 36, stack: 4, goal_features: 0, actions: config.env.actions.len() };
     let mut learner = make_learner(&config.agent, &shape, 3).unwrap();
@@ -96,8 +102,7 @@ fn evaluation_counts_the_whole_ring_unless_given_an_arc() {
 fn training_layouts_replay_the_runs_own_layouts() {
     use navrl::eval::Layouts;
     use navrl::sim::World;
-    let tiny = TINY.replace("world = \"obstacles\"", "world = \"procedural_obstacles\"");
-    let config = Config::parse(Path::new("tiny.toml"), &tiny).unwrap();
+    let config = tiny("procedural_obstacles");
     let shape = ObsShape { width: 36, height: 36, stack: 4, goal_features: 0, actions: config.env.actions.len() };
     let mut learner = make_learner(&config.agent, &shape, 3).unwrap();
     let tmp = tempfile::tempdir().unwrap();
@@ -150,10 +155,10 @@ fn training_layouts_replay_the_runs_own_layouts() {
     }
 
     // A fixed training room has no layouts to replay; another distribution draws other rooms.
-    let fixed = Config::parse(Path::new("tiny.toml"), TINY).unwrap();
+    let fixed = tiny("obstacles");
     let err = evaluate_agent(&fixed, &mut learner, Path::new("none"), &opts("fixed", Layouts::Training { run_seed: 5 })).unwrap_err();
     assert!(err.to_string().contains("not drawn like"), "{err}");
-    let nav = Config::parse(Path::new("tiny.toml"), &TINY.replace("world = \"obstacles\"", "world = \"procedural_navigation\"")).unwrap();
+    let nav = tiny("procedural_navigation");
     let err = evaluate_agent(&nav, &mut learner, Path::new("none"), &opts("nav", Layouts::Training { run_seed: 5 })).unwrap_err();
     assert!(err.to_string().contains("not drawn like"), "{err}");
 }

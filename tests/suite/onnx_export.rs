@@ -11,7 +11,7 @@ use navrl::export::proto::ModelProto;
 use navrl::nn::{Algo, Learner, LearnerConfig, QNetConfig};
 use prost::Message;
 
-use crate::common::{navrl, navrl_ok};
+use crate::common::{navrl, navrl_ok, tiny_toml};
 
 /// A learner of `algo` saved as a checkpoint's learner directory under `dir` (`run/…/learner`).
 fn saved_learner(dir: &Path, algo: Algo, goals: usize) -> Learner {
@@ -83,12 +83,8 @@ fn the_graph_has_the_networks_inputs_outputs_and_mean_weights() {
 fn a_trained_run_exports_what_a_robot_needs_to_feed_it() {
     let dir = tempfile::tempdir().unwrap();
     let cfg = dir.path().join("tiny.toml");
-    std::fs::write(
-        &cfg,
-        "[env]\nworld = \"obstacles\"\nreward = \"simple\"\nwidth = 36\nheight = 36\nrenderer = \"cpu\"\nno_return_far = true\ndepth_far_m = 4.0\n\
-         [agent]\nalgo = \"d3qn\"\nhidden = 16\nbatch = 8\nbuffer = 600\nthreads = 1\ninitial_random_steps = 50\n[train]\nepisodes = 2\n",
-    )
-    .unwrap();
+    let far = "renderer = \"cpu\"\nno_return_far = true\ndepth_far_m = 4.0";
+    std::fs::write(&cfg, tiny_toml("d3qn", &[("renderer = \"cpu\"", far), ("env_steps = 240", "episodes = 2")])).unwrap();
     let run = dir.path().join("run");
     navrl_ok(dir.path(), &["train".as_ref(), "--quiet".as_ref(), "--config".as_ref(), cfg.as_os_str(), "--out".as_ref(), run.as_os_str()]);
     let m = export(dir.path());

@@ -3,33 +3,7 @@
 
 use std::path::Path;
 
-use crate::common::{navrl, stderr};
-
-/// A tiny obstacle-avoidance config (as train_resume.rs's TINY), `extra` lines appended
-/// to its `[agent]` table by replacing `threads = 1`.
-const TINY: &str = r#"
-[env]
-world = "obstacles"
-reward = "simple"
-width = 36
-height = 36
-renderer = "cpu"
-
-[agent]
-algo = "rainbow"
-hidden = 16
-atoms = 11
-batch = 8
-buffer = 600
-initial_random_steps = 40
-learn_every = 2
-threads = 1
-
-[train]
-env_steps = 240
-seed = 7
-checkpoint_every = 0
-"#;
+use crate::common::{navrl, stderr, tiny_toml};
 
 #[test]
 fn zero_counts_are_errors_not_empty_results() {
@@ -57,14 +31,14 @@ fn zero_counts_are_errors_not_empty_results() {
 fn a_warm_up_longer_than_the_step_budget_is_warned_about() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();
-    let text = TINY.replace("initial_random_steps = 40", "initial_random_steps = 240").replace("env_steps = 240", "env_steps = 60");
+    let text = tiny_toml("rainbow", &[("initial_random_steps = 40", "initial_random_steps = 240"), ("env_steps = 240", "env_steps = 60")]);
     std::fs::write(dir.join("warm.toml"), text).unwrap();
     let out = navrl(dir, &["train", "--config", "warm.toml", "--quiet", "--out", "run"]);
     let err = stderr(&out);
     assert!(out.status.success(), "{err}");
     assert!(err.contains("warning: agent.initial_random_steps = 240 is at least the whole train.env_steps = 60"), "{err}");
 
-    std::fs::write(dir.join("fine.toml"), TINY.replace("env_steps = 240", "env_steps = 60")).unwrap();
+    std::fs::write(dir.join("fine.toml"), tiny_toml("rainbow", &[("env_steps = 240", "env_steps = 60")])).unwrap();
     let out = navrl(dir, &["train", "--config", "fine.toml", "--quiet", "--out", "run2"]);
     assert!(out.status.success(), "{}", stderr(&out));
     assert!(!stderr(&out).contains("warning"), "{}", stderr(&out));
@@ -156,7 +130,7 @@ fn configs_and_worlds_the_machine_cannot_hold_are_refused_naming_the_field() {
 fn a_missing_or_unsuitable_eval_world_fails_before_training() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();
-    let nowhere = TINY.replace("checkpoint_every = 0", "checkpoint_every = 0\neval_world = \"nowhere\"");
+    let nowhere = tiny_toml("rainbow", &[("checkpoint_every = 0", "checkpoint_every = 0\neval_world = \"nowhere\"")]);
     std::fs::write(dir.join("nowhere.toml"), &nowhere).unwrap();
     let out = navrl(dir, &["train", "--config", "nowhere.toml", "--quiet", "--out", "run"]);
     let err = stderr(&out);
@@ -166,10 +140,14 @@ fn a_missing_or_unsuitable_eval_world_fails_before_training() {
     assert!(!dir.join("run").exists(), "refused before the run started");
 
     // A goal-seeking agent evaluated on a world without goals.
-    let goal = TINY
-        .replace("world = \"obstacles\"", "world = \"navigation\"")
-        .replace("reward = \"simple\"", "reward = \"negative\"")
-        .replace("checkpoint_every = 0", "checkpoint_every = 0\neval_world = \"obstacles_eval\"");
+    let goal = tiny_toml(
+        "rainbow",
+        &[
+            ("world = \"obstacles\"", "world = \"navigation\""),
+            ("reward = \"simple\"", "reward = \"negative\""),
+            ("checkpoint_every = 0", "checkpoint_every = 0\neval_world = \"obstacles_eval\""),
+        ],
+    );
     std::fs::write(dir.join("goal.toml"), &goal).unwrap();
     let out = navrl(dir, &["train", "--config", "goal.toml", "--quiet", "--out", "run"]);
     let err = stderr(&out);
@@ -211,7 +189,7 @@ fn copy_dir(from: &Path, to: &Path) {
 fn damaged_checkpoints_are_refused_naming_the_file_never_a_panic() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();
-    std::fs::write(dir.join("tiny.toml"), TINY).unwrap();
+    std::fs::write(dir.join("tiny.toml"), tiny_toml("rainbow", &[])).unwrap();
     let out = navrl(dir, &["train", "--config", "tiny.toml", "--quiet", "--out", "good", "--session-episodes", "1"]);
     assert!(out.status.success(), "{}", stderr(&out));
     type Damage = fn(&Path);

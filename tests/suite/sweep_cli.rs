@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use crate::common::{episode_rows, navrl, navrl_command, navrl_stdout};
+use crate::common::{episode_rows, navrl, navrl_command, navrl_stdout, summary};
 
 fn smoke(dir: &Path) {
     std::fs::create_dir_all(dir.join("sweeps")).unwrap();
@@ -19,7 +19,7 @@ fn the_smoke_sweep_runs_everything_once() {
     assert!(out.contains("4 runs, 0 trained already, 2 at a time"), "{out}");
     let root = tmp.path().join("runs/sweeps/smoke");
     for run in ["quick-s1", "quick-s2", "simple_d3qn-s1", "simple_d3qn-s2"] {
-        let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(root.join(run).join("summary.json")).unwrap()).unwrap();
+        let s = summary(&root.join(run));
         assert_eq!(s["stopped"], "budget", "{run}");
         assert!(root.join(run).join("eval-obstacles_eval-greedy/eval.json").exists(), "{run}: evaluation");
         // The sweep's overrides reached the run, and its seed.

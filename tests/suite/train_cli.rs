@@ -1,34 +1,17 @@
 //! `navrl train`, `navrl eval` and `navrl report` end to end in a temporary directory, with
 //! tiny budgets.
 
-use crate::common::{navrl, navrl_ok, stderr, stdout};
+use crate::common::{navrl, navrl_ok, stderr, stdout, summary, tiny_toml};
 
-const TINY: &str = r#"
-[env]
-world = "obstacles"
-reward = "simple"
-width = 36
-height = 36
-renderer = "cpu"
-
-[agent]
-algo = "rainbow"
-hidden = 16
-atoms = 11
-batch = 8
-buffer = 500
-initial_random_steps = 30
-threads = 1
-
-[train]
-env_steps = 120
-checkpoint_every = 1
-"#;
+/// The suite's tiny Rainbow for 120 steps, checkpointing every episode.
+fn tiny() -> String {
+    tiny_toml("rainbow", &[("env_steps = 240", "env_steps = 120"), ("checkpoint_every = 0", "checkpoint_every = 1")])
+}
 
 #[test]
 fn train_then_eval_newest_run() {
     let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("tiny.toml"), TINY).unwrap();
+    std::fs::write(dir.path().join("tiny.toml"), tiny()).unwrap();
     let out = navrl_ok(dir.path(), &["train", "--config", "tiny.toml", "--seed", "3"]);
     let said = stdout(&out);
     assert!(said.contains("run directory: runs/tiny-"), "{said}");
@@ -46,7 +29,7 @@ fn train_then_eval_newest_run() {
     assert!(diag.lines().count() >= 2, "a row at the end of training at least:\n{diag}");
     let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
     assert!(config.contains("seed = 3"), "the --seed is recorded:\n{config}");
-    let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(run.join("summary.json")).unwrap()).unwrap();
+    let summary = summary(&run);
     assert_eq!(summary["algo"], "rainbow");
     assert!(summary["env_steps"].as_u64().unwrap() >= 120);
 
@@ -66,7 +49,7 @@ fn train_then_eval_newest_run() {
 #[test]
 fn bad_config_names_file_line_and_field() {
     let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("bad.toml"), TINY.replace("hidden = 16", "hidden = 16\ntau = 2.0")).unwrap();
+    std::fs::write(dir.path().join("bad.toml"), tiny_toml("rainbow", &[("hidden = 16", "hidden = 16\ntau = 2.0")])).unwrap();
     let out = navrl(dir.path(), &["train", "--config", "bad.toml"]);
     assert_eq!(out.status.code(), Some(2));
     let err = stderr(&out);
@@ -85,7 +68,8 @@ fn eval_without_runs_says_so() {
 fn random_policy_is_seeded_and_independent_of_the_env_count() {
     let dir = tempfile::tempdir().unwrap();
     // A goal reward, so that reaching the goal ends the episode.
-    let nav = TINY.replace("world = \"obstacles\"", "world = \"navigation\"").replace("reward = \"simple\"", "reward = \"negative\"");
+    let nav =
+        tiny_toml("rainbow", &[("world = \"obstacles\"", "world = \"navigation\""), ("reward = \"simple\"", "reward = \"negative\"")]);
     std::fs::write(dir.path().join("tiny.toml"), nav).unwrap();
     let eval = |envs: &str, seed: &str, out: &str| {
         let args = ["eval", "--policy", "random", "--config", "tiny.toml", "--world", "navigation_eval", "--episodes", "12"];
@@ -127,13 +111,13 @@ fn cell<'a>(row: &'a [(String, String)], heading: &str) -> &'a str {
 #[test]
 fn report_tables_hold_what_train_and_eval_wrote() {
     let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("tiny.toml"), TINY).unwrap();
+    std::fs::write(dir.path().join("tiny.toml"), tiny()).unwrap();
     navrl_ok(dir.path(), &["train", "--config", "tiny.toml", "--seed", "5", "--out", "run", "--quiet"]);
     navrl_ok(dir.path(), &["eval", "--checkpoint", "run", "--world", "obstacles_eval", "--episodes", "12"]);
     navrl_ok(dir.path(), &["report", "run"]);
     let run = dir.path().join("run");
     let json = |p: &str| -> serde_json::Value { serde_json::from_slice(&std::fs::read(run.join(p)).unwrap()).unwrap() };
-    let (summary, eval) = (json("summary.json"), json("eval-obstacles_eval/eval.json"));
+    let (summary, eval) = (summary(&run), json("eval-obstacles_eval/eval.json"));
     let md = std::fs::read_to_string(run.join("figures/report.md")).unwrap();
 
     // The runs table: the report reads episodes.csv; train counted the same episodes into summary.json.

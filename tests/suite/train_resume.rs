@@ -9,39 +9,10 @@ use std::path::Path;
 use navrl::config::Config;
 use navrl::train;
 
-use crate::common::{episode_rows, navrl_command, navrl_stderr, train_opts};
-
-/// A tiny Rainbow on the obstacle world: 36x36 images, 16 hidden units, learning from step 40.
-pub const TINY: &str = r#"
-[env]
-world = "obstacles"
-reward = "simple"
-width = 36
-height = 36
-renderer = "cpu"
-
-[agent]
-algo = "ALGO"
-hidden = 16
-atoms = 11
-batch = 8
-buffer = 600
-initial_random_steps = 40
-learn_every = 2
-threads = 1
-
-[train]
-env_steps = 240
-seed = 7
-checkpoint_every = 0
-diagnostics_every = 5
-"#;
+use crate::common::{episode_rows, navrl_command, navrl_stderr, summary, tiny_toml, train_opts, write_config};
 
 fn tiny(dir: &Path, algo: &str) -> Config {
-    let path = dir.join(format!("tiny_{algo}.toml"));
-    let text = TINY.replace("ALGO", algo);
-    std::fs::write(&path, &text).unwrap();
-    Config::load(&path).unwrap()
+    write_config(dir, &format!("tiny_{algo}.toml"), &tiny_toml(algo, &[]))
 }
 
 /// Every file of a checkpoint except the loop state (which holds wall time) and the manifest
@@ -129,7 +100,7 @@ fn checkpoint_keeps_previous_and_resume_refuses_a_used_out_dir() {
     assert!(leftovers.is_empty(), "{leftovers:?}");
     let err = train::train(&cfg, &train_opts(run.clone(), None)).unwrap_err().to_string();
     assert!(err.contains("--resume"), "{err}");
-    let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(run.join("summary.json")).unwrap()).unwrap();
+    let summary = summary(&run);
     assert_eq!(summary["episodes"], 2);
     assert_eq!(summary["config"], "tiny_d3qn");
 }
@@ -138,15 +109,10 @@ fn checkpoint_keeps_previous_and_resume_refuses_a_used_out_dir() {
 fn an_episode_budget_counts_learning_episodes_unless_told_otherwise() {
     // The paper's 1500 episodes are learning episodes: its warm-up only fills the buffer.
     let tmp = tempfile::tempdir().unwrap();
-    let text = TINY
-        .replace("ALGO", "d3qn")
-        .replace("env_steps = 240", "episodes = 6")
-        .replace("initial_random_steps = 40", "initial_random_steps = 150");
+    let text = tiny_toml("d3qn", &[("env_steps = 240", "episodes = 6"), ("initial_random_steps = 40", "initial_random_steps = 150")]);
     for (counts, name) in [(false, "learning"), (true, "all")] {
-        let path = tmp.path().join(format!("{name}.toml"));
         let text = if counts { text.replace("[train]", "[train]\nbudget_counts_warmup = true") } else { text.clone() };
-        std::fs::write(&path, &text).unwrap();
-        let cfg = Config::load(&path).unwrap();
+        let cfg = write_config(tmp.path(), &format!("{name}.toml"), &text);
         let run = tmp.path().join(name);
         let out = train::train(&cfg, &train_opts(run.clone(), None)).unwrap();
         let s = &out.summary;
@@ -169,7 +135,7 @@ fn an_episode_budget_counts_learning_episodes_unless_told_otherwise() {
 }
 
 fn summary_counts(run: &Path) -> (u64, u64) {
-    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    let s = summary(run);
     (s["episodes"].as_u64().unwrap(), s["env_steps"].as_u64().unwrap())
 }
 
@@ -179,7 +145,7 @@ fn summary_counts(run: &Path) -> (u64, u64) {
 fn ctrl_c_mid_episode_resumes_bit_exactly() {
     let dir = tempfile::tempdir().unwrap();
     // The budget is far away: only the interrupt and the session limits end these runs.
-    let text = TINY.replace("ALGO", "rainbow").replace("env_steps = 240", "env_steps = 10000000");
+    let text = tiny_toml("rainbow", &[("env_steps = 240", "env_steps = 10000000")]);
     std::fs::write(dir.path().join("tiny.toml"), &text).unwrap();
     let mut landed_mid_episode = None;
     for attempt in 0..6u64 {
@@ -226,13 +192,14 @@ fn ctrl_c_mid_episode_resumes_bit_exactly() {
 fn procedural_world_resume_is_bit_exact() {
     let dir = tempfile::tempdir().unwrap();
     // With every domain randomisation on: each is drawn from the episode's seed.
-    let text = TINY.replace("ALGO", "rainbow").replace(
-        "world = \"obstacles\"",
-        "world = \"procedural_obstacles\"\ndepth_dropout = 0.05\ndepth_edge_holes = 0.5\ncamera_height_jitter_m = 0.03\ncamera_pitch_jitter_deg = 2\ncontrol_delay_max = 1\nvelocity_noise = 0.2",
+    let text = tiny_toml(
+        "rainbow",
+        &[(
+            "world = \"obstacles\"",
+            "world = \"procedural_obstacles\"\ndepth_dropout = 0.05\ndepth_edge_holes = 0.5\ncamera_height_jitter_m = 0.03\ncamera_pitch_jitter_deg = 2\ncontrol_delay_max = 1\nvelocity_noise = 0.2",
+        )],
     );
-    let path = dir.path().join("tiny_procedural.toml");
-    std::fs::write(&path, &text).unwrap();
-    let cfg = Config::load(&path).unwrap();
+    let cfg = write_config(dir.path(), "tiny_procedural.toml", &text);
     let (a, b) = (dir.path().join("straight"), dir.path().join("split"));
     let full = train::train(&cfg, &train_opts(a.clone(), None)).unwrap();
     assert!(full.summary.episodes >= 4, "{:?}", full.summary);
@@ -244,12 +211,7 @@ fn procedural_world_resume_is_bit_exact() {
         assert!(v == &fb[k], "checkpoint file {k} differs between straight and resumed procedural runs");
     }
     // And the layouts matter: the fixed world's run is another run.
-    let fixed = Config::load(&{
-        let p = dir.path().join("tiny_fixed.toml");
-        std::fs::write(&p, TINY.replace("ALGO", "rainbow")).unwrap();
-        p
-    })
-    .unwrap();
+    let fixed = write_config(dir.path(), "tiny_fixed.toml", &tiny_toml("rainbow", &[]));
     let c = dir.path().join("fixed");
     train::train(&fixed, &train_opts(c.clone(), None)).unwrap();
     assert_ne!(episode_rows(&a), episode_rows(&c));
