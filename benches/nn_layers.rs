@@ -1,10 +1,10 @@
 //! Per-layer forward and backward of the 80×64 networks at batch 32 (`cargo bench --bench nn_layers`).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use navrl::nn::dense::{dense_backward, dense_forward, DenseGrads, DenseParams};
-use navrl::nn::qnet::{Activations, BackwardScratch};
+use navrl::nn::dense::{dense_backward, dense_forward, DenseGrads, DenseParams, DenseShape, InputGrad, NoisyParams, NoisyScratch};
+use navrl::nn::qnet::{Activations, BackwardScratch, NetWeights};
 use navrl::nn::{Algo, QNet, QNetConfig};
-use navrl::tensor::conv::{conv_backward, conv_forward, im2row, ConvShape, Layout};
+use navrl::tensor::conv::{conv_backward, conv_forward, im2row, ConvGrads, ConvShape, Layout};
 use navrl::tensor::{Par, ThreadPool};
 
 fn bench(c: &mut Criterion) {
@@ -33,7 +33,10 @@ fn bench(c: &mut Criterion) {
             })
         });
         g.bench_function(BenchmarkId::new("backward", name), |bch| {
-            bch.iter(|| conv_backward(par, &s, &rows, &w, &y, b, &mut dw, &mut db, (name != "conv1").then_some(&mut dr[..])))
+            bch.iter(|| {
+                let grads = ConvGrads { dw: &mut dw, db: &mut db, drows: (name != "conv1").then_some(&mut dr[..]) };
+                conv_backward(par, &s, &rows, &w, &y, b, grads)
+            })
         });
     }
     for (name, inp, out, noisy) in [("fc1536", 1536, 512, false), ("noisy1536", 1536, 512, true), ("noisy12288", 12288, 512, true)] {
@@ -41,19 +44,25 @@ fn bench(c: &mut Criterion) {
         let w = vec![0.01f32; out * inp];
         let sw = w.clone();
         let (bias, ein, eout) = (vec![0f32; out], vec![0.3f32; inp], vec![0.2f32; out]);
-        let p = DenseParams { w: &w, b: &bias, noise: noisy.then_some((&sw[..], &bias[..], &ein[..], &eout[..])) };
-        let (mut y, mut xe, mut t) = (vec![0f32; b * out], vec![0f32; b * inp], vec![0f32; b * out]);
+        let noise = NoisyParams { sigma_w: &sw, sigma_b: &bias, eps_in: &ein, eps_out: &eout };
+        let p = DenseParams { w: &w, b: &bias, noise: noisy.then_some(noise) };
+        let shape = DenseShape { inp, out, batch: b };
+        let (mut y, mut x_eps_in, mut sigma_x) = (vec![0f32; b * out], vec![0f32; b * inp], vec![0f32; b * out]);
         let (mut dw, mut db, mut dsw, mut dsb, mut dx) =
             (vec![0f32; w.len()], vec![0f32; out], vec![0f32; w.len()], vec![0f32; out], vec![0f32; b * inp]);
-        let (mut dye, mut t2) = (vec![0f32; b * out], vec![0f32; b * inp]);
+        let (mut dy_eps_out, mut sigma_dx) = (vec![0f32; b * out], vec![0f32; b * inp]);
         g.throughput(Throughput::Elements((2 * inp * out * b) as u64));
         g.bench_function(BenchmarkId::new("forward", name), |bch| {
-            bch.iter(|| dense_forward(par, inp, out, b, &x, p, true, &mut y, &mut xe, &mut t))
+            bch.iter(|| {
+                let scratch = NoisyScratch { x_eps_in: &mut x_eps_in, sigma_x: &mut sigma_x };
+                dense_forward(par, &shape, &x, p, true, &mut y, scratch)
+            })
         });
         g.bench_function(BenchmarkId::new("backward", name), |bch| {
             bch.iter(|| {
                 let gr = DenseGrads { w: &mut dw, b: &mut db, sigma: noisy.then_some((&mut dsw[..], &mut dsb[..])) };
-                dense_backward(par, inp, out, b, &x, &xe, &y, p, gr, Some(&mut dx), false, &mut dye, &mut t2)
+                let dxg = InputGrad { dx: &mut dx, accumulate: false, dy_eps_out: &mut dy_eps_out, sigma_dx: &mut sigma_dx };
+                dense_backward(par, &shape, &x, &y, p, gr, Some(dxg))
             })
         });
     }
@@ -68,10 +77,11 @@ fn bench(c: &mut Criterion) {
         let dout = vec![0.01f32; b * net.out_len()];
         g.throughput(Throughput::Elements((net.forward_flops() * b) as u64));
         let name = format!("{algo:?}_80x64");
-        g.bench_function(BenchmarkId::new("net_forward", &name), |bch| bch.iter(|| net.forward(par, &params, nz, &obs, &[], b, &mut acts)));
-        net.forward(par, &params, nz, &obs, &[], b, &mut acts);
+        let weights = NetWeights::new(&params, nz);
+        g.bench_function(BenchmarkId::new("net_forward", &name), |bch| bch.iter(|| net.forward(par, weights, &obs, &[], b, &mut acts)));
+        net.forward(par, weights, &obs, &[], b, &mut acts);
         g.bench_function(BenchmarkId::new("net_backward", &name), |bch| {
-            bch.iter(|| net.backward(par, &params, nz, &acts, &dout, &mut grads, &mut ws))
+            bch.iter(|| net.backward(par, weights, &acts, &dout, &mut grads, &mut ws))
         });
     }
     g.finish();

@@ -8,8 +8,19 @@
 
 use crate::tensor::alloc::typed_scratch;
 use crate::tensor::conv::column_sums;
-use crate::tensor::gemm::{gemm_raw, gemm_raw_packed_b, gemm_sink, pack_b_full_par, packed_b_len, Epilogue, MR, NC};
+use crate::tensor::gemm::{gemm_raw, gemm_raw_packed_b, gemm_sink, pack_b_full_par, packed_b_len, COut, Epilogue, MR, NC};
 use crate::tensor::{gemm, MatMut, MatRef, Par, Real, SharedMut};
+
+/// The shape of a dense layer's pass: `x [batch, inp] -> y [batch, out]`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct DenseShape {
+    /// Input features.
+    pub inp: usize,
+    /// Output features.
+    pub out: usize,
+    /// Samples.
+    pub batch: usize,
+}
 
 /// Parameters of a dense layer, borrowed from a flat buffer.
 #[derive(Clone, Copy, Debug)]
@@ -22,8 +33,40 @@ pub struct DenseParams<'a, T> {
     pub noise: Option<NoisyParams<'a, T>>,
 }
 
-/// A noisy layer's `(σ_w [out, in], σ_b [out], ε_in [in], ε_out [out])`.
-pub type NoisyParams<'a, T> = (&'a [T], &'a [T], &'a [T], &'a [T]);
+/// A noisy layer's σ tensors and the noise they scale.
+#[derive(Clone, Copy, Debug)]
+pub struct NoisyParams<'a, T> {
+    /// `[out, in]`.
+    pub sigma_w: &'a [T],
+    /// `[out]`.
+    pub sigma_b: &'a [T],
+    /// `[in]`: the input side of the factorised noise.
+    pub eps_in: &'a [T],
+    /// `[out]`: the output side.
+    pub eps_out: &'a [T],
+}
+
+/// Scratch of a noisy layer's forward (plain layers do not touch it).
+#[derive(Debug)]
+pub struct NoisyScratch<'a, T> {
+    /// `[B, in]`: `x ⊙ ε_in`.
+    pub x_eps_in: &'a mut [T],
+    /// `[B, out]`: `(x ⊙ ε_in)·σ_wᵀ`.
+    pub sigma_x: &'a mut [T],
+}
+
+/// The input gradient a backward computes, and the scratch its noisy part needs.
+#[derive(Debug)]
+pub struct InputGrad<'a, T> {
+    /// `dx [B, in]`: overwritten, or added to when `accumulate`.
+    pub dx: &'a mut [T],
+    /// Add to what `dx` holds.
+    pub accumulate: bool,
+    /// `[B, out]` scratch (noisy layers): `dy ⊙ ε_out`.
+    pub dy_eps_out: &'a mut [T],
+    /// `[B, in]` scratch (noisy layers): `(dy ⊙ ε_out)·σ_w`, the σ part of `dx` before `⊙ ε_in`.
+    pub sigma_dx: &'a mut [T],
+}
 
 /// Gradients of a dense layer (all overwritten).
 #[derive(Debug)]
@@ -38,21 +81,10 @@ pub struct DenseGrads<'a, T> {
 
 /// `y[B, out] = x[B, in]·Wᵀ + b` (then ReLU if `relu`), with noise if `p.noise` is set.
 ///
-/// One parallel region over output features (plus those packing the input, and one for `xe`
-/// when noisy). `xe [B, in]` (left holding `x ⊙ ε_in`) and `t [B, out]` are scratch (noisy only).
-#[allow(clippy::too_many_arguments)]
-pub fn dense_forward<T: Real>(
-    par: Par,
-    inp: usize,
-    out: usize,
-    batch: usize,
-    x: &[T],
-    p: DenseParams<T>,
-    relu: bool,
-    y: &mut [T],
-    xe: &mut [T],
-    t: &mut [T],
-) {
+/// One parallel region over output features (plus those packing the input, and one for
+/// `x ⊙ ε_in` when noisy).
+pub fn dense_forward<T: Real>(par: Par, shape: &DenseShape, x: &[T], p: DenseParams<T>, relu: bool, y: &mut [T], scratch: NoisyScratch<T>) {
+    let DenseShape { inp, out, batch } = *shape;
     let x = &x[..batch * inp];
     assert!(y.len() >= batch * out && p.w.len() >= out * inp && p.b.len() >= out, "dense forward: buffers too short");
     let yp = SharedMut::new(&mut y[..batch * out]);
@@ -62,12 +94,13 @@ pub fn dense_forward<T: Real>(
             let ep = Epilogue { row_bias: Some(p.b), col_bias: None, relu };
             par.for_ranges(out, MR, &|r| unsafe {
                 // SAFETY: each thread writes the features in `r` only.
-                xt.product(r, batch, inp, p.w, yp.ptr(), out, ep)
+                xt.product(r, shape, p.w, yp.ptr(), ep)
             });
         }),
-        Some((sw, sb, ein, eout)) => {
-            assert!(xe.len() >= batch * inp && t.len() >= batch * out, "dense forward: scratch too short");
-            let xp = SharedMut::new(&mut xe[..batch * inp]);
+        Some(NoisyParams { sigma_w: sw, sigma_b: sb, eps_in: ein, eps_out: eout }) => {
+            let NoisyScratch { x_eps_in, sigma_x } = scratch;
+            assert!(x_eps_in.len() >= batch * inp && sigma_x.len() >= batch * out, "dense forward: scratch too short");
+            let xp = SharedMut::new(&mut x_eps_in[..batch * inp]);
             let small = if batch * inp < 1 << 16 { Par::Seq } else { par };
             small.for_ranges(batch, 1, &|r| {
                 // SAFETY: disjoint sample rows.
@@ -78,13 +111,13 @@ pub fn dense_forward<T: Real>(
                     }
                 }
             });
-            let xe = &xe[..batch * inp];
-            let tp = SharedMut::new(&mut t[..batch * out]);
-            with_inputs(par, inp, batch, [x, xe], |[xt, xet]| {
+            let x_eps_in = &x_eps_in[..batch * inp];
+            let tp = SharedMut::new(&mut sigma_x[..batch * out]);
+            with_inputs(par, inp, batch, [x, x_eps_in], |[xt, xet]| {
                 par.for_ranges(out, MR, &|r| unsafe {
                     // SAFETY: each thread reads and writes the features in `r` only.
-                    xt.product(r.clone(), batch, inp, p.w, yp.ptr(), out, Epilogue::none());
-                    xet.product(r.clone(), batch, inp, sw, tp.ptr(), out, Epilogue::none());
+                    xt.product(r.clone(), shape, p.w, yp.ptr(), Epilogue::none());
+                    xet.product(r.clone(), shape, sw, tp.ptr(), Epilogue::none());
                     for b in 0..batch {
                         for o in r.clone() {
                             let yo = yp.ptr().add(b * out + o);
@@ -114,11 +147,12 @@ impl<T: Real> Input<'_, T> {
     ///
     /// # Safety
     /// As [`gemm_raw`]: no other thread writes features `r` of `y`.
-    #[allow(clippy::too_many_arguments)]
-    unsafe fn product(self, r: std::ops::Range<usize>, batch: usize, inp: usize, w: &[T], y: *mut T, out: usize, ep: Epilogue<T>) {
+    unsafe fn product(self, r: std::ops::Range<usize>, shape: &DenseShape, w: &[T], y: *mut T, ep: Epilogue<T>) {
+        let DenseShape { inp, out, batch } = *shape;
+        let yt = COut { ptr: y, rs: 1, cs: out, accumulate: false, ep };
         match self {
-            Input::Packed(xt) => gemm_raw_packed_b(r, batch, inp, MatRef::rows(w, inp), xt, y, 1, out, false, ep),
-            Input::View(xv) => gemm_raw(r, 0..batch, inp, MatRef::rows(w, inp), xv, y, 1, out, false, ep),
+            Input::Packed(xt) => gemm_raw_packed_b(r, batch, inp, MatRef::rows(w, inp), xt, &yt),
+            Input::View(xv) => gemm_raw(r, 0..batch, inp, MatRef::rows(w, inp), xv, &yt),
         }
     }
 }
@@ -146,57 +180,45 @@ thread_local! {
     static XPACK: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
-/// Backward of [`dense_forward`]: parameter gradients, and `dx` if given (overwritten, or
-/// added to when `accumulate_dx`). `dye [B, out]`, `t2 [B, in]` are scratch (noisy only).
-#[allow(clippy::too_many_arguments)]
+/// Backward of [`dense_forward`] on input `x` from `dy [B, out]`: the parameter gradients,
+/// and the input gradient if asked.
 pub fn dense_backward<T: Real>(
     par: Par,
-    inp: usize,
-    out: usize,
-    batch: usize,
+    shape: &DenseShape,
     x: &[T],
-    xe: &[T],
     dy: &[T],
     p: DenseParams<T>,
     g: DenseGrads<T>,
-    dx: Option<&mut [T]>,
-    accumulate_dx: bool,
-    dye: &mut [T],
-    t2: &mut [T],
+    dx: Option<InputGrad<T>>,
 ) {
-    let _ = xe;
     let (sigma_w, sigma_b) = match g.sigma {
         Some((w, b)) => (Some(w), Some(b)),
         None => (None, None),
     };
-    dense_backward_input(par, inp, out, batch, dy, p, g.b, sigma_b, dx, accumulate_dx, dye, t2);
-    let noise = p.noise.map(|(_, _, ein, eout)| (ein, eout));
-    dense_weight_grads(par, inp, out, batch, x, dy, noise, WeightGrads::Buffers { w: g.w, sigma: sigma_w });
+    dense_backward_input(par, shape, dy, p, g.b, sigma_b, dx);
+    let noise = p.noise.map(|n| (n.eps_in, n.eps_out));
+    dense_weight_grads(par, shape, x, dy, noise, WeightGrads::Buffers { w: g.w, sigma: sigma_w });
 }
 
 /// The part of [`dense_backward`] that needs the weights: the bias gradients (`db`, and
-/// `dsb = ∂σ_b` for noisy layers, zero when the forward ran on μ only) and `dx` if given.
-#[allow(clippy::too_many_arguments)]
+/// `dsb = ∂σ_b` for noisy layers, zero when the forward ran on μ only) and the input gradient
+/// if asked.
 pub fn dense_backward_input<T: Real>(
     par: Par,
-    inp: usize,
-    out: usize,
-    batch: usize,
+    shape: &DenseShape,
     dy: &[T],
     p: DenseParams<T>,
     db: &mut [T],
     dsb: Option<&mut [T]>,
-    dx: Option<&mut [T]>,
-    accumulate_dx: bool,
-    dye: &mut [T],
-    t2: &mut [T],
+    dx: Option<InputGrad<T>>,
 ) {
+    let DenseShape { inp, out, batch } = *shape;
     let dy = &dy[..batch * out];
     column_sums(par, dy, out, db);
     if let Some(dsb) = dsb {
         match p.noise {
             // ∂σ_b = ∂μ_b ⊙ ε_out
-            Some((_, _, _, eout)) => {
+            Some(NoisyParams { eps_out: eout, .. }) => {
                 for o in 0..out {
                     dsb[o] = db[o] * eout[o];
                 }
@@ -204,20 +226,20 @@ pub fn dense_backward_input<T: Real>(
             None => dsb.fill(T::ZERO),
         }
     }
-    if let Some(dx) = dx {
+    if let Some(InputGrad { dx, accumulate, dy_eps_out, sigma_dx }) = dx {
         let dx = &mut dx[..batch * inp];
         // dx[B, in] = dy[B, out] · W[out, in]: W is read row by row.
-        gemm(par, batch, inp, out, MatRef::rows(dy, out), MatRef::rows(p.w, inp), MatMut::rows(dx, inp), accumulate_dx);
-        if let Some((sw, _, ein, eout)) = p.noise {
-            let dye = &mut dye[..batch * out];
-            for (dr, yr) in dye.chunks_exact_mut(out).zip(dy.chunks_exact(out)) {
+        gemm(par, batch, inp, out, MatRef::rows(dy, out), MatRef::rows(p.w, inp), MatMut::rows(dx, inp), accumulate);
+        if let Some(NoisyParams { sigma_w: sw, eps_in: ein, eps_out: eout, .. }) = p.noise {
+            let dy_eps_out = &mut dy_eps_out[..batch * out];
+            for (dr, yr) in dy_eps_out.chunks_exact_mut(out).zip(dy.chunks_exact(out)) {
                 for o in 0..out {
                     dr[o] = yr[o] * eout[o];
                 }
             }
-            let t2 = &mut t2[..batch * inp];
-            gemm(par, batch, inp, out, MatRef::rows(dye, out), MatRef::rows(sw, inp), MatMut::rows(t2, inp), false);
-            for (dr, tr) in dx.chunks_exact_mut(inp).zip(t2.chunks_exact(inp)) {
+            let sigma_dx = &mut sigma_dx[..batch * inp];
+            gemm(par, batch, inp, out, MatRef::rows(dy_eps_out, out), MatRef::rows(sw, inp), MatMut::rows(sigma_dx, inp), false);
+            for (dr, tr) in dx.chunks_exact_mut(inp).zip(sigma_dx.chunks_exact(inp)) {
                 for i in 0..inp {
                     dr[i] += ein[i] * tr[i];
                 }
@@ -251,17 +273,8 @@ pub enum WeightGrads<'a, T> {
 
 /// The weight gradients of a dense layer: `∂W = dyᵀ·x`, and for noisy layers
 /// `∂σ_w = ∂W ⊙ ε_out ε_inᵀ` (`noise = (ε_in, ε_out)`).
-#[allow(clippy::too_many_arguments)]
-pub fn dense_weight_grads<T: Real>(
-    par: Par,
-    inp: usize,
-    out: usize,
-    batch: usize,
-    x: &[T],
-    dy: &[T],
-    noise: Option<(&[T], &[T])>,
-    g: WeightGrads<T>,
-) {
+pub fn dense_weight_grads<T: Real>(par: Par, shape: &DenseShape, x: &[T], dy: &[T], noise: Option<(&[T], &[T])>, g: WeightGrads<T>) {
+    let DenseShape { inp, out, batch } = *shape;
     let (x, dy) = (&x[..batch * inp], &dy[..batch * out]);
     let (a, b) = (MatRef::trans(dy, out), MatRef::rows(x, inp));
     match g {
@@ -359,24 +372,27 @@ mod tests {
             }
             parts
         };
-        let f = |th: &[f64]| {
-            let pt = split(th);
-            let noise = noisy.then_some((&pt[3][..], &pt[4][..], &ein[..], &eout[..]));
-            let p = DenseParams { w: &pt[1], b: &pt[2], noise };
-            let (mut y, mut xe, mut t) = (vec![0.0; batch * out], vec![0.0; batch * inp], vec![0.0; batch * out]);
-            dense_forward(Par::Seq, inp, out, batch, &pt[0], p, false, &mut y, &mut xe, &mut t);
-            y.iter().zip(&up).map(|(a, b)| a * b).sum::<f64>()
+        let shape = DenseShape { inp, out, batch };
+        // [x, w, b, sw, sb] as the layer's parameters, with the noise if noisy.
+        fn params<'a>(pt: &'a [Vec<f64>], eps: Option<(&'a [f64], &'a [f64])>) -> DenseParams<'a, f64> {
+            let noise = eps.map(|(eps_in, eps_out)| NoisyParams { sigma_w: &pt[3], sigma_b: &pt[4], eps_in, eps_out });
+            DenseParams { w: &pt[1], b: &pt[2], noise }
+        }
+        let eps = noisy.then_some((&ein[..], &eout[..]));
+        let forward = |pt: &[Vec<f64>]| {
+            let (mut y, mut x_eps_in, mut sigma_x) = (vec![0.0; batch * out], vec![0.0; batch * inp], vec![0.0; batch * out]);
+            let scratch = NoisyScratch { x_eps_in: &mut x_eps_in, sigma_x: &mut sigma_x };
+            dense_forward(Par::Seq, &shape, &pt[0], params(pt, eps), false, &mut y, scratch);
+            y
         };
+        let f = |th: &[f64]| forward(&split(th)).iter().zip(&up).map(|(a, b)| a * b).sum::<f64>();
         let pt = split(&theta);
-        let noise = noisy.then_some((&pt[3][..], &pt[4][..], &ein[..], &eout[..]));
-        let p = DenseParams { w: &pt[1], b: &pt[2], noise };
-        let (mut y, mut xe, mut t) = (vec![0.0; batch * out], vec![0.0; batch * inp], vec![0.0; batch * out]);
-        dense_forward(Par::Seq, inp, out, batch, &pt[0], p, false, &mut y, &mut xe, &mut t);
         let (mut dx, mut dw, mut db, mut dsw, mut dsb) =
             (vec![7.0; x.len()], vec![0.0; w.len()], vec![0.0; b.len()], vec![9.0; sw.len()], vec![9.0; sb.len()]);
-        let (mut dye, mut t2) = (vec![0.0; batch * out], vec![0.0; batch * inp]);
+        let (mut dy_eps_out, mut sigma_dx) = (vec![0.0; batch * out], vec![0.0; batch * inp]);
         let g = DenseGrads { w: &mut dw, b: &mut db, sigma: Some((&mut dsw, &mut dsb)) };
-        dense_backward(Par::Seq, inp, out, batch, &pt[0], &xe, &up, p, g, Some(&mut dx), false, &mut dye, &mut t2);
+        let dxg = InputGrad { dx: &mut dx, accumulate: false, dy_eps_out: &mut dy_eps_out, sigma_dx: &mut sigma_dx };
+        dense_backward(Par::Seq, &shape, &pt[0], &up, params(&pt, eps), g, Some(dxg));
         let analytic: Vec<f64> = [&dx[..], &dw, &db, &dsw, &dsb].concat();
         check("dense", &mut theta, &analytic, f);
     }

@@ -76,20 +76,24 @@ pub fn log_softmax_backward<T: Real>(logp: &[T], dlogp: &[T], atoms: usize, dx: 
     }
 }
 
+/// What a TD loss compares a batch's predictions with, per sampled transition.
+#[derive(Clone, Copy, Debug)]
+pub struct TdTargets<'a, T> {
+    /// `[B]` the action taken.
+    pub actions: &'a [usize],
+    /// The targets: `[B]` values (Huber) or `[B, N]` projected distributions (cross-entropy).
+    pub targets: &'a [T],
+    /// `[B]` importance weights.
+    pub weights: &'a [T],
+}
+
 /// Huber (smooth-L1, δ = 1) TD loss for D3QN, importance-weighted.
 ///
 /// `q [B, A]`; the minimised scalar is `mean_b w_b · huber(q[b, a_b] − target_b)` (PyTorch's
 /// `(w * smooth_l1_loss(q, t, reduction="none")).mean()`). Writes the unweighted per-sample
 /// losses to `losses` and `∂/∂q` to `dq` (zero off the taken action); returns the scalar.
-pub fn huber_loss<T: Real>(
-    q: &[T],
-    actions: &[usize],
-    targets: &[T],
-    weights: &[T],
-    n_actions: usize,
-    losses: &mut [T],
-    dq: &mut [T],
-) -> T {
+pub fn huber_loss<T: Real>(q: &[T], td: &TdTargets<T>, n_actions: usize, losses: &mut [T], dq: &mut [T]) -> T {
+    let TdTargets { actions, targets, weights } = *td;
     let batch = actions.len();
     let inv_b = T::ONE / T::from_f64(batch as f64);
     let half = T::from_f64(0.5);
@@ -106,22 +110,13 @@ pub fn huber_loss<T: Real>(
     total * inv_b
 }
 
-/// Cross-entropy of the target distribution `m [B, N]` against the predicted log-probabilities
-/// of the taken actions, for Rainbow (C51), importance-weighted.
+/// Cross-entropy of the target distributions `m [B, N]` (`td.targets`) against the predicted
+/// log-probabilities of the taken actions, for Rainbow (C51), importance-weighted.
 ///
 /// `logp [B, A, N]`; per-sample loss `−Σ_i m_i log p_i(s, a)`; the minimised scalar is the
 /// weighted mean. Writes `∂/∂logp` (zero off the taken action); returns the scalar.
-#[allow(clippy::too_many_arguments)]
-pub fn cross_entropy_loss<T: Real>(
-    logp: &[T],
-    actions: &[usize],
-    m: &[T],
-    weights: &[T],
-    n_actions: usize,
-    atoms: usize,
-    losses: &mut [T],
-    dlogp: &mut [T],
-) -> T {
+pub fn cross_entropy_loss<T: Real>(logp: &[T], td: &TdTargets<T>, n_actions: usize, atoms: usize, losses: &mut [T], dlogp: &mut [T]) -> T {
+    let TdTargets { actions, targets: m, weights } = *td;
     let batch = actions.len();
     let inv_b = T::ONE / T::from_f64(batch as f64);
     dlogp[..batch * n_actions * atoms].fill(T::ZERO);
@@ -216,7 +211,8 @@ mod tests {
         }
         let w = [1.0, 0.5, 0.25, 2.0];
         let (mut l, mut dq) = (vec![0.0; batch], vec![0.0; batch * na]);
-        let total = huber_loss(&q, &actions, &targets, &w, na, &mut l, &mut dq);
+        let td = TdTargets { actions: &actions, targets: &targets, weights: &w };
+        let total = huber_loss(&q, &td, na, &mut l, &mut dq);
         let want = [0.045, 0.32, 2.0, 3.5];
         for (a, b) in l.iter().zip(want) {
             assert!((a - b).abs() < 1e-12);
@@ -224,7 +220,7 @@ mod tests {
         assert!((total - (0.045 + 0.16 + 0.5 + 7.0) / 4.0).abs() < 1e-12);
         let f = |th: &[f64]| {
             let (mut l, mut d) = (vec![0.0; batch], vec![0.0; batch * na]);
-            huber_loss(th, &actions, &targets, &w, na, &mut l, &mut d)
+            huber_loss(th, &td, na, &mut l, &mut d)
         };
         let mut theta = q.clone();
         // Off-action entries have zero gradient; check() needs most to be non-zero, so check
@@ -251,16 +247,17 @@ mod tests {
             row.iter_mut().for_each(|v| *v /= s);
         }
         let w = [0.3, 1.0, 0.7];
+        let td = TdTargets { actions: &actions, targets: &m, weights: &w };
         let f = |th: &[f64]| {
             let mut lp = vec![0.0; th.len()];
             log_softmax(th, atoms, &mut lp);
             let (mut l, mut d) = (vec![0.0; batch], vec![0.0; th.len()]);
-            cross_entropy_loss(&lp, &actions, &m, &w, na, atoms, &mut l, &mut d)
+            cross_entropy_loss(&lp, &td, na, atoms, &mut l, &mut d)
         };
         let mut lp = vec![0.0; logits.len()];
         log_softmax(&logits, atoms, &mut lp);
         let (mut l, mut dlp) = (vec![0.0; batch], vec![0.0; logits.len()]);
-        cross_entropy_loss(&lp, &actions, &m, &w, na, atoms, &mut l, &mut dlp);
+        cross_entropy_loss(&lp, &td, na, atoms, &mut l, &mut dlp);
         let mut dx = vec![0.0; logits.len()];
         log_softmax_backward(&lp, &dlp, atoms, &mut dx);
         // Only the taken actions' logits carry gradient: check those coordinates.

@@ -26,8 +26,8 @@ use crate::tensor::alloc;
 
 use super::adam::{adam_chunk_fast, adam_step_observed, adam_step_with, clip_coefficient, AdamConfig, AdamConsts, AdamState, ADAM_CHUNK};
 use super::dense::scale_noise;
-use super::head::{cross_entropy_loss, huber_loss};
-use super::qnet::{Activations, Algo, BackwardScratch, NetInput, QNet, QNetConfig};
+use super::head::{cross_entropy_loss, huber_loss, TdTargets};
+use super::qnet::{Activations, Algo, BackwardScratch, NetInput, NetWeights, QNet, QNetConfig};
 use crate::error::{Error, Result};
 use crate::tensor::pool::current_tid;
 use crate::tensor::{Par, SharedMut, ThreadPool};
@@ -288,7 +288,8 @@ impl Learner {
         let noise = (noisy && self.net.cfg.algo == Algo::Rainbow).then_some(&self.noise_online[..]);
         // Acting between learner steps reuses the convolution weights prepared for the last act.
         let input = NetInput::Obs { obs, goals };
-        self.net.forward_input(Par::Pool(&self.pool), &self.online, noise, input, batch, &mut self.acts_infer, Some(self.online_version));
+        let weights = NetWeights { params: &self.online, noise, version: Some(self.online_version) };
+        self.net.forward_input(Par::Pool(&self.pool), weights, input, batch, &mut self.acts_infer);
         expected_q(&self.net, &self.support, &self.acts_infer.out, batch, &mut self.q_out);
         &self.q_out[..batch * self.net.cfg.actions]
     }
@@ -313,10 +314,10 @@ impl Learner {
         }
         let par = Par::Pool(&self.pool);
         let noise = rainbow.then_some(&self.noise_online[..]);
-        self.net.forward(par, &self.online, noise, next_obs, next_goals, batch, &mut self.acts_infer);
+        self.net.forward(par, NetWeights::new(&self.online, noise), next_obs, next_goals, batch, &mut self.acts_infer);
         expected_q(&self.net, &self.support, &self.acts_infer.out, batch, &mut self.q_out);
         let noise = rainbow.then_some(&self.noise_target[..]);
-        self.net.forward(par, &self.target, noise, next_obs, next_goals, batch, &mut self.acts_infer);
+        self.net.forward(par, NetWeights::new(&self.target, noise), next_obs, next_goals, batch, &mut self.acts_infer);
         self.boot_from_target(batch)
     }
 
@@ -374,7 +375,7 @@ impl Learner {
     /// The online forward on `s` into `acts_train`, for [`Learner::train_from`].
     fn forward_train(&mut self, obs: &[f32], goals: &[f32], batch: usize) {
         let noise = (self.net.cfg.algo == Algo::Rainbow).then_some(&self.noise_online[..]);
-        self.net.forward(Par::Pool(&self.pool), &self.online, noise, obs, goals, batch, &mut self.acts_train);
+        self.net.forward(Par::Pool(&self.pool), NetWeights::new(&self.online, noise), obs, goals, batch, &mut self.acts_train);
         self.prepared = Some(batch);
     }
 
@@ -400,7 +401,7 @@ impl Learner {
         let par = Par::Pool(&self.pool);
         let noise = rainbow.then_some(&self.noise_online[..]);
         let input = NetInput::Pair { obs: [obs, next_obs], goals: [goals, next_goals] };
-        self.net.forward_input(par, &self.online, noise, input, batch, &mut self.acts_train, None);
+        self.net.forward_input(par, NetWeights::new(&self.online, noise), input, batch, &mut self.acts_train);
         let half = batch * self.net.out_len();
         expected_q(&self.net, &self.support, &self.acts_train.out[half..2 * half], batch, &mut self.q_out);
         // The backward sees the s half (samples 0..B) only.
@@ -409,7 +410,7 @@ impl Learner {
         let s2d = self.acts_train.space_to_depth(&self.net, batch..2 * batch);
         let noise = rainbow.then_some(&self.noise_target[..]);
         let input = NetInput::SpaceToDepth { s2d, goals: next_goals };
-        self.net.forward_input(par, &self.target, noise, input, batch, &mut self.acts_infer, None);
+        self.net.forward_input(par, NetWeights::new(&self.target, noise), input, batch, &mut self.acts_infer);
         self.boot_from_target(batch)
     }
 
@@ -456,10 +457,11 @@ impl Learner {
         let rainbow = self.net.cfg.algo == Algo::Rainbow;
         let noise = rainbow.then_some(&self.noise_online[..]);
         let out = &self.acts_train.out;
+        let td = TdTargets { actions, targets, weights };
         let loss = if rainbow {
-            cross_entropy_loss(out, actions, targets, weights, na, n, &mut self.losses, &mut self.dout)
+            cross_entropy_loss(out, &td, na, n, &mut self.losses, &mut self.dout)
         } else {
-            huber_loss(out, actions, targets, weights, na, &mut self.losses, &mut self.dout)
+            huber_loss(out, &td, na, &mut self.losses, &mut self.dout)
         };
         if !loss.is_finite() {
             return Err(Error::NonFinite { what: format!("loss at learner step {}", self.step + 1) });
@@ -468,10 +470,11 @@ impl Learner {
         // Clipping needs the norm before any update, so it takes the unfused path (which gives the
         // same bits as the fused one) and the fused sink stays as it was.
         let fused = self.fuse_fc1_adam && self.grad_clip_norm.is_none();
+        let online = NetWeights::new(&self.online[..], noise);
         if fused {
-            self.net.backward_without_fc1_weights(par, &self.online, noise, &self.acts_train, &self.dout, &mut self.grads, &mut self.back);
+            self.net.backward_without_fc1_weights(par, online, &self.acts_train, &self.dout, &mut self.grads, &mut self.back);
         } else {
-            self.net.backward(par, &self.online, noise, &self.acts_train, &self.dout, &mut self.grads, &mut self.back);
+            self.net.backward(par, online, &self.acts_train, &self.dout, &mut self.grads, &mut self.back);
         }
         let t2 = Instant::now();
         self.step += 1;

@@ -11,7 +11,7 @@ use std::cell::RefCell;
 
 use super::alloc::typed_scratch;
 use super::gemm::{
-    gemm, gemm_ex, gemm_implicit_a, gemm_raw_packed_b, gemm_rows_sink, pack_b_full, packed_b_len, Epilogue, MatMut, MatRef, MR,
+    gemm, gemm_ex, gemm_implicit_a, gemm_raw_packed_b, gemm_rows_sink, pack_b_full, packed_b_len, COut, Epilogue, MatMut, MatRef, MR,
 };
 use super::pool::{Par, SharedMut};
 use super::real::Real;
@@ -146,24 +146,33 @@ pub fn pack_conv_weights<T: Real>(s: &ConvShape, w: &[T], out: &mut [T]) {
     pack_b_full(MatRef::trans(w, s.window()), s.window(), s.cout, out)
 }
 
-/// Convolution + bias + ReLU in one parallel region, the weight packed by
-/// [`pack_conv_weights`] (once per weight version: acting between learner steps reuses it).
-/// Each thread builds the im2row rows of its share of the `B·P` output positions, a
-/// cache-sized chunk at a time, and multiplies them while they are hot. With `rows = Some(..)`
+/// A convolution's parameters as [`conv_relu_forward_packed`] reads them.
+#[derive(Clone, Copy, Debug)]
+pub struct PackedConv<'a, T> {
+    /// The layout of the inputs the weight is for (its window order).
+    pub layout: Layout,
+    /// The weight packed by [`pack_conv_weights`].
+    pub weight: &'a [T],
+    /// `[cout]`.
+    pub bias: &'a [T],
+}
+
+/// Convolution + bias + ReLU of `src` (in `conv.layout`) in one parallel region, the weight
+/// packed by [`pack_conv_weights`] (once per weight version: acting between learner steps
+/// reuses it). Each thread builds the im2row rows of its share of the `B·P` output positions,
+/// a cache-sized chunk at a time, and multiplies them while they are hot. With `rows = Some(..)`
 /// the im2row matrix is kept there for the backward pass; with `None` it only ever lives in a
 /// per-thread chunk. `y [B·P, cout]` (NHWC) is overwritten.
-#[allow(clippy::too_many_arguments)]
 pub fn conv_relu_forward_packed<T: Real>(
     par: Par,
     s: &ConvShape,
-    layout: Layout,
+    conv: &PackedConv<T>,
     src: &[T],
-    wpack: &[T],
-    bias: &[T],
     batch: usize,
     rows: Option<&mut [T]>,
     y: &mut [T],
 ) {
+    let PackedConv { layout, weight: wpack, bias } = *conv;
     let (m, kdim, co) = (batch * s.positions(), s.window(), s.cout);
     assert!(src.len() >= batch * s.in_len() && y.len() >= m * co, "conv forward: buffers too short");
     assert!(wpack.len() >= packed_b_len(kdim, co) && bias.len() >= co, "conv forward: weights too short");
@@ -191,7 +200,8 @@ pub fn conv_relu_forward_packed<T: Real>(
                     };
                     im2row_range(s, layout, src, q0..q1, dst);
                     let a = MatRef::rows(std::slice::from_raw_parts(dst as *const T, len * kdim), kdim);
-                    gemm_raw_packed_b(0..len, co, kdim, a, wpack, yp.ptr().add(q0 * co), co, 1, false, ep);
+                    let out = COut { ptr: yp.ptr().add(q0 * co), rs: co, cs: 1, accumulate: false, ep };
+                    gemm_raw_packed_b(0..len, co, kdim, a, wpack, &out);
                 }
                 q0 = q1;
             }
@@ -256,7 +266,6 @@ fn relu_mask<T: Real>(d: &mut [T], y: &[T]) {
 /// computes `MR` positions' window gradients at a time and adds them into the sample's `dx`
 /// while they are in cache — the additions of [`row2im_relu`] in its order, so the same bits.
 /// `w` is `[cout, window]` in the window order of the input layout (OHWI for NHWC).
-#[allow(clippy::too_many_arguments)]
 pub fn conv_input_grad_relu<T: Real>(par: Par, s: &ConvShape, w: &[T], dy: &[T], batch: usize, relu_out: Option<&[T]>, dx: &mut [T]) {
     let (p, kdim, co) = (s.positions(), s.window(), s.cout);
     assert!(dx.len() >= batch * s.in_len() && dy.len() >= batch * p * co && w.len() >= co * kdim, "conv input grad: buffers too short");
@@ -338,24 +347,24 @@ pub fn add_bias_rows<T: Real>(par: Par, y: &mut [T], bias: &[T]) {
     });
 }
 
-/// Backward of [`conv_forward`]: weight gradient `dw` (window order of `rows`, overwritten),
-/// bias gradient `db` (overwritten) and, if asked, the im2row gradient `drows = dy · W`.
-#[allow(clippy::too_many_arguments)]
-pub fn conv_backward<T: Real>(
-    par: Par,
-    s: &ConvShape,
-    rows: &[T],
-    w: &[T],
-    dy: &[T],
-    batch: usize,
-    dw: &mut [T],
-    db: &mut [T],
-    drows: Option<&mut [T]>,
-) {
+/// The gradients a convolution's backward writes (each overwritten).
+#[derive(Debug)]
+pub struct ConvGrads<'a, T> {
+    /// `[cout, window]` weight gradient, in the window order of the input.
+    pub dw: &'a mut [T],
+    /// `[cout]` bias gradient.
+    pub db: &'a mut [T],
+    /// The im2row gradient `dy · W` `[B·P, window]`, if asked.
+    pub drows: Option<&'a mut [T]>,
+}
+
+/// Backward of [`conv_forward`] from `dy [B·P, cout]`, the weight gradient in the window order
+/// of `rows`.
+pub fn conv_backward<T: Real>(par: Par, s: &ConvShape, rows: &[T], w: &[T], dy: &[T], batch: usize, grads: ConvGrads<T>) {
     let (m, kdim, co) = (batch * s.positions(), s.window(), s.cout);
     // dWᵀ[K, cout] = rowsᵀ[K, B·P] · dy[B·P, cout]; stored as dw[cout, K].
-    gemm(par, kdim, co, m, MatRef::trans(rows, kdim), MatRef::rows(dy, co), MatMut::trans(dw, kdim), false);
-    bias_and_rows_grad(par, s, w, dy, batch, db, drows);
+    gemm(par, kdim, co, m, MatRef::trans(rows, kdim), MatRef::rows(dy, co), MatMut::trans(grads.dw, kdim), false);
+    bias_and_rows_grad(par, s, w, dy, batch, grads.db, grads.drows);
 }
 
 /// The bias gradient (column sums of `dy`) and, if asked, `drows = dy · W`.
@@ -370,18 +379,7 @@ fn bias_and_rows_grad<T: Real>(par: Par, s: &ConvShape, w: &[T], dy: &[T], batch
 /// [`conv_backward`] for an NHWC input, without the im2row matrix: the weight gradient's
 /// GEMM packs its rows straight from `input [B, H, W, C]` (each window is `k` runs of `k·C`
 /// contiguous values), so the forward need not keep a matrix `k²/stride²` times the input's size.
-#[allow(clippy::too_many_arguments)]
-pub fn conv_backward_nhwc<T: Real>(
-    par: Par,
-    s: &ConvShape,
-    input: &[T],
-    w: &[T],
-    dy: &[T],
-    batch: usize,
-    dw: &mut [T],
-    db: &mut [T],
-    drows: Option<&mut [T]>,
-) {
+pub fn conv_backward_nhwc<T: Real>(par: Par, s: &ConvShape, input: &[T], w: &[T], dy: &[T], batch: usize, grads: ConvGrads<T>) {
     let (m, kdim, co) = (batch * s.positions(), s.window(), s.cout);
     assert!(input.len() >= batch * s.in_len() && dy.len() >= m * co, "conv backward: buffers too short");
     let (p, ow, st, seg, row) = (s.positions(), s.ow(), s.stride, s.k * s.cin, s.w * s.cin);
@@ -429,8 +427,8 @@ pub fn conv_backward_nhwc<T: Real>(
         }
     };
     // dWᵀ[K, cout] = rowsᵀ[K, B·P] · dy[B·P, cout]; stored as dw[cout, K].
-    gemm_implicit_a(par, kdim, co, m, &pack, MatRef::rows(dy, co), MatMut::trans(dw, kdim), false);
-    bias_and_rows_grad(par, s, w, dy, batch, db, drows);
+    gemm_implicit_a(par, kdim, co, m, &pack, MatRef::rows(dy, co), MatMut::trans(grads.dw, kdim), false);
+    bias_and_rows_grad(par, s, w, dy, batch, grads.db, grads.drows);
 }
 
 /// `out[j] = Σ_i x[i, j]` for a row-major `[rows, n]` matrix, in a fixed order.
@@ -452,14 +450,15 @@ pub fn column_sums<T: Real>(par: Par, x: &[T], n: usize, out: &mut [T]) {
     });
 }
 
-/// Space-to-depth for a convolution whose stride divides the kernel and the input:
+/// Space-to-depth of the input of `conv`, whose stride s divides its kernel and input:
 /// NCHW `[B, C, H, W]` -> NHWC `[B, H/s, W/s, C·s·s]` with channel `(c, dy, dx)`.
 ///
 /// A k×k stride-s convolution of the input is then a (k/s)×(k/s) stride-1 convolution of this
-/// tensor, whose im2row copies runs of `C·s·s` contiguous values instead of `k` — for conv1
-/// (8×8 stride 4 on 4 channels) 2 runs of 128 floats per row instead of 32 runs of 8.
-#[allow(clippy::too_many_arguments)] // a kernel: shapes, input and output as plain arguments
-pub fn space_to_depth<T: Real>(par: Par, c: usize, h: usize, w: usize, s: usize, src: &[T], batch: usize, out: &mut [T]) {
+/// tensor ([`ConvShape::space_to_depth`]), whose im2row copies runs of `C·s·s` contiguous
+/// values instead of `k` — for conv1 (8×8 stride 4 on 4 channels) 2 runs of 128 floats per row
+/// instead of 32 runs of 8.
+pub fn space_to_depth<T: Real>(par: Par, conv: &ConvShape, src: &[T], batch: usize, out: &mut [T]) {
+    let (c, h, w, s) = (conv.cin, conv.h, conv.w, conv.stride);
     let (hs, ws, cs) = (h / s, w / s, c * s * s);
     assert!(src.len() >= batch * c * h * w && out.len() >= batch * hs * ws * cs, "space_to_depth: buffers too short");
     let o = SharedMut::new(out);
@@ -628,7 +627,7 @@ mod tests {
         let t = s.space_to_depth().unwrap();
         assert_eq!((t.oh(), t.ow(), t.window()), (s.oh(), s.ow(), s.window()));
         let mut xs = vec![0.0; x.len()];
-        space_to_depth(Par::Seq, s.cin, s.h, s.w, s.stride, &x, batch, &mut xs);
+        space_to_depth(Par::Seq, &s, &x, batch, &mut xs);
         let (mut ws, mut back) = (vec![0.0; w.len()], vec![0.0; w.len()]);
         weight_to_s2d(&s, &w, &mut ws);
         weight_from_s2d(&s, &ws, &mut back);
@@ -674,13 +673,14 @@ mod grad_tests {
         let mut theta: Vec<f64> = [&x[..], &w, &b].concat();
         let (rows, _) = fwd(&theta);
         let (mut dw, mut db, mut dr, mut dx) = (vec![0.0; nw], vec![0.0; s.cout], vec![0.0; rows.len()], vec![5.0; nx]);
-        conv_backward(Par::Seq, &s, &rows, &theta[nx..nx + nw], &up, batch, &mut dw, &mut db, Some(&mut dr));
+        conv_backward(Par::Seq, &s, &rows, &theta[nx..nx + nw], &up, batch, ConvGrads { dw: &mut dw, db: &mut db, drows: Some(&mut dr) });
         row2im(Par::Seq, &s, &dr, batch, &mut dx);
         let analytic: Vec<f64> = [&dx[..], &dw, &db].concat();
         check("conv2d", &mut theta, &analytic, |th| fwd(th).1.iter().zip(&up).map(|(a, b)| a * b).sum());
         // Without the im2row matrix: the same bits (windows of 9 values straddle the 12-row panels).
         let (mut dw2, mut db2, mut dr2) = (vec![0.0; nw], vec![0.0; s.cout], vec![0.0; rows.len()]);
-        conv_backward_nhwc(Par::Seq, &s, &theta[..nx], &theta[nx..nx + nw], &up, batch, &mut dw2, &mut db2, Some(&mut dr2));
+        let grads = ConvGrads { dw: &mut dw2, db: &mut db2, drows: Some(&mut dr2) };
+        conv_backward_nhwc(Par::Seq, &s, &theta[..nx], &theta[nx..nx + nw], &up, batch, grads);
         assert_eq!((dw2, db2, dr2), (dw, db, dr));
     }
 
@@ -699,9 +699,9 @@ mod grad_tests {
             let mut rows = vec![0f32; batch * s.positions() * s.window()];
             im2row(Par::Seq, &s, Layout::Nhwc, &x, batch, &mut rows);
             let (mut dw, mut db) = (vec![0f32; w.len()], vec![0f32; s.cout]);
-            conv_backward(Par::Pool(&pool), &s, &rows, &w, &dy, batch, &mut dw, &mut db, None);
+            conv_backward(Par::Pool(&pool), &s, &rows, &w, &dy, batch, ConvGrads { dw: &mut dw, db: &mut db, drows: None });
             let (mut dw2, mut db2) = (vec![0f32; w.len()], vec![0f32; s.cout]);
-            conv_backward_nhwc(Par::Pool(&pool), &s, &x, &w, &dy, batch, &mut dw2, &mut db2, None);
+            conv_backward_nhwc(Par::Pool(&pool), &s, &x, &w, &dy, batch, ConvGrads { dw: &mut dw2, db: &mut db2, drows: None });
             assert!(dw.iter().zip(&dw2).all(|(a, b)| a.to_bits() == b.to_bits()), "{s:?}");
             assert_eq!(db, db2);
         }

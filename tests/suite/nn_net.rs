@@ -1,7 +1,7 @@
 //! Whole-network checks: gradients of D3QN and Rainbow in f64, initialisation, noise rules,
 //! soft update, determinism and thread-count invariance of the learner.
 
-use navrl::nn::qnet::{Activations, BackwardScratch};
+use navrl::nn::qnet::{Activations, BackwardScratch, NetWeights};
 use navrl::nn::{Algo, Learner, LearnerConfig, QNet, QNetConfig};
 use navrl::tensor::gradcheck::lcg_vec;
 use navrl::tensor::Par;
@@ -31,14 +31,14 @@ fn net_gradcheck_sized(algo: Algo, cfg: QNetConfig) {
     let goals = lcg_vec(batch * 2, 14, 1.0);
     let up = lcg_vec(batch * net.out_len(), 15, 1.0);
     let loss = |p: &[f64], acts: &mut Activations<f64>| {
-        net.forward(Par::Seq, p, noise.as_deref(), &obs, &goals, batch, acts);
+        net.forward(Par::Seq, NetWeights::new(p, noise.as_deref()), &obs, &goals, batch, acts);
         acts.out[..up.len()].iter().zip(&up).map(|(a, b)| a * b).sum::<f64>()
     };
     let mut acts = Activations::new();
     loss(&params, &mut acts);
     let mut grads = vec![f64::NAN; net.num_params()];
     let mut ws = BackwardScratch::new();
-    net.backward(Par::Seq, &params, noise.as_deref(), &acts, &up, &mut grads, &mut ws);
+    net.backward(Par::Seq, NetWeights::new(&params, noise.as_deref()), &acts, &up, &mut grads, &mut ws);
     let h = 1e-6;
     let mut checked = 0;
     for e in &net.layout.entries {
@@ -328,7 +328,7 @@ fn acting_reuses_prepared_weights_only_while_the_online_weights_stay_unchanged()
     // A fresh forward on the current online weights, nothing cached.
     let fresh = |l: &Learner| {
         let mut acts = Activations::inference();
-        l.net().forward(Par::Seq, l.online_params(), None, o1, &[], 1, &mut acts);
+        l.net().forward(Par::Seq, NetWeights::new(l.online_params(), None), o1, &[], 1, &mut acts);
         acts.out[..4].iter().map(|v| v.to_bits()).collect::<Vec<_>>()
     };
     let bits = |q: &[f32]| q.iter().map(|v| v.to_bits()).collect::<Vec<_>>();

@@ -14,7 +14,8 @@ use std::sync::Mutex;
 use serde::{Deserialize, Serialize};
 
 use super::dense::{
-    dense_backward, dense_backward_input, dense_forward, dense_weight_grads, relu_backward, DenseGrads, DenseParams, WeightGrads,
+    dense_backward, dense_backward_input, dense_forward, dense_weight_grads, relu_backward, DenseGrads, DenseParams, DenseShape, InputGrad,
+    NoisyParams, NoisyScratch, WeightGrads,
 };
 use super::head::{dueling_backward, dueling_forward, log_softmax, log_softmax_backward};
 use super::params::{ParamKind, ParamLayout};
@@ -22,7 +23,7 @@ use crate::error::{Error, Result};
 use crate::tensor::alloc::grow_scratch as grow;
 use crate::tensor::conv::{
     conv_backward, conv_backward_nhwc, conv_input_grad_relu, conv_relu_forward_packed, pack_conv_weights, space_to_depth, weight_from_ohwi,
-    weight_from_s2d, weight_to_ohwi, weight_to_s2d, ConvShape, Layout,
+    weight_from_s2d, weight_to_ohwi, weight_to_s2d, ConvGrads, ConvShape, Layout, PackedConv,
 };
 use crate::tensor::gemm::packed_b_len;
 use crate::tensor::{Par, Real, SharedMut};
@@ -32,7 +33,7 @@ mod buffers;
 mod forward;
 
 pub use buffers::{Activations, BackwardScratch};
-pub use forward::NetInput;
+pub use forward::{NetInput, NetWeights};
 
 /// Which learner: D3QN (dueling double DQN) or Rainbow (C51 + noisy + n-step + PER).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -152,18 +153,50 @@ impl QNetConfig {
     }
 }
 
-/// A fully connected layer's offsets: parameters in the flat parameter buffer, noise in the
-/// flat noise buffer.
+/// A fully connected layer's shape and offsets: parameters in the flat parameter buffer,
+/// noise in the flat noise buffer.
 #[derive(Clone, Debug)]
 pub struct Fc {
     /// Input features.
     pub inp: usize,
     /// Output features.
     pub out: usize,
-    w: usize,
-    b: usize,
-    sigma: Option<(usize, usize)>,
-    noise: usize,
+    /// Of the `[out, in]` weight (μ for noisy layers).
+    w_offset: usize,
+    /// Of the `[out]` bias (μ).
+    b_offset: usize,
+    /// Of σ_w and σ_b (noisy layers).
+    sigma_offsets: Option<(usize, usize)>,
+    /// Of ε_in `[in]`, followed by ε_out `[out]`, in the noise buffer (noisy layers).
+    noise_offset: usize,
+}
+
+impl Fc {
+    /// The layer's pass over `batch` samples.
+    fn shape(&self, batch: usize) -> DenseShape {
+        DenseShape { inp: self.inp, out: self.out, batch }
+    }
+
+    /// Where the `[out, in]` weight (μ) lies in the parameter buffer.
+    fn w_range(&self) -> std::ops::Range<usize> {
+        self.w_offset..self.w_offset + self.out * self.inp
+    }
+
+    /// Where the `[out]` bias (μ) lies.
+    fn b_range(&self) -> std::ops::Range<usize> {
+        self.b_offset..self.b_offset + self.out
+    }
+
+    /// Where σ_w and σ_b lie (noisy layers).
+    fn sigma_ranges(&self) -> Option<(std::ops::Range<usize>, std::ops::Range<usize>)> {
+        self.sigma_offsets.map(|(sw, sb)| (sw..sw + self.out * self.inp, sb..sb + self.out))
+    }
+
+    /// `(ε_in, ε_out)` of this layer in the noise buffer `noise`.
+    fn eps<'a, T>(&self, noise: &'a [T]) -> (&'a [T], &'a [T]) {
+        let at = self.noise_offset;
+        (&noise[at..at + self.inp], &noise[at + self.inp..at + self.inp + self.out])
+    }
 }
 
 /// The structure of a Q-network: layer shapes and parameter layout.
@@ -175,7 +208,8 @@ pub struct QNet {
     pub convs: [ConvShape; 3],
     /// conv1 as a stride-1 convolution of the space-to-depth input, when the size allows.
     conv1_s2d: Option<ConvShape>,
-    conv_p: [(usize, usize); 3],
+    /// Offsets of each convolution's weight and bias in the parameter buffer.
+    conv_offsets: [(usize, usize); 3],
     /// Flattened conv features F (before goal features).
     pub features: usize,
     /// Input width of the first linear layers (F + goal features).
@@ -208,12 +242,12 @@ impl QNet {
         let c3 = ConvShape { cin: 64, cout: 64, k: 3, stride: 1, h: c2.oh(), w: c2.ow() };
         let convs = [c1, c2, c3];
         let mut layout = ParamLayout::default();
-        let mut conv_p = [(0, 0); 3];
+        let mut conv_offsets = [(0, 0); 3];
         for (i, s) in convs.iter().enumerate() {
             let bound = 1.0 / (s.window() as f64).sqrt();
             let w = layout.push(format!("conv{}.weight", i + 1), vec![s.cout, s.cin, s.k, s.k], ParamKind::Uniform { bound });
             let b = layout.push(format!("conv{}.bias", i + 1), vec![s.cout], ParamKind::Uniform { bound });
-            conv_p[i] = (w, b);
+            conv_offsets[i] = (w, b);
         }
         let features = c3.out_len();
         let fc_in = features + cfg.goal_features;
@@ -232,16 +266,16 @@ impl QNet {
                 let sw = layout.push(format!("{name}.weight_sigma"), vec![out, inp], s);
                 let b = layout.push(format!("{name}.bias_mu"), vec![out], u);
                 let sb = layout.push(format!("{name}.bias_sigma"), vec![out], s);
-                let noise = noise_len;
+                let noise_offset = noise_len;
                 noise_len += inp + out;
-                Fc { inp, out, w, b, sigma: Some((sw, sb)), noise }
+                Fc { inp, out, w_offset: w, b_offset: b, sigma_offsets: Some((sw, sb)), noise_offset }
             } else {
                 let w = layout.push(format!("{name}.weight"), vec![out, inp], u);
                 let b = layout.push(format!("{name}.bias"), vec![out], u);
-                Fc { inp, out, w, b, sigma: None, noise: 0 }
+                Fc { inp, out, w_offset: w, b_offset: b, sigma_offsets: None, noise_offset: 0 }
             }
         });
-        Ok(QNet { cfg: cfg.clone(), convs, conv1_s2d: c1.space_to_depth(), conv_p, features, fc_in, fc, layout, noise_len })
+        Ok(QNet { cfg: cfg.clone(), convs, conv1_s2d: c1.space_to_depth(), conv_offsets, features, fc_in, fc, layout, noise_len })
     }
 
     /// Number of parameters (μ and σ both count for Rainbow).
@@ -269,8 +303,8 @@ impl QNet {
         let mut v = Vec::new();
         if self.cfg.algo == Algo::Rainbow {
             for (f, name) in self.fc.iter().zip(FC_NAMES) {
-                v.push((format!("{name}.epsilon_in"), f.noise, f.inp));
-                v.push((format!("{name}.epsilon_out"), f.noise + f.inp, f.out));
+                v.push((format!("{name}.epsilon_in"), f.noise_offset, f.inp));
+                v.push((format!("{name}.epsilon_out"), f.noise_offset + f.inp, f.out));
             }
         }
         v

@@ -4,19 +4,15 @@
 use super::*;
 
 /// `C[rows, cols]` for at most two columns, as dot products of contiguous rows of A with columns of B.
-#[allow(clippy::too_many_arguments)]
 pub(super) unsafe fn gemv_rows<T: Real>(
     rows: std::ops::Range<usize>,
     cols: std::ops::Range<usize>,
     k: usize,
     a: MatRef<T>,
     b: MatRef<T>,
-    c: *mut T,
-    crs: usize,
-    ccs: usize,
-    accumulate: bool,
-    ep: Epilogue<T>,
+    out: &COut<T>,
 ) {
+    let COut { ptr: c, rs: crs, cs: ccs, accumulate, ep } = *out;
     #[cfg(target_arch = "x86_64")]
     if b.rs == 1 && f32_dot_fast::<T>().is_some() {
         // Four rows per pass: acting at batch 1 is a read of the linear weights, and four

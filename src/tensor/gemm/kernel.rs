@@ -3,8 +3,22 @@
 
 use super::*;
 
+/// Where a finished tile goes in C: rows `i < mr` and columns `j < nr` at `c + i·rs + j·cs`,
+/// added to what C holds when `acc`.
+#[derive(Clone, Copy)]
+pub(super) struct TileDest<T> {
+    pub(super) c: *mut T,
+    pub(super) rs: usize,
+    pub(super) cs: usize,
+    pub(super) mr: usize,
+    pub(super) nr: usize,
+    pub(super) acc: bool,
+}
+
+/// Stores a tile where `to` says.
 #[inline(always)]
-pub(super) unsafe fn store_tile<T: Real>(tile: &[T; MR * NR], mr: usize, nr: usize, c: *mut T, crs: usize, ccs: usize, acc: bool) {
+pub(super) unsafe fn store_tile<T: Real>(tile: &[T; MR * NR], to: &TileDest<T>) {
+    let TileDest { c, rs: crs, cs: ccs, mr, nr, acc } = *to;
     if crs == 1 && ccs != 1 {
         // Transposed C (e.g. a weight gradient stored as dWᵀ): contiguous runs down each column.
         for j in 0..nr {
@@ -48,20 +62,10 @@ pub(super) unsafe fn store_tile<T: Real>(tile: &[T; MR * NR], mr: usize, nr: usi
     }
 }
 
-#[allow(clippy::too_many_arguments)]
+/// [`store_tile`] with the epilogue of the tile at row `i0`, column `j0` of C (its bias entries).
 #[inline(always)]
-pub(super) unsafe fn store_tile_ep<T: Real>(
-    tile: &[T; MR * NR],
-    mr: usize,
-    nr: usize,
-    c: *mut T,
-    crs: usize,
-    ccs: usize,
-    acc: bool,
-    i0: usize,
-    j0: usize,
-    ep: &Epilogue<T>,
-) {
+pub(super) unsafe fn store_tile_ep<T: Real>(tile: &[T; MR * NR], to: &TileDest<T>, i0: usize, j0: usize, ep: &Epilogue<T>) {
+    let TileDest { c, rs: crs, cs: ccs, mr, nr, acc } = *to;
     for i in 0..mr {
         for j in 0..nr {
             let o = c.add(i * crs + j * ccs);

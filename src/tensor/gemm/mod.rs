@@ -148,16 +148,32 @@ impl<T> Epilogue<'_, T> {
     }
 }
 
+/// Where and how a block of a product is written: `C(i, j)` at `ptr + i·rs + j·cs` becomes
+/// the epilogue of `A·B(i, j)`, plus what C held first when `accumulate`.
+#[derive(Clone, Copy, Debug)]
+pub struct COut<'a, T> {
+    /// Element `(0, 0)` of C.
+    pub ptr: *mut T,
+    /// Row stride of C.
+    pub rs: usize,
+    /// Column stride of C.
+    pub cs: usize,
+    /// Add to what C holds.
+    pub accumulate: bool,
+    /// Applied to each element after the product (and the accumulation).
+    pub ep: Epilogue<'a, T>,
+}
+
 /// `C[m,n] = A[m,k]·B[k,n]`, or `C += A·B` when `accumulate`.
 ///
 /// Panics if a view is too short for its shape (an internal invariant: layers check shapes first).
-#[allow(clippy::too_many_arguments)] // BLAS-style: shapes, operands and output as plain arguments
+#[allow(clippy::too_many_arguments)] // BLAS's own argument list (m, n, k, A, B, C): a struct would hide it
 pub fn gemm<T: Real>(par: Par, m: usize, n: usize, k: usize, a: MatRef<T>, b: MatRef<T>, c: MatMut<T>, accumulate: bool) {
     gemm_ex(par, m, n, k, a, b, c, accumulate, Epilogue::none())
 }
 
 /// [`gemm`] followed by an [`Epilogue`] (fused into the store of each tile).
-#[allow(clippy::too_many_arguments)]
+#[allow(clippy::too_many_arguments)] // as gemm, and the epilogue
 pub fn gemm_ex<T: Real>(
     par: Par,
     m: usize,
@@ -182,17 +198,17 @@ pub fn gemm_ex<T: Real>(
         return;
     }
     let (crs, ccs) = (c.rs, c.cs);
-    let cptr = c.data.as_mut_ptr();
-    let cp = SharedMut(cptr);
+    let cp = SharedMut(c.data.as_mut_ptr());
     let work = m * n * k.max(1);
     let par = if work < 64 * 64 * 64 { Par::Seq } else { par };
+    let out = || COut { ptr: cp.ptr(), rs: crs, cs: ccs, accumulate, ep };
     // SAFETY (all three): bounds checked above; threads get disjoint row or column ranges.
     if n <= 2 && a.cs == 1 {
-        par.for_ranges(m, 16, &|rows| unsafe { gemm_raw(rows, 0..n, k, a, b, cp.ptr(), crs, ccs, accumulate, ep) });
+        par.for_ranges(m, 16, &|rows| unsafe { gemm_raw(rows, 0..n, k, a, b, &out()) });
     } else if m >= n {
-        par.for_ranges(m, MR, &|rows| unsafe { gemm_raw(rows, 0..n, k, a, b, cp.ptr(), crs, ccs, accumulate, ep) });
+        par.for_ranges(m, MR, &|rows| unsafe { gemm_raw(rows, 0..n, k, a, b, &out()) });
     } else {
-        par.for_ranges(n, NR, &|cols| unsafe { gemm_raw(0..m, cols, k, a, b, cp.ptr(), crs, ccs, accumulate, ep) });
+        par.for_ranges(n, NR, &|cols| unsafe { gemm_raw(0..m, cols, k, a, b, &out()) });
     }
 }
 
@@ -200,29 +216,24 @@ pub fn gemm_ex<T: Real>(
 /// around the product themselves).
 ///
 /// # Safety
-/// `C` must be valid for every `(i, j)` in the block at `c + i*crs + j*ccs`, `A` and `B` must
-/// hold the full `[rows.end, k]` and `[k, cols.end]` views, and no other thread may touch the block.
-#[allow(clippy::too_many_arguments)]
+/// C must be valid for every `(i, j)` of the block at `out.ptr + i·out.rs + j·out.cs`, `A` and
+/// `B` must hold the full `[rows.end, k]` and `[k, cols.end]` views, and no other thread may
+/// touch the block.
 pub unsafe fn gemm_raw<T: Real>(
     rows: std::ops::Range<usize>,
     cols: std::ops::Range<usize>,
     k: usize,
     a: MatRef<T>,
     b: MatRef<T>,
-    c: *mut T,
-    crs: usize,
-    ccs: usize,
-    accumulate: bool,
-    ep: Epilogue<T>,
+    out: &COut<T>,
 ) {
     if rows.is_empty() || cols.is_empty() {
         return;
     }
     if cols.end - cols.start <= 2 && a.cs == 1 {
-        gemv_rows(rows, cols, k, a, b, c, crs, ccs, accumulate, ep);
+        gemv_rows(rows, cols, k, a, b, out);
     } else {
-        let kernel = T::fast_kernel().unwrap_or(generic_kernel::<T>);
-        gemm_seq(kernel, rows, cols, k, a, None, BSrc::View(b), SharedMut(c), crs, ccs, accumulate, ep, None);
+        gemm_seq(rows, cols, k, ASrc::View(a), BSrc::View(b), Dest::C(*out));
     }
 }
 
@@ -249,6 +260,14 @@ thread_local! {
     static ACC: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
 }
 
+/// Where the kernel's A rows come from: a view read in place (a transposed one packed per
+/// block), or a packer of an A that exists only implicitly (see [`APacker`]).
+#[derive(Clone, Copy)]
+enum ASrc<'a, T> {
+    View(MatRef<'a, T>),
+    Packer(APacker<'a, T>),
+}
+
 /// Where the kernel's B panels come from: packed per block from a view, or packed once up front
 /// by [`pack_b_full`] (for a B shared by many products, e.g. a convolution's weights).
 #[derive(Clone, Copy)]
@@ -257,30 +276,33 @@ enum BSrc<'a, T> {
     Packed(&'a [T]),
 }
 
+/// Where finished tiles go: into C, or to a [`TileSink`] (which needs `k > 0`).
+#[derive(Clone, Copy)]
+enum Dest<'a, T> {
+    C(COut<'a, T>),
+    Sink(TileSink<'a, T>),
+}
+
 /// Rows of C accumulated at a time in the contiguous scratch of a strided C (see `gemm_seq`).
 const SCRATCH_ROWS: usize = 8 * MC;
 
-#[allow(clippy::too_many_arguments)]
-unsafe fn gemm_seq<T: Real>(
-    kernel: TileKernel<T>,
-    rows: std::ops::Range<usize>,
-    cols: std::ops::Range<usize>,
-    k: usize,
-    a: MatRef<T>,
-    pack_a: Option<APacker<T>>,
-    b: BSrc<T>,
-    c: SharedMut<T>,
-    crs: usize,
-    ccs: usize,
-    accumulate: bool,
-    ep: Epilogue<T>,
-    sink: Option<TileSink<T>>,
-) {
+/// The block `C[rows, cols]` of `A[·, k]·B[k, ·]` on the calling thread, tile by tile.
+unsafe fn gemm_seq<T: Real>(rows: std::ops::Range<usize>, cols: std::ops::Range<usize>, k: usize, a: ASrc<T>, b: BSrc<T>, dest: Dest<T>) {
+    let kernel = T::fast_kernel().unwrap_or(generic_kernel::<T>);
+    let (a, pack_a) = match a {
+        ASrc::View(v) => (v, None),
+        ASrc::Packer(f) => (MatRef { data: &[], rs: 1, cs: 1 }, Some(f)),
+    };
+    // A sink's tiles are never stored: the zero strides route every one of them to it.
+    let (c, crs, ccs, accumulate, ep, sink) = match dest {
+        Dest::C(o) => (o.ptr, o.rs, o.cs, o.accumulate, o.ep, None),
+        Dest::Sink(f) => (std::ptr::null_mut(), 0, 0, false, Epilogue::none(), Some(f)),
+    };
     if k == 0 {
         assert!(sink.is_none(), "gemm: a tile sink needs k > 0");
         for i in rows.clone() {
             for j in cols.clone() {
-                let o = c.0.add(i * crs + j * ccs);
+                let o = c.add(i * crs + j * ccs);
                 *o = finish(if accumulate { *o } else { T::ZERO }, i, j, &ep);
             }
         }
@@ -304,6 +326,7 @@ unsafe fn gemm_seq<T: Real>(
                 let packed = typed_scratch::<T>(&mut buf, KC * NC).as_mut_ptr();
                 let packed_a = typed_scratch::<T>(&mut buf_a, if pack_a_block { KC * MC } else { 0 }).as_mut_ptr();
                 let scratch = typed_scratch::<T>(&mut buf_s, if in_scratch { SCRATCH_ROWS * NC } else { 0 }).as_mut_ptr();
+                let a_panel = pack_a_block.then_some(packed_a as *const T);
                 let mut tile = [T::ZERO; MR * NR];
                 let step = if in_scratch { SCRATCH_ROWS } else { rows.len() };
                 let mut r0 = rows.start;
@@ -339,8 +362,8 @@ unsafe fn gemm_seq<T: Real>(
                                     let mut ir = ic;
                                     while ir < ic + mc {
                                         let mr = MR.min(ic + mc - ir);
-                                        let (ptrs, csa) = a_pointers(a, pack_a_block, packed_a, ic, ir, mr, pc, kc);
-                                        let c0 = c.0.add(ir * crs + (jc + p * NR) * ccs);
+                                        let (ptrs, csa) = a_pointers(a, a_panel, ic, ir, mr, pc, kc);
+                                        let c0 = c.add(ir * crs + (jc + p * NR) * ccs);
                                         if in_scratch {
                                             let sp = scratch.add(((ir - r0) / MR * panels + p) * MR * NR);
                                             kernel(kc, &ptrs, csa, bp, &TileOut { acc: pc > 0, ..TileOut::buffer(sp) });
@@ -354,10 +377,13 @@ unsafe fn gemm_seq<T: Real>(
                                             }
                                             if let (true, Some(f)) = (last, sink) {
                                                 f(ir, jc + p * NR, mr, nr, s, NR);
-                                            } else if last && ep.is_none() {
-                                                store_tile(s, mr, nr, c0, crs, ccs, false);
                                             } else if last {
-                                                store_tile_ep(s, mr, nr, c0, crs, ccs, false, ir, jc + p * NR, &ep);
+                                                let to = TileDest { c: c0, rs: crs, cs: ccs, mr, nr, acc: false };
+                                                if ep.is_none() {
+                                                    store_tile(s, &to);
+                                                } else {
+                                                    store_tile_ep(s, &to, ir, jc + p * NR, &ep);
+                                                }
                                             }
                                         } else if let Some(f) = sink {
                                             kernel(kc, &ptrs, csa, bp, &TileOut::buffer(tile.as_mut_ptr()));
@@ -381,10 +407,11 @@ unsafe fn gemm_seq<T: Real>(
                                             kernel(kc, &ptrs, csa, bp, &out);
                                         } else {
                                             kernel(kc, &ptrs, csa, bp, &TileOut::buffer(tile.as_mut_ptr()));
+                                            let to = TileDest { c: c0, rs: crs, cs: ccs, mr, nr, acc };
                                             if last && !ep.is_none() {
-                                                store_tile_ep(&tile, mr, nr, c0, crs, ccs, acc, ir, jc + p * NR, &ep);
+                                                store_tile_ep(&tile, &to, ir, jc + p * NR, &ep);
                                             } else {
-                                                store_tile(&tile, mr, nr, c0, crs, ccs, acc);
+                                                store_tile(&tile, &to);
                                             }
                                         }
                                         ir += MR;
@@ -407,24 +434,11 @@ unsafe fn gemm_seq<T: Real>(
 ///
 /// # Safety
 /// As [`gemm_raw`].
-#[allow(clippy::too_many_arguments)]
-pub unsafe fn gemm_raw_packed_b<T: Real>(
-    rows: std::ops::Range<usize>,
-    n: usize,
-    k: usize,
-    a: MatRef<T>,
-    b_packed: &[T],
-    c: *mut T,
-    crs: usize,
-    ccs: usize,
-    accumulate: bool,
-    ep: Epilogue<T>,
-) {
+pub unsafe fn gemm_raw_packed_b<T: Real>(rows: std::ops::Range<usize>, n: usize, k: usize, a: MatRef<T>, b_packed: &[T], out: &COut<T>) {
     if rows.is_empty() || n == 0 {
         return;
     }
-    let kernel = T::fast_kernel().unwrap_or(generic_kernel::<T>);
-    gemm_seq(kernel, rows, 0..n, k, a, None, BSrc::Packed(b_packed), SharedMut(c), crs, ccs, accumulate, ep, None);
+    gemm_seq(rows, 0..n, k, ASrc::View(a), BSrc::Packed(b_packed), Dest::C(*out));
 }
 
 #[cfg(test)]
@@ -500,7 +514,8 @@ mod tests {
         pack_b_full(b, k, n, &mut packed);
         let mut c = vec![0f32; m * n];
         // SAFETY: c holds [m, n] row-major.
-        unsafe { gemm_raw_packed_b(0..m, n, k, a, &packed, c.as_mut_ptr(), n, 1, false, ep) };
+        let out = COut { ptr: c.as_mut_ptr(), rs: n, cs: 1, accumulate: false, ep };
+        unsafe { gemm_raw_packed_b(0..m, n, k, a, &packed, &out) };
         assert!(c.iter().zip(&want).all(|(x, y)| x.to_bits() == y.to_bits()));
         let exact = naive(m, n, k, MatRef::rows(&fill(m * k, 7), k), MatRef::trans(&fill(k * n, 8), k));
         for (i, (&x, &e)) in c.iter().zip(&exact).enumerate() {

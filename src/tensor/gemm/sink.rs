@@ -9,7 +9,7 @@ pub type APacker<'a, T> = &'a (dyn Fn(usize, usize, usize, usize, *mut T) + Sync
 
 /// `C[m,n] = A·B` (or `+=`) where A exists only through `pack_a` (e.g. the im2row matrix of a
 /// convolution, read straight from the input). Rows of C are split across threads.
-#[allow(clippy::too_many_arguments)] // BLAS-style, as gemm
+#[allow(clippy::too_many_arguments)] // BLAS's argument list, as gemm, with A's packer for A
 pub fn gemm_implicit_a<T: Real>(par: Par, m: usize, n: usize, k: usize, pack_a: APacker<T>, b: MatRef<T>, c: MatMut<T>, accumulate: bool) {
     check_bounds("B", b.data.len(), k, n, b.rs, b.cs);
     check_bounds("C", c.data.len(), m, n, c.rs, c.cs);
@@ -18,11 +18,10 @@ pub fn gemm_implicit_a<T: Real>(par: Par, m: usize, n: usize, k: usize, pack_a: 
     }
     let (crs, ccs) = (c.rs, c.cs);
     let cp = SharedMut(c.data.as_mut_ptr());
-    let none = MatRef { data: &[], rs: 1, cs: 1 };
-    let kernel = T::fast_kernel().unwrap_or(generic_kernel::<T>);
     // SAFETY: bounds checked above; threads get disjoint row ranges.
     par.for_ranges(m, MR, &|rows| unsafe {
-        gemm_seq(kernel, rows, 0..n, k, none, Some(pack_a), BSrc::View(b), cp, crs, ccs, accumulate, Epilogue::none(), None)
+        let out = COut { ptr: cp.ptr(), rs: crs, cs: ccs, accumulate, ep: Epilogue::none() };
+        gemm_seq(rows, 0..n, k, ASrc::Packer(pack_a), BSrc::View(b), Dest::C(out))
     });
 }
 
@@ -45,15 +44,12 @@ pub fn gemm_sink<T: Real>(par: Par, m: usize, n: usize, k: usize, a: MatRef<T>, 
         return;
     }
     assert!(k > 0, "gemm_sink: k = 0");
-    let kernel = T::fast_kernel().unwrap_or(generic_kernel::<T>);
-    let none = Epilogue::none();
-    let c = SharedMut(std::ptr::null_mut());
-    // SAFETY: bounds checked above; no C is written (crs = ccs = 0 route every tile to the sink).
+    // SAFETY: bounds checked above; no C is written (every tile goes to the sink).
     let run = |rows: std::ops::Range<usize>, cols: std::ops::Range<usize>| unsafe {
         if k <= KC {
-            gemm_strips(kernel, rows, cols, k, a, b, sink)
+            gemm_strips(rows, cols, k, a, b, sink)
         } else {
-            gemm_seq(kernel, rows, cols, k, a, None, BSrc::View(b), c, 0, 0, false, none, Some(sink))
+            gemm_seq(rows, cols, k, ASrc::View(a), BSrc::View(b), Dest::Sink(sink))
         }
     };
     if m >= n {
@@ -79,7 +75,7 @@ pub unsafe fn gemm_rows_sink<T: Real>(rows: std::ops::Range<usize>, n: usize, k:
         let mut ir = rows.start;
         while ir < rows.end {
             let mr = MR.min(rows.end - ir);
-            let (ptrs, csa) = a_pointers(a, false, std::ptr::null(), ir, ir, mr, 0, k);
+            let (ptrs, csa) = a_pointers(a, None, ir, ir, mr, 0, k);
             for p in 0..n.div_ceil(NR) {
                 // Panel p of the packed B: block jc = p·NR rounded down to NC, then its panel.
                 let (jc, q) = (p * NR / NC * NC, p % (NC / NR));
@@ -95,7 +91,6 @@ pub unsafe fn gemm_rows_sink<T: Real>(rows: std::ops::Range<usize>, n: usize, k:
 /// [`gemm_sink`] for one k block: for each `MR`-row tile, all panels of an `NC` column block
 /// go into one strip, handed over whole.
 pub(super) unsafe fn gemm_strips<T: Real>(
-    kernel: TileKernel<T>,
     rows: std::ops::Range<usize>,
     cols: std::ops::Range<usize>,
     k: usize,
@@ -103,6 +98,7 @@ pub(super) unsafe fn gemm_strips<T: Real>(
     b: MatRef<T>,
     sink: TileSink<T>,
 ) {
+    let kernel = T::fast_kernel().unwrap_or(generic_kernel::<T>);
     let pack_a_block = a.cs != 1 && a.rs == 1;
     PACK.with(|cell| {
         PACK_A.with(|cell_a| {
@@ -111,6 +107,7 @@ pub(super) unsafe fn gemm_strips<T: Real>(
                 let packed = grow(&mut cell.borrow_mut(), KC * NC);
                 let packed_a = grow(&mut cell_a.borrow_mut(), if pack_a_block { KC * MC } else { 0 });
                 let strip = grow(&mut cell_s.borrow_mut(), MR * NC);
+                let a_panel = pack_a_block.then_some(packed_a as *const T);
                 let mut jc = cols.start;
                 while jc < cols.end {
                     let nc = NC.min(cols.end - jc);
@@ -124,7 +121,7 @@ pub(super) unsafe fn gemm_strips<T: Real>(
                         let mut ir = ic;
                         while ir < ic + mc {
                             let mr = MR.min(ic + mc - ir);
-                            let (ptrs, csa) = a_pointers(a, pack_a_block, packed_a, ic, ir, mr, 0, k);
+                            let (ptrs, csa) = a_pointers(a, a_panel, ic, ir, mr, 0, k);
                             for p in 0..nc.div_ceil(NR) {
                                 let out = TileOut { c: strip.add(p * NR), rs: NC, ..TileOut::buffer(strip) };
                                 kernel(k, &ptrs, csa, packed.add(p * k * NR), &out);
@@ -142,14 +139,12 @@ pub(super) unsafe fn gemm_strips<T: Real>(
 }
 
 /// The kernel's row pointers and k stride for the tile at row `ir` of the block at `ic`:
-/// into the packed panel, or into A itself (rows past `mr` repeat the last valid row; their
-/// results are dropped).
-#[allow(clippy::too_many_arguments)]
+/// into the block's packed panels `packed_a` when A was packed, or into A itself (rows past
+/// `mr` repeat the last valid row; their results are dropped).
 #[inline(always)]
 pub(super) unsafe fn a_pointers<T: Real>(
     a: MatRef<T>,
-    packed: bool,
-    packed_a: *const T,
+    packed_a: Option<*const T>,
     ic: usize,
     ir: usize,
     mr: usize,
@@ -157,7 +152,7 @@ pub(super) unsafe fn a_pointers<T: Real>(
     kc: usize,
 ) -> ([*const T; MR], isize) {
     let mut ptrs = [std::ptr::null::<T>(); MR];
-    if packed {
+    if let Some(packed_a) = packed_a {
         // Row i of the panel is at offset i, one k step is MR values on.
         let panel = packed_a.add((ir - ic) * kc);
         for (i, p) in ptrs.iter_mut().enumerate() {
