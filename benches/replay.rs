@@ -7,7 +7,7 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use navrl::replay::{PrioritizedReplay, ReplayConfig, SampledBatch};
+use navrl::replay::{PrioritizedReplay, ReplayConfig, SampledBatch, StepRecord};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 
@@ -24,7 +24,7 @@ fn full_buffer(n_step: usize) -> (PrioritizedReplay, Vec<Vec<f32>>) {
         r.start_episode(0, &frames[step % 16], &[]).unwrap();
         for t in 0..200 {
             step += 1;
-            r.push_step(0, t % 10, 0.1, &frames[step % 16], &[], false, t == 199).unwrap();
+            r.push_step(0, t % 10, StepRecord { reward: 0.1, terminated: false, truncated: t == 199 }, &frames[step % 16], &[]).unwrap();
         }
     }
     (r, frames)
@@ -41,7 +41,7 @@ fn bench(c: &mut Criterion) {
     group.bench_function("push", |b| {
         b.iter(|| {
             i += 1;
-            r.push_step(0, i % 10, 0.1, black_box(&frames[i % 16]), &[], false, false).unwrap();
+            r.push_step(0, i % 10, StepRecord::running(0.1), black_box(&frames[i % 16]), &[]).unwrap();
         })
     });
 

@@ -2,7 +2,7 @@
 //! Its own test binary, so no other test's allocations share the process.
 //! `cargo test --release --test replay_memory -- --nocapture` prints the figure.
 
-use navrl::replay::{PrioritizedReplay, ReplayConfig, SampledBatch};
+use navrl::replay::{PrioritizedReplay, ReplayConfig, SampledBatch, StepRecord};
 use rand::SeedableRng;
 
 /// VmRSS of this process in bytes (Linux), or None elsewhere.
@@ -25,7 +25,7 @@ fn hundred_thousand_80x64_transitions_fit_well_under_a_gigabyte() {
     while steps < 110_000 {
         r.start_episode(0, &frame, &[0.5, 0.1]).unwrap();
         for t in 0..250 {
-            r.push_step(0, t % 10, 0.1, &frame, &[0.5, 0.1], false, t == 249).unwrap();
+            r.push_step(0, t % 10, StepRecord { reward: 0.1, terminated: false, truncated: t == 249 }, &frame, &[0.5, 0.1]).unwrap();
         }
         steps += 251;
     }

@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 use crate::config::{AgentConfig, AlgoKind};
 use crate::error::{Error, Result};
 use crate::nn::{Algo, Learner, LearnerConfig, QNetConfig};
-use crate::replay::{PrioritizedReplay, ReplayConfig, SampledBatch};
+use crate::replay::{PrioritizedReplay, ReplayConfig, SampledBatch, StepRecord};
 use schedule::{ExponentialEpsilon, LinearBeta};
 pub use stats::LearnStats;
 
@@ -293,7 +293,6 @@ impl Agent {
     /// and goal, the end flags) and, when one is due, runs a learner step.
     /// Returns that step's diagnostics (its mean per-sample loss among them), or `None`
     /// when no learning happened.
-    #[allow(clippy::too_many_arguments)]
     pub fn observe(
         &mut self,
         action: usize,
@@ -303,7 +302,7 @@ impl Agent {
         terminated: bool,
         truncated: bool,
     ) -> Result<Option<LearnStats>> {
-        self.replay.push_step(0, action, reward, next_frame, next_goal, terminated, truncated)?;
+        self.replay.push_step(0, action, StepRecord { reward, terminated, truncated }, next_frame, next_goal)?;
         self.state.env_steps += 1;
         let due = self.state.env_steps > self.cfg.initial_random_steps
             && self.state.env_steps.is_multiple_of(self.cfg.learn_every)

@@ -144,7 +144,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<()> {
     if args.json {
         let actions = crate::eval::baseline::agent_actions();
         let outcome = eval::baseline_outcome(&world, rec, &actions);
-        let mut report = eval::output::aggregate("baseline", "baseline", "", &world, args.seed, &[outcome], &actions, true);
+        let mut report = eval::output::aggregate("baseline", "baseline", "", &world, args.seed, &[outcome], &actions);
         let other = rec.commands.iter().filter(|&&(v, w)| crate::eval::baseline::bin_command(&actions, v, w).is_none()).count();
         report.baseline = Some(eval::baseline_facts(&setup, driver_name, other as u64, eval.plan_failures()));
         report.renderer = "none (the baseline is given the map)".into();

@@ -571,7 +571,7 @@ fn evaluate_discrete(
             o.shortest = Some(l);
         }
     }
-    let mut report = output::aggregate(agent, policy, checkpoint, &world, opts.seed, &outcomes, &env_cfg.actions, true);
+    let mut report = output::aggregate(agent, policy, checkpoint, &world, opts.seed, &outcomes, &env_cfg.actions);
     report.collision_arc_deg = env_cfg.collision_arc_deg;
     report.layouts = world.procedural.is_some().then(|| opts.layouts.name().to_string());
     if let Driver::Agent { act, .. } = &driver {
@@ -630,7 +630,7 @@ pub fn play_baseline(actions: &[(f32, f32)], opts: &EvalOptions, setup: &Baselin
         crate::planner::Envelope::Agent => "baseline".to_string(),
         e => format!("baseline-{}", e.name()),
     };
-    let mut report = output::aggregate(&agent, "baseline", "", &world, opts.seed, &outcomes, actions, true);
+    let mut report = output::aggregate(&agent, "baseline", "", &world, opts.seed, &outcomes, actions);
     report.envs = envs;
     report.wall_time_s = clock.elapsed().as_secs_f64();
     report.renderer = "none (the baseline is given the map)".into();

@@ -277,8 +277,8 @@ pub struct BaselineFacts {
     pub plan_failures: usize,
 }
 
-/// Aggregates `outcomes` (in episode order) into the report's numbers.
-#[allow(clippy::too_many_arguments)]
+/// Aggregates `outcomes` (in episode order) into the report's numbers, counting the
+/// episodes' choices among the discrete `actions`.
 pub fn aggregate(
     agent: &str,
     policy: &str,
@@ -287,7 +287,6 @@ pub fn aggregate(
     seed: u64,
     outcomes: &[EpisodeOutcome],
     actions: &[(f32, f32)],
-    discrete: bool,
 ) -> EvalReport {
     let n = outcomes.len().max(1) as f64;
     let count = |f: &dyn Fn(&EpisodeOutcome) -> bool| outcomes.iter().filter(|o| f(o)).count();
@@ -333,11 +332,12 @@ pub fn aggregate(
         avg_steps: outcomes.iter().map(|o| o.steps as f64).sum::<f64>() / n,
         avg_path_length_m: outcomes.iter().map(|o| o.path_length).sum::<f64>() / n,
         spl,
-        actions: if discrete {
-            actions.iter().zip(&counts).enumerate().map(|(i, (&(v, omega), &count))| ActionCount { index: i, v, omega, count }).collect()
-        } else {
-            Vec::new()
-        },
+        actions: actions
+            .iter()
+            .zip(&counts)
+            .enumerate()
+            .map(|(i, (&(v, omega), &count))| ActionCount { index: i, v, omega, count })
+            .collect(),
         // A procedural suite's starts differ per layout: no per-start table (trajectories.csv has every episode).
         per_start: if world.procedural.is_some() { Vec::new() } else { per_start(&world.starts, outcomes) },
         calibration: None,
@@ -518,13 +518,13 @@ mod tests {
         let outs =
             [outcome(0, false, true, 4.0), outcome(1, true, false, 1.0), outcome(2, false, false, 2.0), outcome(3, false, true, 2.0)];
         let w = test_world();
-        let r = aggregate("a", "rainbow", "", &w, 1, &outs, &[(0.2, 0.5), (0.4, 0.0)], true);
+        let r = aggregate("a", "rainbow", "", &w, 1, &outs, &[(0.2, 0.5), (0.4, 0.0)]);
         assert_eq!((r.collision_pct, r.goal_pct, r.timeout_pct), (25.0, 50.0, 25.0));
         // Non-terminating collisions (navigation_eval): a collided episode that ran out of
         // steps is a collision and a timeout, as in the baseline's JSON.
         let mut bumped = outs.clone();
         bumped[1].truncated = true;
-        let rb = aggregate("a", "rainbow", "", &w, 1, &bumped, &[(0.2, 0.5), (0.4, 0.0)], true);
+        let rb = aggregate("a", "rainbow", "", &w, 1, &bumped, &[(0.2, 0.5), (0.4, 0.0)]);
         assert_eq!((rb.collision_pct, rb.goal_pct, rb.timeout_pct), (25.0, 50.0, 50.0));
         assert_eq!(r.avg_steps, 2.0);
         // SPL = (2/4 + 0 + 0 + 2/2) / 4

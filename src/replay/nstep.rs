@@ -24,6 +24,13 @@ pub struct StepRecord {
     pub truncated: bool,
 }
 
+impl StepRecord {
+    /// A step after which the episode goes on.
+    pub fn running(reward: f32) -> Self {
+        StepRecord { reward, terminated: false, truncated: false }
+    }
+}
+
 /// An assembled n-step target.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NStepTarget {

@@ -95,14 +95,14 @@ pub struct TransitionView {
 /// [`update_priorities`](Self::update_priorities).
 ///
 /// ```
-/// use navrl::replay::{PrioritizedReplay, ReplayConfig, SampledBatch};
+/// use navrl::replay::{PrioritizedReplay, ReplayConfig, SampledBatch, StepRecord};
 /// use rand::SeedableRng;
 /// let mut cfg = ReplayConfig::new(64, 2, 3, 3);
 /// cfg.gamma = 0.5;
 /// let mut replay = PrioritizedReplay::new(cfg).unwrap();
 /// replay.start_episode(0, &[0.0; 6], &[]).unwrap();
 /// for t in 0..5 {
-///     replay.push_step(0, 1, 1.0, &[0.5; 6], &[], false, t == 4).unwrap();
+///     replay.push_step(0, 1, StepRecord { reward: 1.0, terminated: false, truncated: t == 4 }, &[0.5; 6], &[]).unwrap();
 /// }
 /// assert_eq!(replay.len(), 5);
 /// let mut batch = SampledBatch::default();
@@ -204,21 +204,13 @@ impl PrioritizedReplay {
     }
 
     /// Records one env step in `lane`: `action` taken in the current state,
-    /// its `reward`, the resulting observation (`next_frame` `[H, W]`,
-    /// `next_goal`), and whether the episode `terminated` (terminal state, no
-    /// bootstrap) or was `truncated` (step limit, bootstrap). The transition
-    /// becomes sampleable at the current max priority.
-    #[allow(clippy::too_many_arguments)] // the lane and one env step's fields, as Agent::observe
-    pub fn push_step(
-        &mut self,
-        lane: usize,
-        action: usize,
-        reward: f32,
-        next_frame: &[f32],
-        next_goal: &[f32],
-        terminated: bool,
-        truncated: bool,
-    ) -> Result<()> {
+    /// its outcome `step` (the reward, and whether the episode terminated —
+    /// terminal state, no bootstrap — or was truncated — step limit,
+    /// bootstrap) and the resulting observation (`next_frame` `[H, W]`,
+    /// `next_goal`). The transition becomes sampleable at the current max
+    /// priority.
+    pub fn push_step(&mut self, lane: usize, action: usize, step: StepRecord, next_frame: &[f32], next_goal: &[f32]) -> Result<()> {
+        let StepRecord { reward, terminated, truncated } = step;
         self.check_inputs("push_step", lane, next_frame, next_goal)?;
         if !self.lanes[lane].open {
             return Err(Error::Argument(format!(

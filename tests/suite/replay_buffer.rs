@@ -4,7 +4,7 @@
 //! Frames are 1×1 (or small) images whose quantised value is a frame id, so
 //! a sampled stack says exactly which stored frames it was rebuilt from.
 
-use navrl::replay::{quantise, PrioritizedReplay, ReplayConfig, SampledBatch};
+use navrl::replay::{quantise, PrioritizedReplay, ReplayConfig, SampledBatch, StepRecord};
 use navrl::Error;
 use rand::SeedableRng;
 use rand_pcg::Pcg64;
@@ -35,7 +35,7 @@ fn dopamine_n_step_regression_through_the_buffer() {
     r.start_episode(0, &frame(id), &[]).unwrap();
     for step in 0..10usize {
         id += 1;
-        r.push_step(0, step, step as f32, &frame(id), &[], step == 3, false).unwrap();
+        r.push_step(0, step, StepRecord { reward: step as f32, terminated: step == 3, truncated: false }, &frame(id), &[]).unwrap();
         if step == 3 {
             id += 1;
             r.start_episode(0, &frame(id), &[]).unwrap();
@@ -73,16 +73,16 @@ fn termination_truncation_and_full_windows() {
     let mut r = PrioritizedReplay::new(cfg(64, 3, 2, 0.5)).unwrap();
     // Episode A (frames 0..=2): terminates after 2 steps. Rows 0, 1, final 2.
     r.start_episode(0, &frame(0), &[]).unwrap();
-    r.push_step(0, 0, 1.0, &frame(1), &[], false, false).unwrap();
-    r.push_step(0, 0, 1.0, &frame(2), &[], true, false).unwrap();
+    r.push_step(0, 0, StepRecord::running(1.0), &frame(1), &[]).unwrap();
+    r.push_step(0, 0, StepRecord { reward: 1.0, terminated: true, truncated: false }, &frame(2), &[]).unwrap();
     // Episode B (rows 3..=5): truncated after 2 steps.
     r.start_episode(0, &frame(3), &[]).unwrap();
-    r.push_step(0, 0, 1.0, &frame(4), &[], false, false).unwrap();
-    r.push_step(0, 0, 1.0, &frame(5), &[], false, true).unwrap();
+    r.push_step(0, 0, StepRecord::running(1.0), &frame(4), &[]).unwrap();
+    r.push_step(0, 0, StepRecord { reward: 1.0, terminated: false, truncated: true }, &frame(5), &[]).unwrap();
     // Episode C (rows 6..): 5 steps, still running.
     r.start_episode(0, &frame(6), &[]).unwrap();
     for i in 0..5 {
-        r.push_step(0, 0, 1.0, &frame(7 + i), &[], false, false).unwrap();
+        r.push_step(0, 0, StepRecord::running(1.0), &frame(7 + i), &[]).unwrap();
     }
     let a = r.transition(0).unwrap().target;
     assert_eq!((a.ret, a.discount, a.terminated), (1.5, 0.0, true));
@@ -92,9 +92,9 @@ fn termination_truncation_and_full_windows() {
     let c = r.transition(6).unwrap().target;
     assert_eq!((c.ret, c.discount, c.steps), (1.75, 0.125, 3));
     // Pushing after an ended episode without a reset is an error, not a silent merge.
-    assert!(matches!(r.push_step(0, 0, 1.0, &frame(0), &[], false, false), Ok(())));
-    r.push_step(0, 0, 1.0, &frame(0), &[], true, false).unwrap();
-    let err = r.push_step(0, 0, 1.0, &frame(0), &[], false, false).unwrap_err();
+    assert!(matches!(r.push_step(0, 0, StepRecord::running(1.0), &frame(0), &[]), Ok(())));
+    r.push_step(0, 0, StepRecord { reward: 1.0, terminated: true, truncated: false }, &frame(0), &[]).unwrap();
+    let err = r.push_step(0, 0, StepRecord::running(1.0), &frame(0), &[]).unwrap_err();
     assert!(err.to_string().contains("start_episode"), "{err}");
 }
 
@@ -121,7 +121,14 @@ fn check_stream(lanes: usize, capacity: usize, stack: usize, n: usize, episode_l
             } else {
                 let end = kk % per_ep == episode_len;
                 let ep = kk / per_ep;
-                r.push_step(l, kk % 10, (kk - 1) as f32, &frame(id), &[], end && ep.is_multiple_of(2), end && ep % 2 == 1).unwrap();
+                r.push_step(
+                    l,
+                    kk % 10,
+                    StepRecord { reward: (kk - 1) as f32, terminated: end && ep.is_multiple_of(2), truncated: end && ep % 2 == 1 },
+                    &frame(id),
+                    &[],
+                )
+                .unwrap();
             }
             *kl += 1;
         }
@@ -199,7 +206,7 @@ fn importance_weights_hand_computed() {
     let mut r = PrioritizedReplay::new(c).unwrap();
     r.start_episode(0, &frame(0), &[]).unwrap();
     for i in 0..3 {
-        r.push_step(0, 0, 0.0, &frame(i + 1), &[], false, false).unwrap();
+        r.push_step(0, 0, StepRecord::running(0.0), &frame(i + 1), &[]).unwrap();
     }
     let gens: Vec<u32> = (0..3).map(|i| r.generation(i)).collect();
     r.update_priorities(&[0, 1, 2], &gens, &[0.5, 1.5, 4.5]).unwrap(); // priorities 1, 2, 5; total 8
@@ -226,11 +233,11 @@ fn new_items_enter_at_max_tree_value() {
     c.eps = 0.5;
     let mut r = PrioritizedReplay::new(c).unwrap();
     r.start_episode(0, &frame(0), &[]).unwrap();
-    r.push_step(0, 0, 0.0, &frame(1), &[], false, false).unwrap();
+    r.push_step(0, 0, StepRecord::running(0.0), &frame(1), &[]).unwrap();
     assert_eq!(r.priority(0), 1.0);
     r.update_priorities(&[0], &[r.generation(0)], &[3.5]).unwrap(); // (3.5 + 0.5)^0.5 = 2
     assert_eq!((r.priority(0), r.max_priority()), (2.0, 2.0));
-    r.push_step(0, 0, 0.0, &frame(2), &[], false, false).unwrap();
+    r.push_step(0, 0, StepRecord::running(0.0), &frame(2), &[]).unwrap();
     assert_eq!(r.priority(1), 2.0, "new item must get max tree value 2, not 2^α");
     r.update_priorities(&[1], &[r.generation(1)], &[0.3]).unwrap();
     assert_eq!(r.priority(1), (0.3f32 as f64 + 0.5).powf(0.5));
@@ -243,7 +250,7 @@ fn zero_and_nan_priorities() {
     let mut r = PrioritizedReplay::new(cfg(32, 1, 1, 0.9)).unwrap();
     r.start_episode(0, &frame(0), &[]).unwrap();
     for i in 0..5 {
-        r.push_step(0, 0, 0.0, &frame(i + 1), &[], false, false).unwrap();
+        r.push_step(0, 0, StepRecord::running(0.0), &frame(i + 1), &[]).unwrap();
     }
     let idx = [0, 1, 2, 3, 4];
     let gens: Vec<u32> = idx.iter().map(|&i| r.generation(i)).collect();
@@ -276,13 +283,14 @@ fn stale_priority_updates_are_ignored() {
     let mut r = PrioritizedReplay::new(cfg(10, 1, 1, 0.9)).unwrap();
     r.start_episode(0, &frame(0), &[]).unwrap();
     for i in 0..5 {
-        r.push_step(0, 0, 0.0, &frame(i + 1), &[], false, false).unwrap();
+        r.push_step(0, 0, StepRecord::running(0.0), &frame(i + 1), &[]).unwrap();
     }
     let mut batch = SampledBatch::default();
     r.sample(4, 0.4, &mut Pcg64::seed_from_u64(3), &mut batch).unwrap();
     let (indices, gens) = (batch.indices.clone(), batch.generations.clone());
     for i in 0..10 {
-        r.push_step(0, 0, 0.0, &frame(i + 6), &[], false, false).unwrap(); // overwrites every slot
+        r.push_step(0, 0, StepRecord::running(0.0), &frame(i + 6), &[]).unwrap();
+        // overwrites every slot
     }
     let before: Vec<f64> = indices.iter().map(|&i| r.priority(i)).collect();
     r.update_priorities(&indices, &gens, &[100.0; 4]).unwrap();
@@ -305,7 +313,7 @@ fn sampling_frequency_follows_priority_alpha() {
     let mut r = PrioritizedReplay::new(cfg(64, 1, 1, 0.9)).unwrap();
     r.start_episode(0, &frame(0), &[]).unwrap();
     for i in 0..12 {
-        r.push_step(0, 0, 0.0, &frame(i + 1), &[], false, false).unwrap();
+        r.push_step(0, 0, StepRecord::running(0.0), &frame(i + 1), &[]).unwrap();
     }
     let idx: Vec<usize> = (0..12).collect();
     let gens: Vec<u32> = idx.iter().map(|&i| r.generation(i)).collect();
@@ -335,9 +343,9 @@ fn goal_features_follow_their_frames() {
     let g = |k: usize| [k as f32 / 10.0, -(k as f32) / 10.0];
     r.start_episode(0, &frame(0), &g(0)).unwrap();
     for k in 1..8 {
-        r.push_step(0, 0, 0.0, &frame(k), &g(k), false, false).unwrap();
+        r.push_step(0, 0, StepRecord::running(0.0), &frame(k), &g(k)).unwrap();
     }
-    assert!(matches!(r.push_step(0, 0, 0.0, &frame(9), &[0.0], false, false), Err(Error::Shape { .. })));
+    assert!(matches!(r.push_step(0, 0, StepRecord::running(0.0), &frame(9), &[0.0]), Err(Error::Shape { .. })));
     // The acting observation is rebuilt the same way as a sampled one.
     let (mut obs, mut goal) = ([0.0; 4], [0.0; 2]);
     r.latest_stack(0, &mut obs, &mut goal).unwrap();
@@ -362,7 +370,7 @@ fn sampling_reuses_buffers() {
     let f = vec![0.5; 80];
     r.start_episode(0, &f, &[0.1, 0.2]).unwrap();
     for _ in 0..150 {
-        r.push_step(0, 1, 0.1, &f, &[0.1, 0.2], false, false).unwrap();
+        r.push_step(0, 1, StepRecord::running(0.1), &f, &[0.1, 0.2]).unwrap();
     }
     let mut batch = SampledBatch::default();
     let mut rng = Pcg64::seed_from_u64(8);
@@ -385,12 +393,12 @@ fn bad_inputs_are_errors() {
     let mut r = PrioritizedReplay::new(ReplayConfig::new(64, 2, 2, 1)).unwrap();
     let mut batch = SampledBatch::default();
     assert!(r.sample(4, 0.4, &mut Pcg64::seed_from_u64(0), &mut batch).is_err(), "empty buffer");
-    assert!(r.push_step(0, 0, 0.0, &[0.0; 4], &[], false, false).is_err(), "no episode");
+    assert!(r.push_step(0, 0, StepRecord::running(0.0), &[0.0; 4], &[]).is_err(), "no episode");
     assert!(matches!(r.start_episode(0, &[0.0; 3], &[]), Err(Error::Shape { .. })));
     assert!(r.start_episode(1, &[0.0; 4], &[]).is_err(), "lane out of range");
     r.start_episode(0, &[0.0; 4], &[]).unwrap();
-    assert!(matches!(r.push_step(0, 0, f32::NAN, &[0.0; 4], &[], false, false), Err(Error::NonFinite { .. })));
-    r.push_step(0, 0, 1.0, &[0.0; 4], &[], false, false).unwrap();
+    assert!(matches!(r.push_step(0, 0, StepRecord::running(f32::NAN), &[0.0; 4], &[]), Err(Error::NonFinite { .. })));
+    r.push_step(0, 0, StepRecord::running(1.0), &[0.0; 4], &[]).unwrap();
     // [10] A buffer holding a single transition samples it, with weight 1.
     r.sample(4, 0.4, &mut Pcg64::seed_from_u64(0), &mut batch).unwrap();
     assert_eq!((batch.indices.as_slice(), batch.weights.as_slice()), (&[0usize; 4][..], &[1.0f32; 4][..]));
@@ -413,7 +421,18 @@ fn filled_buffer() -> PrioritizedReplay {
             if step % 13 == 0 {
                 r.start_episode(lane, &f, &g).unwrap();
             } else {
-                r.push_step(lane, step % 4, step as f32 * 0.1, &f, &g, step % 13 == 12 && lane == 0, step % 13 == 12 && lane == 1).unwrap();
+                r.push_step(
+                    lane,
+                    step % 4,
+                    StepRecord {
+                        reward: step as f32 * 0.1,
+                        terminated: step % 13 == 12 && lane == 0,
+                        truncated: step % 13 == 12 && lane == 1,
+                    },
+                    &f,
+                    &g,
+                )
+                .unwrap();
             }
         }
         if step > 10 && step % 5 == 0 {
@@ -446,7 +465,7 @@ fn save_load_round_trip_is_bit_exact() {
     let (mut r1, mut r2) = (r.clone(), loaded);
     for x in [&mut r1, &mut r2] {
         x.start_episode(0, &[0.25; 20], &[0.0, 0.0]).unwrap();
-        x.push_step(0, 1, 1.0, &[0.75; 20], &[0.0, 0.0], false, false).unwrap();
+        x.push_step(0, 1, StepRecord::running(1.0), &[0.75; 20], &[0.0, 0.0]).unwrap();
     }
     assert_eq!(r1.to_bytes(), r2.to_bytes());
 }
