@@ -80,25 +80,12 @@ pub struct EvalArgs {
     pub json: bool,
 }
 
-/// `--layouts training` plays the run's first layouts: refuses a run that has not trained on all of them.
-fn check_layouts_seen(loaded: &eval::LoadedAgent, world: &str) -> anyhow::Result<()> {
-    let w = crate::sim::World::load(world)?;
-    let Some(l) = &w.procedural else { anyhow::bail!("--layouts training: world {} is not procedural (it has one layout)", w.name) };
+/// The episodes the agent's run played, as its `episodes.csv` lists them (`--layouts training`
+/// plays only layouts the run met).
+fn run_episodes(loaded: &eval::LoadedAgent) -> anyhow::Result<u64> {
     let log = loaded.run_dir.join("episodes.csv");
     let text = std::fs::read_to_string(&log).with_context(|| format!("--layouts training reads {}", log.display()))?;
-    let episodes = text.lines().skip(1).filter(|l| !l.trim().is_empty()).count() as u64;
-    // The training world's resampling decides how many layouts the run met.
-    let trained = crate::sim::World::load(&loaded.config.env.world)?;
-    let every = trained.procedural.as_ref().map_or(u64::MAX, |t| t.spec.resample_every);
-    let seen = episodes.div_ceil(every);
-    if seen < l.spec.layouts {
-        anyhow::bail!(
-            "--layouts training: the run trained on {seen} layouts ({episodes} episodes, a new layout every {every}), fewer than the {} of world {}",
-            l.spec.layouts,
-            w.name
-        );
-    }
-    Ok(())
+    Ok(text.lines().skip(1).filter(|l| !l.trim().is_empty()).count() as u64)
 }
 
 fn collision_arc(s: &str) -> Result<f32, String> {
@@ -134,8 +121,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             let layouts = match args.layouts {
                 LayoutsArg::Suite => eval::Layouts::Suite,
                 LayoutsArg::Training => {
-                    check_layouts_seen(&loaded, &args.world)?;
-                    eval::Layouts::Training { run_seed: loaded.config.train.seed }
+                    eval::Layouts::Training { run_seed: loaded.config.train.seed, run_episodes: run_episodes(&loaded)? }
                 }
             };
             let suffix = if args.layouts == LayoutsArg::Training { "-training" } else { "" };
@@ -184,6 +170,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
                 collision_arc_deg: args.collision_arc_deg,
                 layouts: match args.layouts {
                     LayoutsArg::Suite => eval::Layouts::Suite,
+                    // Training layouts are a run's: these policies have none.
                     LayoutsArg::Training => anyhow::bail!("--layouts training needs a trained agent (--policy agent)"),
                 },
             };

@@ -123,6 +123,9 @@ pub enum Layouts {
     Training {
         /// The run's seed (`[train] seed`).
         run_seed: u64,
+        /// The episodes the run played: an agent's evaluation refuses a run that has not met
+        /// every layout it would play (its world draws a new one every `resample_every`).
+        run_episodes: u64,
     },
 }
 
@@ -136,21 +139,24 @@ impl Layouts {
     }
 }
 
+/// A fixed world asked for its training layouts.
+fn not_procedural(world: &World) -> Error {
+    Error::Argument(format!("--layouts training: world {} is not procedural (it has one layout)", world.name))
+}
+
 /// The layout seeds of a procedural evaluation, by layout index (empty for a fixed world).
 fn layout_seeds(world: &World, layouts: Layouts) -> Result<Arc<[u64]>> {
     let Some(l) = &world.procedural else {
         return match layouts {
             Layouts::Suite => Ok(Arc::from(Vec::new())),
-            Layouts::Training { .. } => {
-                Err(Error::Argument(format!("--layouts training: world {} is not procedural (it has one layout)", world.name)))
-            }
+            Layouts::Training { .. } => Err(not_procedural(world)),
         };
     };
     Ok((0..l.spec.layouts)
         .map(|i| match layouts {
             Layouts::Suite => l.spec.eval_layout_seed(i),
             // The training loop's draw: layout i of the run.
-            Layouts::Training { run_seed } => episodes::training_layout_seed(run_seed, i),
+            Layouts::Training { run_seed, .. } => episodes::training_layout_seed(run_seed, i),
         })
         .collect())
 }
@@ -375,32 +381,50 @@ pub fn evaluate_agent(config: &Config, learner: &mut Learner, checkpoint: &Path,
             config.name
         )));
     }
-    if let Layouts::Training { .. } = opts.layouts {
-        let (trained, evaluated) = (World::load(&config.env.world)?, World::load(&opts.world)?);
-        match (&trained.procedural, &evaluated.procedural) {
-            (Some(t), Some(e)) if t.spec.same_distribution(&e.spec) => {}
-            _ => {
-                return Err(Error::Argument(format!(
-                    "--layouts training: agent {} trained on world {}, whose layouts are not drawn like {}'s",
-                    config.name, trained.name, evaluated.name
-                )))
-            }
-        }
+    let world = World::load(&opts.world)?;
+    if let Layouts::Training { run_episodes, .. } = opts.layouts {
+        check_training_layouts(config, &world, run_episodes)?;
     }
     let env_cfg = eval_env(&config.env, opts);
     let policy = config.agent.algo.name();
     let driver = Driver::Agent { learner, act: opts.act, gamma: config.agent.gamma as f64 };
-    evaluate_discrete(&env_cfg, &config.name, policy, &checkpoint.display().to_string(), driver, opts)
+    evaluate_discrete(&env_cfg, &world, &config.name, policy, &checkpoint.display().to_string(), driver, opts)
+}
+
+/// `Layouts::Training` replays the layouts the agent `config`'s run met: `evaluated` must be
+/// procedural, drawn like the training world, and the run (`run_episodes` long) must have met
+/// every one of its layouts.
+fn check_training_layouts(config: &Config, evaluated: &World, run_episodes: u64) -> Result<()> {
+    let refuse = |message: String| Err(Error::Argument(format!("--layouts training: {message}")));
+    let Some(e) = &evaluated.procedural else { return Err(not_procedural(evaluated)) };
+    let trained = World::load(&config.env.world)?;
+    let t = match &trained.procedural {
+        Some(t) if t.spec.same_distribution(&e.spec) => t,
+        _ => {
+            return refuse(format!(
+                "agent {} trained on world {}, whose layouts are not drawn like {}'s",
+                config.name, trained.name, evaluated.name
+            ))
+        }
+    };
+    // The training world's resampling decides how many layouts the run met.
+    let every = t.spec.resample_every;
+    let seen = run_episodes.div_ceil(every);
+    if seen < e.spec.layouts {
+        return refuse(format!(
+            "the run trained on {seen} layouts ({run_episodes} episodes, a new layout every {every}), fewer than the {} of world {}",
+            e.spec.layouts, evaluated.name
+        ));
+    }
+    Ok(())
 }
 
 /// Evaluates a uniformly random choice among the discrete actions of `env_cfg` (each episode
 /// draws from its own sub-seed, so the result does not depend on `opts.envs`): the floor any
 /// learned policy has to beat, on the same episode list as the agents.
 pub fn evaluate_random(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<EvalReport> {
-    if let Layouts::Training { .. } = opts.layouts {
-        return Err(Error::Argument("--layouts training needs a trained agent (--policy agent)".into()));
-    }
-    evaluate_discrete(&eval_env(env_cfg, opts), "random", "random", "", Driver::Random, opts)
+    let world = World::load(&opts.world)?;
+    evaluate_discrete(&eval_env(env_cfg, opts), &world, "random", "random", "", Driver::Random, opts)
 }
 
 /// Evaluates the oracle ([`oracle`]) with the discrete actions of `env_cfg`: the ceiling
@@ -413,7 +437,7 @@ pub fn evaluate_oracle(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<EvalRe
         None => Some(Box::new(Oracle::new(&world, &env_cfg.actions, env_cfg.physics.substeps)?)),
     };
     let driver = Driver::Oracle { fixed, actions: env_cfg.actions.clone(), substeps: env_cfg.physics.substeps };
-    evaluate_discrete(&eval_env(env_cfg, opts), "oracle", "oracle", "", driver, opts)
+    evaluate_discrete(&eval_env(env_cfg, opts), &world, "oracle", "oracle", "", driver, opts)
 }
 
 /// Index and value of the largest of `q` (the first on ties).
@@ -464,9 +488,10 @@ fn agent_actions(
     }
 }
 
-/// The agent, the random policy or the oracle on `opts.world`.
+/// The agent, the random policy or the oracle on `world` (`opts.world`, loaded).
 fn evaluate_discrete(
     env_cfg: &EnvConfig,
+    world: &World,
     agent: &str,
     policy: &str,
     checkpoint: &str,
@@ -474,8 +499,7 @@ fn evaluate_discrete(
     opts: &EvalOptions,
 ) -> Result<EvalReport> {
     let clock = Instant::now();
-    let world = World::load(&opts.world)?;
-    let n = episode_count(&world, opts)?;
+    let n = episode_count(world, opts)?;
     let is_agent = matches!(driver, Driver::Agent { .. });
     // Goals only for agents that see them (an obstacle agent on a world with goals drives
     // without one); the random policy and the oracle play the world's goals, as the baseline does.
@@ -485,8 +509,8 @@ fn evaluate_discrete(
         return Err(Error::Argument(format!("agent {agent} needs goals; world {} has none", world.name)));
     }
     let na = env_cfg.actions.len();
-    let list = episode_list(start_count(&world), goal_count, n, opts.seed);
-    let layouts = layout_seeds(&world, opts.layouts)?;
+    let list = episode_list(start_count(world), goal_count, n, opts.seed);
+    let layouts = layout_seeds(world, opts.layouts)?;
     let mut slots = make_slots(env_cfg, &list, opts.envs, gf, &layouts)?;
     let renderer = slots[0].env.renderer_name();
     let gamma = match &driver {
@@ -495,7 +519,7 @@ fn evaluate_discrete(
     };
     let mut done: Vec<Option<EpisodeOutcome>> = vec![None; n];
     for s in &mut slots {
-        s.begin(&world)?;
+        s.begin(world)?;
     }
     let (mut obs, mut goals, mut live) = (Vec::new(), Vec::new(), Vec::new());
     let mut picked: Vec<(usize, f32)> = Vec::new();
@@ -551,7 +575,7 @@ fn evaluate_discrete(
                 };
                 if s.step(a, gamma)? {
                     let out = s.current.take().map(|c| c.1);
-                    s.begin(&world)?;
+                    s.begin(world)?;
                     Ok(out)
                 } else {
                     Ok(None)
@@ -566,12 +590,12 @@ fn evaluate_discrete(
     let mut outcomes: Vec<EpisodeOutcome> = done.into_iter().map(|o| o.expect("every episode played")).collect();
     if goal_count > 0 {
         // SPL's ℓ: the shortest collision-free path on the baseline's grid (as for the baseline).
-        let lengths = shortest_lengths(&world, &outcomes, &layouts)?;
+        let lengths = shortest_lengths(world, &outcomes, &layouts)?;
         for (o, l) in outcomes.iter_mut().zip(lengths) {
             o.shortest = Some(l);
         }
     }
-    let mut report = output::aggregate(agent, policy, checkpoint, &world, opts.seed, &outcomes, &env_cfg.actions);
+    let mut report = output::aggregate(agent, policy, checkpoint, world, opts.seed, &outcomes, &env_cfg.actions);
     report.collision_arc_deg = env_cfg.collision_arc_deg;
     report.layouts = world.procedural.is_some().then(|| opts.layouts.name().to_string());
     if let Driver::Agent { act, .. } = &driver {

@@ -97,7 +97,8 @@ fn evaluation_counts_the_whole_ring_unless_given_an_arc() {
 /// `Layouts::Training` replays the layouts a run of that seed trained on (the training loop's own
 /// draw, `episodes::training_layout_seed`) under the evaluated suite's rules: every episode starts
 /// at a start of one of those layouts, and at none of the suite's unseen layouts. Agents whose
-/// training world is fixed, or draws another distribution, are refused.
+/// training world is fixed, or draws another distribution, or whose run met fewer layouts than
+/// the suite has, are refused.
 #[test]
 fn training_layouts_replay_the_runs_own_layouts() {
     use navrl::eval::Layouts;
@@ -116,7 +117,11 @@ fn training_layouts_replay_the_runs_own_layouts() {
         collision_arc_deg: None,
         layouts,
     };
-    let seen = evaluate_agent(&config, &mut learner, Path::new("none"), &opts("seen", Layouts::Training { run_seed: 5 })).unwrap();
+    // procedural_obstacles draws a layout per episode; the suite has 100.
+    let training = |run_episodes| Layouts::Training { run_seed: 5, run_episodes };
+    let err = evaluate_agent(&config, &mut learner, Path::new("none"), &opts("short", training(99))).unwrap_err().to_string();
+    assert!(err.contains("the run trained on 99 layouts (99 episodes, a new layout every 1), fewer than the 100"), "{err}");
+    let seen = evaluate_agent(&config, &mut learner, Path::new("none"), &opts("seen", training(100))).unwrap();
     assert_eq!(seen.layouts.as_deref(), Some("training"));
     let suite = evaluate_agent(&config, &mut learner, Path::new("none"), &opts("suite", Layouts::Suite)).unwrap();
     assert_eq!(suite.layouts.as_deref(), Some("suite"));
@@ -156,11 +161,15 @@ fn training_layouts_replay_the_runs_own_layouts() {
 
     // A fixed training room has no layouts to replay; another distribution draws other rooms.
     let fixed = tiny("obstacles");
-    let err = evaluate_agent(&fixed, &mut learner, Path::new("none"), &opts("fixed", Layouts::Training { run_seed: 5 })).unwrap_err();
+    let err = evaluate_agent(&fixed, &mut learner, Path::new("none"), &opts("fixed", training(100))).unwrap_err();
     assert!(err.to_string().contains("not drawn like"), "{err}");
     let nav = tiny("procedural_navigation");
-    let err = evaluate_agent(&nav, &mut learner, Path::new("none"), &opts("nav", Layouts::Training { run_seed: 5 })).unwrap_err();
+    let err = evaluate_agent(&nav, &mut learner, Path::new("none"), &opts("nav", training(100))).unwrap_err();
     assert!(err.to_string().contains("not drawn like"), "{err}");
+    // A fixed suite has one layout.
+    let fixed_suite = EvalOptions { world: "obstacles_eval".into(), ..opts("fixed_suite", training(100)) };
+    let err = evaluate_agent(&config, &mut learner, Path::new("none"), &fixed_suite).unwrap_err();
+    assert!(err.to_string().contains("world obstacles_eval is not procedural"), "{err}");
 }
 
 /// The oracle plays a procedural suite with each layout's own map (built per env as the layout

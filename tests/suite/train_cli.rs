@@ -64,6 +64,29 @@ fn eval_without_runs_says_so() {
     assert!(stderr(&out).contains("no run with a checkpoint"));
 }
 
+/// `--layouts training` replays the layouts an agent's run met (as many as its episodes.csv
+/// lists): refused for the other policies, and for a run that met fewer than the suite has.
+#[test]
+fn training_layouts_are_a_trained_agents() {
+    let dir = tempfile::tempdir().unwrap();
+    let eval = ["eval", "--world", "procedural_obstacles_test", "--layouts", "training", "--episodes", "1"];
+    for policy in ["random", "oracle", "baseline"] {
+        let out = navrl(dir.path(), &[&eval[..], &["--policy", policy]].concat());
+        assert_eq!(out.status.code(), Some(2), "{policy}: {}", stderr(&out));
+        assert!(stderr(&out).contains("--layouts training needs a trained agent (--policy agent)"), "{policy}: {}", stderr(&out));
+    }
+    let procedural = tiny_toml("rainbow", &[("world = \"obstacles\"", "world = \"procedural_obstacles\"")]);
+    std::fs::write(dir.path().join("tiny.toml"), procedural).unwrap();
+    navrl_ok(dir.path(), &["train", "--config", "tiny.toml", "--out", "run", "--session-episodes", "2", "--quiet"]);
+    let out = navrl(dir.path(), &[&eval[..], &["--checkpoint", "run"]].concat());
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("the run trained on 2 layouts (2 episodes, a new layout every 1), fewer than the 100"),
+        "{}",
+        stderr(&out)
+    );
+}
+
 #[test]
 fn random_policy_is_seeded_and_independent_of_the_env_count() {
     let dir = tempfile::tempdir().unwrap();
