@@ -46,7 +46,12 @@ pub struct Exported {
 /// (atomically).
 pub fn export_onnx(target: &Path, out: &Path) -> Result<Exported> {
     let (checkpoint, warning, learner) = if target.join("learner.json").is_file() {
-        let checkpoint = target.parent().and_then(Path::parent).map_or_else(|| target.to_path_buf(), Path::to_path_buf);
+        // Two levels up from `agent/learner`; a relative `agent/learner` has "" there, which names the current folder.
+        let checkpoint = match target.parent().and_then(Path::parent) {
+            Some(p) if p.as_os_str().is_empty() => PathBuf::from("."),
+            Some(p) => p.to_path_buf(),
+            None => target.to_path_buf(),
+        };
         (checkpoint, None, target.to_path_buf())
     } else {
         let (checkpoint, warning) = crate::checkpoint::find_verified_checkpoint(target)?;
