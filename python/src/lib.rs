@@ -312,12 +312,6 @@ impl PyEnv {
         let p = env.pose();
         ((p.x, p.y, p.yaw), min_range(env.laser()))
     }
-
-    /// Starts and goals of the current world (layout).
-    fn counts(&self) -> (usize, usize) {
-        let env = lock(&self.env);
-        (env.world().starts.len(), env.world().goals.len())
-    }
 }
 
 impl PyEnv {
@@ -523,12 +517,6 @@ impl PyVecEnv {
         // The envs were reset and stepped behind the stacks' back.
         refill(&mut self.stacks, venv, 0..n);
         Ok(r)
-    }
-
-    /// Starts and goals of the current world (layout).
-    fn counts(&self) -> (usize, usize) {
-        let venv = lock(&self.venv);
-        (venv.world().starts.len(), venv.world().goals.len())
     }
 }
 
