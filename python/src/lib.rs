@@ -252,10 +252,7 @@ impl PyEnv {
     fn reset<'py>(&mut self, py: Python<'py>, seed: u64) -> PyResult<(Bound<'py, PyAny>, Option<Bound<'py, PyAny>>)> {
         let env = self.env.get_mut().unwrap_or_else(|e| e.into_inner());
         py.detach(|| env.reset(seed).map(|_| ())).map_err(navrl_err)?;
-        if let Some(s) = &mut self.stacks {
-            s.fill(0, env.observation().frames);
-        }
-        self.observation(py)
+        self.after_reset(py)
     }
 
     /// Starts an episode from start `start` and goal `goal` of the world's lists.
@@ -269,10 +266,7 @@ impl PyEnv {
     ) -> PyResult<(Bound<'py, PyAny>, Option<Bound<'py, PyAny>>)> {
         let env = self.env.get_mut().unwrap_or_else(|e| e.into_inner());
         py.detach(|| env.reset_to(start, goal, seed).map(|_| ())).map_err(navrl_err)?;
-        if let Some(s) = &mut self.stacks {
-            s.fill(0, env.observation().frames);
-        }
-        self.observation(py)
+        self.after_reset(py)
     }
 
     /// A procedural world switches to layout `seed` before the next reset.
@@ -315,6 +309,14 @@ impl PyEnv {
 }
 
 impl PyEnv {
+    /// The episode just reset: its uint8 stack is quantised anew, and its observation goes out.
+    fn after_reset<'py>(&mut self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, Option<Bound<'py, PyAny>>)> {
+        if let Some(s) = &mut self.stacks {
+            s.fill(0, lock(&self.env).observation().frames);
+        }
+        self.observation(py)
+    }
+
     fn observation<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, Option<Bound<'py, PyAny>>)> {
         let f = &self.facts;
         let env = lock(&self.env);
