@@ -26,7 +26,6 @@ class EnvFacts(NamedTuple):
     procedural: bool
     resample_every: int
     renderer: str
-    config_toml: str
 
 
 def env_options(reward, width, height, profile, renderer, options: dict) -> dict:

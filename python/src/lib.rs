@@ -97,7 +97,15 @@ fn env_config(world: Option<&str>, config: Option<&str>, options: Option<&Bound<
     }
     let path = Path::new(OPTIONS_PATH);
     let raw: EnvOnly = navrl::tomlfile::parse_toml(path, &text).map_err(navrl_err)?;
-    EnvConfig::resolve(raw.env, path, &text, "env").map_err(navrl_err)
+    let cfg = EnvConfig::resolve(raw.env, path, &text, "env").map_err(navrl_err)?;
+    if cfg.range_sectors > 0 {
+        // The observation dict has no key for them yet; refusing beats dropping an input silently.
+        return Err(NavrlError::new_err(format!(
+            "{OPTIONS_PATH}: field env.range_sectors: the Python env does not expose range sectors yet (got {}); use navrl train / eval",
+            cfg.range_sectors
+        )));
+    }
+    Ok(cfg)
 }
 
 /// Depth stacks on their way to numpy.
@@ -166,19 +174,10 @@ struct Facts {
     world_name: String,
     procedural: bool,
     resample_every: u64,
-    config_toml: String,
 }
 
 impl Facts {
     fn new(cfg: &EnvConfig, world: &World) -> Facts {
-        let config_toml = format!(
-            "world = {:?}\nreward = {:?}\nwidth = {}\nheight = {}\nframe_stack = {}",
-            cfg.world,
-            cfg.reward.name(),
-            cfg.width,
-            cfg.height,
-            cfg.frame_stack
-        );
         Facts {
             width: cfg.width,
             height: cfg.height,
@@ -189,7 +188,6 @@ impl Facts {
             world_name: world.name.clone(),
             procedural: world.procedural.is_some(),
             resample_every: world.procedural.as_ref().map_or(1, |l| l.spec.resample_every),
-            config_toml,
         }
     }
 
@@ -205,7 +203,6 @@ impl Facts {
         d.set_item("procedural", self.procedural)?;
         d.set_item("resample_every", self.resample_every)?;
         d.set_item("renderer", renderer)?;
-        d.set_item("config_toml", &self.config_toml)?;
         Ok(d)
     }
 
@@ -243,7 +240,7 @@ impl PyEnv {
     }
 
     /// What the Python side builds its spaces from: width, height, stack, actions [(v, ω)],
-    /// has_goal, max_steps, world, procedural, resample_every, renderer, config_toml.
+    /// has_goal, max_steps, world, procedural, resample_every, renderer.
     fn facts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         self.facts.to_dict(py, lock(&self.env).renderer_name())
     }

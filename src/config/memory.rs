@@ -34,7 +34,7 @@ pub fn network_config(config: &Config) -> QNetConfig {
         in_channels: e.frame_stack,
         height: e.height,
         width: e.width,
-        goal_features: if e.reward.needs_goal() { 2 } else { 0 },
+        goal_features: e.vector_features(),
         actions: e.actions.len(),
         hidden: a.hidden,
         atoms: a.atoms,

@@ -167,6 +167,8 @@ fn env_table(e: &EnvConfig) -> toml::Table {
     t.insert("camera_pitch_jitter_deg".into(), float(dr.camera_pitch_jitter_deg));
     t.insert("control_delay_max".into(), Value::Integer(dr.control_delay_max as i64));
     t.insert("velocity_noise".into(), float(dr.velocity_noise));
+    t.insert("range_sectors".into(), Value::Integer(e.range_sectors as i64));
+    t.insert("range_sectors_far_m".into(), float(e.range_sectors_far_m));
     t
 }
 

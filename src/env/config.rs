@@ -62,6 +62,10 @@ pub struct RawEnvConfig {
     pub control_delay_max: Option<usize>,
     /// Domain randomisation: per-episode scales of v and ω, each uniform in 1 ± this (0).
     pub velocity_noise: Option<f32>,
+    /// Laser sectors given to the network beside the depth (0: none, the paper's depth-only input).
+    pub range_sectors: Option<usize>,
+    /// Range at which a sector's feature saturates at 1, m (1.0).
+    pub range_sectors_far_m: Option<f32>,
 }
 
 /// Where [`Env::reset`](super::Env::reset) puts the robot (evaluation always plays its fixed list).
@@ -125,6 +129,12 @@ pub struct EnvConfig {
     pub start_clearance_m: f32,
     /// Domain randomisation (all off by default, and in the paper's configs).
     pub randomise: Randomisation,
+    /// The 360° laser's minimum range in this many equal sectors, as network inputs after the
+    /// goal features (default 0: depth images only, the paper's input). Sector k is centred on
+    /// bearing k·360/`range_sectors` °, counter-clockwise from straight ahead.
+    pub range_sectors: usize,
+    /// A sector reads min(range, this) / this, m (default 1.0).
+    pub range_sectors_far_m: f32,
 }
 
 /// Domain randomisation of the sensor and the actuation, drawn from each episode's seed
@@ -181,6 +191,8 @@ impl EnvConfig {
             start_sampling: StartSampling::Listed,
             start_clearance_m: 0.15,
             randomise: Randomisation::default(),
+            range_sectors: 0,
+            range_sectors_far_m: 1.0,
         }
     }
 
@@ -191,6 +203,11 @@ impl EnvConfig {
         } else {
             0
         }
+    }
+
+    /// Non-image inputs of the agent's network: the goal features, then the range sectors.
+    pub fn vector_features(&self) -> usize {
+        self.goal_features() + self.range_sectors
     }
 
     /// How far a `free` start keeps from every solid in `world`, m.
@@ -307,6 +324,27 @@ impl EnvConfig {
         }
         if dr.control_delay_max > 3 {
             return Err(err("control_delay_max", format!("must lie in 0..=3 control steps, got {}", dr.control_delay_max)));
+        }
+        cfg.range_sectors = raw.range_sectors.unwrap_or(0);
+        let beams = crate::sim::robot::LASER_BEAMS;
+        if cfg.range_sectors > 72 || (cfg.range_sectors > 0 && !beams.is_multiple_of(cfg.range_sectors)) {
+            return Err(err(
+                "range_sectors",
+                format!(
+                    "must be 0 (off) or a divisor of the laser's {beams} beams up to 72 (e.g. 4, 8, 12, 24), got {}",
+                    cfg.range_sectors
+                ),
+            ));
+        }
+        cfg.range_sectors_far_m = raw.range_sectors_far_m.unwrap_or(cfg.range_sectors_far_m);
+        if !(cfg.range_sectors_far_m.is_finite()
+            && cfg.range_sectors_far_m > 0.0
+            && cfg.range_sectors_far_m <= crate::sim::robot::LASER_MAX_RANGE)
+        {
+            return Err(err(
+                "range_sectors_far_m",
+                format!("must lie in (0, {}] m (the laser's range), got {}", crate::sim::robot::LASER_MAX_RANGE, cfg.range_sectors_far_m),
+            ));
         }
         if cfg.start_sampling == StartSampling::Free {
             // Fail here, not at the first reset: the world must have free space at this clearance.

@@ -50,6 +50,32 @@ pub fn collision_range(ranges: &[f32], arc_deg: f32) -> f32 {
         .fold(f32::INFINITY, f32::min)
 }
 
+/// The minimum of `ranges` (beam k at k·360/n °, counter-clockwise) in `out.len()` equal
+/// sectors, sector j centred on bearing j·360/`out.len()` °, each as min(range, far) / far in
+/// [0, 1]. A sector of w beams holds beams j·w − ⌊w/2⌋ … j·w − ⌊w/2⌋ + w − 1 (mod n); n must be a
+/// multiple of the sector count (the config checks it).
+///
+/// ```
+/// let mut laser = vec![5.0f32; 360];
+/// laser[0] = 0.5; // straight ahead
+/// laser[100] = 0.25; // 100° to the left: the sector centred on 90°
+/// let mut s = [0.0f32; 4];
+/// navrl::env::range_sectors(&laser, 1.0, &mut s);
+/// assert_eq!(s, [0.5, 0.25, 1.0, 1.0]);
+/// ```
+pub fn range_sectors(ranges: &[f32], far: f32, out: &mut [f32]) {
+    let (n, sectors) = (ranges.len(), out.len());
+    if sectors == 0 {
+        return;
+    }
+    let w = n / sectors;
+    for (j, o) in out.iter_mut().enumerate() {
+        let first = (j * w + n - w / 2) % n;
+        let nearest = (0..w).map(|i| ranges[(first + i) % n]).fold(far, f32::min);
+        *o = nearest.max(0.0) / far;
+    }
+}
+
 pub(super) struct EnvCore {
     pub cfg: EnvConfig,
     pub world: World,
@@ -61,6 +87,8 @@ pub(super) struct EnvCore {
     /// [stack, H, W], oldest first.
     pub frames: Vec<f32>,
     pub goal: Option<[f32; 2]>,
+    /// The laser's range sectors after the last scan ([`range_sectors`]; empty when the config has none).
+    pub sectors: Vec<f32>,
     pub steps: usize,
     pub times: StageTimes,
     pixels: usize,
@@ -79,6 +107,7 @@ impl EnvCore {
             dr: None,
             frames: vec![0.0; cfg.frame_stack * pixels],
             goal: None,
+            sectors: vec![0.0; cfg.range_sectors],
             steps: 0,
             times: StageTimes::default(),
             pixels,
@@ -137,6 +166,7 @@ impl EnvCore {
         self.dr =
             self.cfg.randomise.any().then(|| EpisodeRandomisation::new(&self.cfg.randomise, seed ^ 0xD1B5_4A32_D192_ED03, self.focal_px));
         self.laser.scan(pose);
+        range_sectors(self.laser.ranges(), self.cfg.range_sectors_far_m, &mut self.sectors);
     }
 
     /// This episode's camera height offset, m (0 without randomisation).
@@ -177,6 +207,7 @@ impl EnvCore {
         let pose = self.physics.pose();
         let t1 = Instant::now();
         self.laser.scan(pose);
+        range_sectors(self.laser.ranges(), self.cfg.range_sectors_far_m, &mut self.sectors);
         let collided = collision_range(self.laser.ranges(), self.cfg.collision_arc_deg) < self.world.rules.collision_distance;
         let t2 = Instant::now();
         self.steps += 1;

@@ -4,7 +4,8 @@
 //! with independent seeds, physics in parallel and every view rendered in one
 //! renderer call. An observation is the `[stack, H, W]` depth stack (channel 0
 //! the oldest frame, normalised to [0, 1]) plus, for goal-seeking rewards, the
-//! goal's polar features `(d / world diagonal, θ / π)`.
+//! goal's polar features `(d / world diagonal, θ / π)` and, when the config asks for them,
+//! the laser's range sectors ([`range_sectors`]).
 //!
 //! Stepping does not allocate: frames live in the env and a [`Step`] borrows them.
 //!
@@ -28,6 +29,7 @@ mod vec;
 
 use std::time::{Duration, Instant};
 
+pub use self::core::range_sectors;
 pub use collision::{collision_point, CollisionPoint};
 pub use config::{default_actions, EnvConfig, Randomisation, RawEnvConfig, StartSampling};
 pub use reward::{reward, terminates, RewardKind, StepEvent, COLLISION_REWARD, GOAL_REWARD, SIMPLE_STEP_REWARD};
@@ -45,6 +47,15 @@ pub struct Observation {
     pub frames: Vec<f32>,
     /// Goal features (d / diagonal, θ / π) for goal-seeking rewards, else `None`.
     pub goal: Option<[f32; 2]>,
+    /// The laser's range sectors in [0, 1] (empty unless the config's `range_sectors` > 0).
+    pub sectors: Vec<f32>,
+}
+
+impl Observation {
+    /// A borrowed view.
+    pub fn as_ref(&self) -> ObsRef<'_> {
+        ObsRef { frames: &self.frames, goal: self.goal, sectors: &self.sectors }
+    }
 }
 
 /// A borrowed observation (returned by steps, so that stepping allocates nothing).
@@ -54,12 +65,26 @@ pub struct ObsRef<'a> {
     pub frames: &'a [f32],
     /// Goal features (d / diagonal, θ / π), or `None`.
     pub goal: Option<[f32; 2]>,
+    /// The laser's range sectors in [0, 1] (empty unless the config's `range_sectors` > 0).
+    pub sectors: &'a [f32],
 }
 
 impl ObsRef<'_> {
     /// An owned copy.
     pub fn to_owned(&self) -> Observation {
-        Observation { frames: self.frames.to_vec(), goal: self.goal }
+        Observation { frames: self.frames.to_vec(), goal: self.goal, sectors: self.sectors.to_vec() }
+    }
+
+    /// Writes the network's vector input into `out` ([`EnvConfig::vector_features`] entries):
+    /// the goal features, then the range sectors. The goal fills what precedes the sectors only
+    /// when the network takes it: an obstacle agent evaluated on a world with goals gets none.
+    pub fn write_features(&self, out: &mut [f32]) {
+        let s = self.sectors.len().min(out.len());
+        let (head, tail) = out.split_at_mut(out.len() - s);
+        tail.copy_from_slice(&self.sectors[..s]);
+        if let (Some(g), 2) = (self.goal, head.len()) {
+            head.copy_from_slice(&g);
+        }
     }
 }
 
@@ -190,7 +215,7 @@ impl Env {
         self.camera.mount_height = self.base_mount_height + self.core.camera_height_offset();
         self.renderer.render(&self.camera, &[self.core.pose()], &mut self.raw)?;
         self.core.finish_reset(&mut self.raw);
-        Ok(Observation { frames: self.core.frames.clone(), goal: self.core.goal_features() })
+        Ok(Observation { frames: self.core.frames.clone(), goal: self.core.goal_features(), sectors: self.core.sectors.clone() })
     }
 
     /// For a procedural world: switches to layout `seed` before the next reset (nothing
@@ -224,7 +249,7 @@ impl Env {
         self.core.push_frame(&mut self.raw);
         self.core.times.total += t0.elapsed();
         Ok(Step {
-            obs: ObsRef { frames: &self.core.frames, goal: self.core.goal_features() },
+            obs: ObsRef { frames: &self.core.frames, goal: self.core.goal_features(), sectors: &self.core.sectors },
             reward: out.reward,
             terminated: out.terminated,
             truncated: out.truncated,
@@ -234,7 +259,7 @@ impl Env {
 
     /// The current observation.
     pub fn observation(&self) -> ObsRef<'_> {
-        ObsRef { frames: &self.core.frames, goal: self.core.goal_features() }
+        ObsRef { frames: &self.core.frames, goal: self.core.goal_features(), sectors: &self.core.sectors }
     }
     /// The world.
     pub fn world(&self) -> &World {

@@ -216,7 +216,7 @@ impl Slot {
         self.discount = 1.0;
         self.obs.clear();
         self.obs.extend_from_slice(&o.frames);
-        set_goal(&mut self.goal, o.goal);
+        o.as_ref().write_features(&mut self.goal);
         let start = self.env.pose();
         let shortest = goal.map(|g| ((g[0] - start.x).hypot(g[1] - start.y)) as f64);
         let first = TrajPoint { pose: start, action: None, collided: false, goal_reached: false };
@@ -258,15 +258,8 @@ impl Slot {
             goal_reached: step.info.goal_reached,
         });
         self.obs.copy_from_slice(step.obs.frames);
-        set_goal(&mut self.goal, step.obs.goal);
+        step.obs.write_features(&mut self.goal);
         Ok(step.terminated || step.truncated)
-    }
-}
-
-/// Copies goal features into `out` (the network's length: 0 or 2).
-fn set_goal(out: &mut [f32], goal: Option<[f32; 2]>) {
-    if let (Some(g), 2) = (goal, out.len()) {
-        out.copy_from_slice(&g);
     }
 }
 
@@ -349,7 +342,7 @@ pub fn load_checkpoint(target: &Path, world: &str) -> Result<LoadedAgent> {
         width: env_cfg.width,
         height: env_cfg.height,
         stack: env_cfg.frame_stack,
-        goal_features: env_cfg.goal_features(),
+        goal_features: env_cfg.vector_features(),
         actions: env_cfg.actions.len(),
     };
     let mut learner = crate::agent::make_learner(&config.agent, &shape, 0)?;
@@ -511,7 +504,7 @@ fn evaluate_discrete(
     let na = env_cfg.actions.len();
     let list = episode_list(start_count(world), goal_count, n, opts.seed);
     let layouts = layout_seeds(world, opts.layouts)?;
-    let mut slots = make_slots(env_cfg, &list, opts.envs, gf, &layouts)?;
+    let mut slots = make_slots(env_cfg, &list, opts.envs, env_cfg.vector_features(), &layouts)?;
     let renderer = slots[0].env.renderer_name();
     let gamma = match &driver {
         Driver::Agent { gamma, .. } => *gamma,

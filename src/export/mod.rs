@@ -207,7 +207,15 @@ fn build_model(net: &QNet, params: &[f32], config: Option<&Config>) -> ModelProt
         "normalised depth stack, oldest frame first (docs/ONNX.md)",
     )];
     if cfg.goal_features > 0 {
-        inputs.push(value_info("goal", &[None, Some(cfg.goal_features)], "goal distance / arena diagonal, bearing / pi"));
+        let sectors = config.map_or(0, |c| c.env.range_sectors);
+        let doc = match sectors {
+            0 => "goal distance / arena diagonal, bearing / pi".to_string(),
+            s if s == cfg.goal_features => format!("{s} laser range sectors, min(range, far) / far (docs/ONNX.md)"),
+            s => {
+                format!("goal distance / arena diagonal, bearing / pi, then {s} laser range sectors, min(range, far) / far (docs/ONNX.md)")
+            }
+        };
+        inputs.push(value_info("goal", &[None, Some(cfg.goal_features)], &doc));
     }
     let graph = GraphProto {
         node: g.nodes,
@@ -241,6 +249,10 @@ fn metadata(net: &QNetConfig, config: Option<&Config>) -> Vec<StringStringEntryP
         m.push(("navrl.depth_far_m", enc.far.to_string()));
         m.push(("navrl.no_return", if enc.no_return_far { "1.0" } else { "0.0" }.into()));
         m.push(("navrl.control_period_s", crate::sim::robot::CONTROL_PERIOD.to_string()));
+        if e.range_sectors > 0 {
+            m.push(("navrl.range_sectors", e.range_sectors.to_string()));
+            m.push(("navrl.range_sectors_far_m", e.range_sectors_far_m.to_string()));
+        }
     }
     m.into_iter().map(|(k, v)| StringStringEntryProto { key: k.into(), value: v }).collect()
 }

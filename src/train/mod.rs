@@ -361,7 +361,7 @@ impl Session {
             let first = self.env.reset(derive_seed(t.seed, streams::TRAIN_ENV, ep))?;
             obs.clear();
             obs.extend_from_slice(&first.frames);
-            set_goal(&mut goal, first.goal);
+            first.as_ref().write_features(&mut goal);
             self.agent.start_episode(self.env.newest_frame(), &goal)?;
             let (mut ret, mut len, mut loss_sum, mut loss_n, mut hit) = (0.0f64, 0u64, 0.0f64, 0u64, false);
             let mut collision = None;
@@ -372,7 +372,7 @@ impl Session {
                 let step = self.env.step(action)?;
                 let (reward, terminated, truncated, info) = (step.reward, step.terminated, step.truncated, step.info);
                 obs.copy_from_slice(step.obs.frames);
-                set_goal(&mut goal, step.obs.goal);
+                step.obs.write_features(&mut goal);
                 ret += reward as f64;
                 len += 1;
                 hit |= info.collided;
@@ -549,16 +549,10 @@ impl Session {
     }
 }
 
-/// Goal features the agent's network takes ([`crate::env::EnvConfig::goal_features`]).
+/// Vector inputs the agent's network takes beside the depth: goal features, then range
+/// sectors ([`crate::env::EnvConfig::vector_features`]).
 pub fn goal_features(env: &crate::env::EnvConfig) -> usize {
-    env.goal_features()
-}
-
-/// Copies the env's goal features into `out` (which has the network's length).
-fn set_goal(out: &mut [f32], goal: Option<[f32; 2]>) {
-    if let (Some(g), 2) = (goal, out.len()) {
-        out.copy_from_slice(&g);
-    }
+    env.vector_features()
 }
 
 /// A world name or path turned into a directory-name part.
