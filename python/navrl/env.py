@@ -21,6 +21,7 @@ class EnvFacts(NamedTuple):
     stack: int
     actions: list
     has_goal: bool
+    sectors: int
     max_steps: int
     world: str
     procedural: bool
@@ -48,8 +49,9 @@ def check_obs_dtype(obs_dtype: str) -> bool:
 
 
 def observation_space(facts: EnvFacts, uint8: bool) -> spaces.Dict:
-    """``depth`` [stack, H, W] (channel 0 the oldest frame) and, where the world has goals,
-    ``goal`` = (distance / the world's diagonal, bearing / π)."""
+    """``depth`` [stack, H, W] (channel 0 the oldest frame); where the world has goals, ``goal``
+    = (distance / the world's diagonal, bearing / π); with ``range_sectors`` = n, ``sectors`` [n]
+    = the laser's nearest range per sector, min(range, far) / far (docs/CONFIG.md)."""
     shape = (facts.stack, facts.height, facts.width)
     if uint8:
         depth = spaces.Box(0, 255, shape, np.uint8)
@@ -58,7 +60,21 @@ def observation_space(facts: EnvFacts, uint8: bool) -> spaces.Dict:
     parts = {"depth": depth}
     if facts.has_goal:
         parts["goal"] = spaces.Box(np.array([0.0, -1.0], np.float32), np.array([1.0, 1.0], np.float32), dtype=np.float32)
+    if facts.sectors:
+        parts["sectors"] = spaces.Box(0.0, 1.0, (facts.sectors,), np.float32)
     return spaces.Dict(parts)
+
+
+def split_features(facts: EnvFacts, obs: dict, features) -> dict:
+    """Adds ``goal`` and ``sectors`` to ``obs`` from the one features array the Rust side sends
+    (goal first, then sectors; the last axis)."""
+    if features is not None:
+        g = 2 if facts.has_goal else 0
+        if g:
+            obs["goal"] = features[..., :g]
+        if facts.sectors:
+            obs["sectors"] = features[..., g:]
+    return obs
 
 
 class NavrlEnv(gymnasium.Env):
@@ -163,11 +179,8 @@ class NavrlEnv(gymnasium.Env):
         grey = np.floor(frame * np.float32(255) + 0.5).clip(0, 255).astype(np.uint8)
         return np.repeat(grey[:, :, None], 3, axis=2)
 
-    def _observation(self, depth, goal_features) -> dict:
-        obs = {"depth": depth}
-        if self.facts.has_goal:
-            obs["goal"] = goal_features
-        return obs
+    def _observation(self, depth, features) -> dict:
+        return split_features(self.facts, {"depth": depth}, features)
 
     def __repr__(self) -> str:
         return f"NavrlEnv(world={self.facts.world!r}, {self.facts.width}x{self.facts.height}, renderer={self.facts.renderer!r})"
@@ -179,8 +192,8 @@ class DepthObservation(gymnasium.ObservationWrapper):
 
     def __init__(self, env: gymnasium.Env):
         super().__init__(env)
-        if "goal" in env.observation_space.spaces:
-            raise ValueError("DepthObservation would drop the goal features of a goal world: use a Dict-observation policy")
+        if "goal" in env.observation_space.spaces or "sectors" in env.observation_space.spaces:
+            raise ValueError("DepthObservation would drop the goal features or range sectors: use a Dict-observation policy")
         self.observation_space = env.observation_space["depth"]
 
     def observation(self, observation):

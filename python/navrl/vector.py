@@ -11,7 +11,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from navrl import _navrl
-from navrl.env import EnvFacts, check_obs_dtype, env_options, observation_space
+from navrl.env import EnvFacts, check_obs_dtype, env_options, observation_space, split_features
 
 
 class NavrlVectorEnv(VectorEnv):
@@ -103,14 +103,12 @@ class NavrlVectorEnv(VectorEnv):
             infos["_goal_distance"] = every
         done = np.flatnonzero(terminated | truncated) if terminated.any() or truncated.any() else ()
         for i in done:
-            final_obs = {"depth": depth[i].copy()}
-            if self.facts.has_goal:
-                final_obs["goal"] = goal[i].copy()
+            final_obs = split_features(self.facts, {"depth": depth[i].copy()}, None if goal is None else goal[i].copy())
             final_info = {key: infos[key][i] for key in ("collision", "goal_reached", "pose", "min_range", "goal_distance") if key in infos}
             infos = self._add_info(infos, {"final_obs": final_obs, "final_info": final_info}, int(i))
             new_depth, new_goal = self._venv.reset_one(int(i), int(self._rngs[i].integers(2**63)))
             depth[i] = new_depth
-            if self.facts.has_goal:
+            if goal is not None:
                 goal[i] = new_goal
         return self._observation(depth, goal), reward, terminated, truncated, infos
 
@@ -118,11 +116,8 @@ class NavrlVectorEnv(VectorEnv):
         """Steps the same envs from Rust alone (random actions, resets as needed): (steps, seconds)."""
         return self._venv.bench(int(steps), int(seed))
 
-    def _observation(self, depth, goal) -> dict:
-        obs = {"depth": depth}
-        if self.facts.has_goal:
-            obs["goal"] = goal
-        return obs
+    def _observation(self, depth, features) -> dict:
+        return split_features(self.facts, {"depth": depth}, features)
 
     def __repr__(self) -> str:
         return f"NavrlVectorEnv({self.num_envs} x world={self.facts.world!r}, {self.facts.width}x{self.facts.height})"

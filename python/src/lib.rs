@@ -97,15 +97,7 @@ fn env_config(world: Option<&str>, config: Option<&str>, options: Option<&Bound<
     }
     let path = Path::new(OPTIONS_PATH);
     let raw: EnvOnly = navrl::tomlfile::parse_toml(path, &text).map_err(navrl_err)?;
-    let cfg = EnvConfig::resolve(raw.env, path, &text, "env").map_err(navrl_err)?;
-    if cfg.range_sectors > 0 {
-        // The observation dict has no key for them yet; refusing beats dropping an input silently.
-        return Err(NavrlError::new_err(format!(
-            "{OPTIONS_PATH}: field env.range_sectors: the Python env does not expose range sectors yet (got {}); use navrl train / eval",
-            cfg.range_sectors
-        )));
-    }
-    Ok(cfg)
+    EnvConfig::resolve(raw.env, path, &text, "env").map_err(navrl_err)
 }
 
 /// Depth stacks on their way to numpy.
@@ -170,6 +162,10 @@ struct Facts {
     stack: usize,
     actions: Vec<(f32, f32)>,
     has_goal: bool,
+    /// Range sectors after the goal features ([`EnvConfig::range_sectors`]).
+    sectors: usize,
+    /// Goal features + sectors: the one vector that crosses to Python, split there.
+    features: usize,
     max_steps: usize,
     world_name: String,
     procedural: bool,
@@ -184,6 +180,8 @@ impl Facts {
             stack: cfg.frame_stack,
             actions: cfg.actions.clone(),
             has_goal: cfg.reward.needs_goal(),
+            sectors: cfg.range_sectors,
+            features: cfg.vector_features(),
             max_steps: world.rules.max_steps,
             world_name: world.name.clone(),
             procedural: world.procedural.is_some(),
@@ -198,6 +196,7 @@ impl Facts {
         d.set_item("stack", self.stack)?;
         d.set_item("actions", self.actions.clone())?;
         d.set_item("has_goal", self.has_goal)?;
+        d.set_item("sectors", self.sectors)?;
         d.set_item("max_steps", self.max_steps)?;
         d.set_item("world", &self.world_name)?;
         d.set_item("procedural", self.procedural)?;
@@ -240,12 +239,13 @@ impl PyEnv {
     }
 
     /// What the Python side builds its spaces from: width, height, stack, actions [(v, ω)],
-    /// has_goal, max_steps, world, procedural, resample_every, renderer.
+    /// has_goal, sectors, max_steps, world, procedural, resample_every, renderer.
     fn facts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         self.facts.to_dict(py, lock(&self.env).renderer_name())
     }
 
-    /// Starts an episode drawn with `seed` (`Env::reset`): (depth, goal or None).
+    /// Starts an episode drawn with `seed` (`Env::reset`): (depth, vector features (goal, then
+    /// sectors) or None).
     fn reset<'py>(&mut self, py: Python<'py>, seed: u64) -> PyResult<(Bound<'py, PyAny>, Option<Bound<'py, PyAny>>)> {
         let env = self.env.get_mut().unwrap_or_else(|e| e.into_inner());
         py.detach(|| env.reset(seed).map(|_| ())).map_err(navrl_err)?;
@@ -272,7 +272,7 @@ impl PyEnv {
         py.detach(|| env.use_layout(seed)).map_err(navrl_err)
     }
 
-    /// One control step: (depth, goal, reward, terminated, truncated, collided, goal reached,
+    /// One control step: (depth, features (goal, then sectors) or None, reward, terminated, truncated, collided, goal reached,
     /// (x, y, yaw), min range, goal distance or None).
     #[allow(clippy::type_complexity)]
     fn step<'py>(
@@ -323,8 +323,12 @@ impl PyEnv {
             None => Depth::F32(obs.frames.to_vec()),
         };
         let depth = depth.into_py(py, &[f.stack, f.height, f.width])?;
-        let goal = obs.goal.map(|g| PyArray1::from_slice(py, &g).into_any());
-        Ok((depth, goal))
+        let features = (f.features > 0).then(|| {
+            let mut v = vec![0.0f32; f.features];
+            obs.write_features(&mut v);
+            PyArray1::from_vec(py, v).into_any()
+        });
+        Ok((depth, features))
     }
 }
 
@@ -383,7 +387,7 @@ impl PyVecEnv {
         self.facts.to_dict(py, lock(&self.venv).renderer_name())
     }
 
-    /// Resets env i with `seeds[i]`: (depth [N, stack, H, W], goal [N, 2] or None).
+    /// Resets env i with `seeds[i]`: (depth [N, stack, H, W], features [N, goal + sectors] or None).
     fn reset_all<'py>(&mut self, py: Python<'py>, seeds: Vec<u64>) -> PyResult<(Bound<'py, PyAny>, Option<Bound<'py, PyAny>>)> {
         let (venv, pool) = (self.venv.get_mut().unwrap_or_else(|e| e.into_inner()), &self.pool);
         py.detach(|| in_pool(pool, || venv.reset_all(&seeds))).map_err(navrl_err)?;
@@ -393,11 +397,11 @@ impl PyVecEnv {
         let f = &self.facts;
         Ok((
             depth.into_py(py, &[n, f.stack, f.height, f.width])?,
-            goal.map(|g| PyArray1::from_vec(py, g).reshape([n, 2]).map(|a| a.into_any())).transpose()?,
+            goal.map(|g| PyArray1::from_vec(py, g).reshape([n, f.features]).map(|a| a.into_any())).transpose()?,
         ))
     }
 
-    /// Resets env `i` alone with `seed`: its (depth [stack, H, W], goal [2] or None).
+    /// Resets env `i` alone with `seed`: its (depth [stack, H, W], features [goal + sectors] or None).
     fn reset_one<'py>(&mut self, py: Python<'py>, i: usize, seed: u64) -> PyResult<(Bound<'py, PyAny>, Option<Bound<'py, PyAny>>)> {
         let venv = self.venv.get_mut().unwrap_or_else(|e| e.into_inner());
         py.detach(|| venv.reset(i, seed)).map_err(navrl_err)?;
@@ -465,7 +469,7 @@ impl PyVecEnv {
         let items: Vec<Bound<'py, PyAny>> = vec![
             s.depth.into_py(py, &[n, f.stack, f.height, f.width])?,
             match s.goal {
-                Some(g) => PyArray1::from_vec(py, g).reshape([n, 2])?.into_any(),
+                Some(g) => PyArray1::from_vec(py, g).reshape([n, f.features])?.into_any(),
                 None => py.None().into_bound(py),
             },
             PyArray1::from_vec(py, s.reward).into_any(),
@@ -519,11 +523,14 @@ impl PyVecEnv {
     }
 }
 
-/// The depth stacks and goal features of envs `range`, concatenated.
+/// The depth stacks and vector features (goal, then sectors) of envs `range`, concatenated.
 fn observations(facts: &Facts, stacks: &Option<U8Stacks>, venv: &VecEnv, range: std::ops::Range<usize>) -> (Depth, Option<Vec<f32>>) {
-    let mut goal = facts.has_goal.then(|| Vec::with_capacity(2 * range.len()));
+    let f = facts.features;
+    let mut goal = (f > 0).then(|| vec![0.0f32; f * range.len()]);
     if let Some(g) = goal.as_mut() {
-        g.extend(range.clone().flat_map(|i| venv.observation(i).goal.unwrap_or([f32::NAN; 2])));
+        for (chunk, i) in g.chunks_exact_mut(f).zip(range.clone()) {
+            venv.observation(i).write_features(chunk);
+        }
     }
     let depth = match stacks {
         Some(s) => Depth::U8(s.get(range)),

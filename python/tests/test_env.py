@@ -160,3 +160,45 @@ def test_render_and_depth_wrapper():
     assert obs.shape == (4, 64, 80) and wrapped.observation_space.contains(obs)
     with pytest.raises(ValueError, match="goal"):
         navrl.DepthObservation(gymnasium.make("navrl/Navigation-v0", renderer="cpu"))
+
+
+def test_range_sectors_reach_python_as_the_rust_env_computes_them():
+    # 8 sectors on navigation: the goal keeps its two features, the sectors follow in their own key.
+    env = gymnasium.make("navrl/Navigation-v0", renderer="cpu", range_sectors=8, obs_dtype="float32")
+    assert env.observation_space["sectors"].shape == (8,) and env.observation_space["goal"].shape == (2,)
+    check_env(env.unwrapped, skip_render_check=True)
+    plain = gymnasium.make("navrl/Navigation-v0", renderer="cpu", obs_dtype="float32")
+    obs, info = env.reset(seed=3)
+    ref, _ = plain.reset(seed=3)
+    seen_near = False
+    for k in range(40):
+        # The sectors add an input and change nothing else: same depth and goal.
+        assert np.array_equal(obs["depth"], ref["depth"]) and np.array_equal(obs["goal"], ref["goal"]), k
+        assert env.observation_space["sectors"].contains(obs["sectors"])
+        # The sectors cover the ring: their minimum is the ring's nearest range, capped at 1 m.
+        assert obs["sectors"].min() == np.float32(min(info["min_range"], 1.0)), (k, obs["sectors"], info["min_range"])
+        seen_near |= bool((obs["sectors"] < 1.0).any())
+        obs, r, term, trunc, info = env.step(k % 10)
+        ref, rr, rterm, rtrunc, _ = plain.step(k % 10)
+        assert (r, term, trunc) == (rr, rterm, rtrunc)
+        if term or trunc:
+            obs, info = env.reset(seed=100 + k)
+            ref, _ = plain.reset(seed=100 + k)
+    assert seen_near
+    # The vector env splits the same features per env, final observations included.
+    venv = gymnasium.make_vec("navrl/Obstacles-v0", num_envs=2, vectorization_mode="vector_entry_point", renderer="cpu", range_sectors=4)
+    single = gymnasium.make("navrl/Obstacles-v0", renderer="cpu", range_sectors=4)
+    vobs, _ = venv.reset(seed=9)
+    sobs, _ = single.reset(seed=9)
+    assert "goal" not in vobs and vobs["sectors"].shape == (2, 4)
+    assert np.array_equal(vobs["sectors"][0], sobs["sectors"])
+    ended = 0
+    for k in range(60):
+        vobs, _, vterm, vtrunc, infos = venv.step(np.array([k % 10, 0]))
+        sobs, _, term, trunc, _ = single.step(k % 10)
+        if term or trunc:
+            ended += 1
+            assert np.array_equal(infos["final_obs"][0]["sectors"], sobs["sectors"])
+            sobs, _ = single.reset()
+        assert np.array_equal(vobs["sectors"][0], sobs["sectors"]), k
+    assert ended >= 1
