@@ -272,8 +272,8 @@ impl PyEnv {
         py.detach(|| env.use_layout(seed)).map_err(navrl_err)
     }
 
-    /// One control step: (depth, features (goal, then sectors) or None, reward, terminated, truncated, collided, goal reached,
-    /// (x, y, yaw), min range, goal distance or None).
+    /// One control step: (depth, features (goal, then sectors) or None, reward, terminated,
+    /// truncated, collided, goal reached, (x, y, yaw), min range, goal distance or None).
     #[allow(clippy::type_complexity)]
     fn step<'py>(
         &mut self,
