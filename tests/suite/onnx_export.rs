@@ -97,6 +97,26 @@ fn a_trained_run_exports_what_a_robot_needs_to_feed_it() {
     // A missing checkpoint is an error naming it, not a panic.
     let out = navrl(dir.path(), &["export", "--checkpoint", "/nonexistent/run", "--onnx", "x.onnx"]);
     assert_eq!(out.status.code(), Some(2), "{}", crate::common::stderr(&out));
+    assert!(!meta.contains_key("navrl.range_sectors"), "no sectors, no sector metadata");
+}
+
+/// A run with range sectors: the `goal` input carries them (here alone: an obstacle agent) and
+/// the metadata says how to compute them.
+#[test]
+fn range_sectors_export_as_the_goal_input_with_their_metadata() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("tiny.toml");
+    let sectors = "renderer = \"cpu\"\nrange_sectors = 12\nrange_sectors_far_m = 1.5";
+    std::fs::write(&cfg, tiny_toml("d3qn", &[("renderer = \"cpu\"", sectors), ("env_steps = 240", "episodes = 2")])).unwrap();
+    let run = dir.path().join("run");
+    navrl_ok(dir.path(), &["train".as_ref(), "--quiet".as_ref(), "--config".as_ref(), cfg.as_os_str(), "--out".as_ref(), run.as_os_str()]);
+    let m = export(dir.path());
+    let meta: std::collections::HashMap<&str, &str> = m.metadata_props.iter().map(|e| (e.key.as_str(), e.value.as_str())).collect();
+    assert_eq!((meta["navrl.range_sectors"], meta["navrl.range_sectors_far_m"]), ("12", "1.5"));
+    let graph = m.graph.unwrap();
+    let goal = graph.input.iter().find(|i| i.name == "goal").expect("a goal input carrying the sectors");
+    assert_eq!(dims(goal), vec![None, Some(12)]);
+    assert!(goal.doc_string.contains("12 laser range sectors"), "{}", goal.doc_string);
 }
 
 fn python_with_onnxruntime() -> Option<String> {
