@@ -64,3 +64,21 @@ fn start_sampling_is_listed_by_default_and_free_needs_room() {
         .to_string();
     assert!(e.contains("env.start_clearance_m") && e.contains("no free pose"), "{e}");
 }
+
+/// Range sectors (`range_sectors`, tests/suite/env_sectors.rs): off by default, bad values named.
+#[test]
+fn config_defaults_to_none_and_names_bad_values() {
+    let c = resolve("[env]\nworld = \"obstacles\"\nreward = \"simple\"\n").unwrap();
+    assert_eq!((c.range_sectors, c.range_sectors_far_m, c.vector_features()), (0, 1.0, 0));
+    let c = resolve("[env]\nworld = \"navigation\"\nreward = \"negative\"\nrange_sectors = 8\nrange_sectors_far_m = 2.0\n").unwrap();
+    assert_eq!((c.range_sectors, c.range_sectors_far_m, c.goal_features(), c.vector_features()), (8, 2.0, 2, 10));
+    for (line, hint) in [("range_sectors = 7", "divisor"), ("range_sectors = 120", "up to 72")] {
+        let e = resolve(&format!("[env]\nworld = \"obstacles\"\nreward = \"simple\"\n{line}\n")).unwrap_err().to_string();
+        assert!(e.starts_with("agent.toml:4: field `env.range_sectors`") && e.contains(hint), "{e}");
+    }
+    for far in ["0.0", "-1.0", "11.0", "nan"] {
+        let e =
+            resolve(&format!("[env]\nworld = \"obstacles\"\nreward = \"simple\"\nrange_sectors_far_m = {far}\n")).unwrap_err().to_string();
+        assert!(e.starts_with("agent.toml:4: field `env.range_sectors_far_m`"), "{far}: {e}");
+    }
+}

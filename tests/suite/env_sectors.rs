@@ -1,14 +1,11 @@
 //! Range sectors (`[env] range_sectors`): the laser's nearest range per sector as network
-//! inputs beside the depth. Hand-computed sectors, the config's checks, the observation a step
-//! gives, and a training run that feeds them to the network, resumes bit-exactly and evaluates.
+//! inputs beside the depth. Hand-computed sectors, the observation a step gives (the config's
+//! checks are in env_config.rs), and a training run that feeds them to the network, resumes
+//! bit-exactly and evaluates.
 
-use std::path::Path;
-
-use navrl::config::parse_toml;
-use navrl::env::{range_sectors, Env, EnvConfig, RawEnvConfig, RewardKind};
+use navrl::env::{range_sectors, Env, EnvConfig, RewardKind};
 use navrl::render::RendererKind;
 use navrl::train;
-use serde::Deserialize;
 
 use crate::common::{episode_rows, tiny_toml, train_opts, write_config};
 
@@ -32,34 +29,6 @@ fn sectors_are_centred_on_their_bearing_wrap_around_and_saturate() {
     assert_eq!(s, [0.75, 0.75, 0.0, 0.75]);
     // No sectors: nothing to write.
     range_sectors(&laser, 2.0, &mut []);
-}
-
-#[derive(Deserialize)]
-struct File {
-    env: RawEnvConfig,
-}
-
-fn resolve(text: &str) -> navrl::Result<EnvConfig> {
-    let path = Path::new("agent.toml");
-    let f: File = parse_toml(path, text)?;
-    EnvConfig::resolve(f.env, path, text, "env")
-}
-
-#[test]
-fn config_defaults_to_none_and_names_bad_values() {
-    let c = resolve("[env]\nworld = \"obstacles\"\nreward = \"simple\"\n").unwrap();
-    assert_eq!((c.range_sectors, c.range_sectors_far_m, c.vector_features()), (0, 1.0, 0));
-    let c = resolve("[env]\nworld = \"navigation\"\nreward = \"negative\"\nrange_sectors = 8\nrange_sectors_far_m = 2.0\n").unwrap();
-    assert_eq!((c.range_sectors, c.range_sectors_far_m, c.goal_features(), c.vector_features()), (8, 2.0, 2, 10));
-    for (line, hint) in [("range_sectors = 7", "divisor"), ("range_sectors = 120", "up to 72")] {
-        let e = resolve(&format!("[env]\nworld = \"obstacles\"\nreward = \"simple\"\n{line}\n")).unwrap_err().to_string();
-        assert!(e.starts_with("agent.toml:4: field `env.range_sectors`") && e.contains(hint), "{e}");
-    }
-    for far in ["0.0", "-1.0", "11.0", "nan"] {
-        let e =
-            resolve(&format!("[env]\nworld = \"obstacles\"\nreward = \"simple\"\nrange_sectors_far_m = {far}\n")).unwrap_err().to_string();
-        assert!(e.starts_with("agent.toml:4: field `env.range_sectors_far_m`"), "{far}: {e}");
-    }
 }
 
 fn env(sectors: usize) -> Env {

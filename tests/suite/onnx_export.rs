@@ -33,6 +33,21 @@ fn export(dir: &Path) -> ModelProto {
     ModelProto::decode(std::fs::read(&onnx).unwrap().as_slice()).unwrap()
 }
 
+/// Trains the suite's tiny D3QN for two episodes in `dir/run`, with `env_keys` added to its
+/// `[env]`, and exports it.
+fn train_and_export(dir: &Path, env_keys: &str) -> ModelProto {
+    let cfg = dir.join("tiny.toml");
+    let env = format!("renderer = \"cpu\"\n{env_keys}");
+    std::fs::write(&cfg, tiny_toml("d3qn", &[("renderer = \"cpu\"", &env), ("env_steps = 240", "episodes = 2")])).unwrap();
+    let run = dir.join("run");
+    navrl_ok(dir, &["train".as_ref(), "--quiet".as_ref(), "--config".as_ref(), cfg.as_os_str(), "--out".as_ref(), run.as_os_str()]);
+    export(dir)
+}
+
+fn metadata(m: &ModelProto) -> std::collections::HashMap<&str, &str> {
+    m.metadata_props.iter().map(|e| (e.key.as_str(), e.value.as_str())).collect()
+}
+
 fn dims(v: &navrl::export::proto::ValueInfoProto) -> Vec<Option<i64>> {
     v.r#type.as_ref().unwrap().tensor_type.as_ref().unwrap().shape.as_ref().unwrap().dim.iter().map(|d| d.dim_value).collect()
 }
@@ -82,13 +97,8 @@ fn the_graph_has_the_networks_inputs_outputs_and_mean_weights() {
 #[test]
 fn a_trained_run_exports_what_a_robot_needs_to_feed_it() {
     let dir = tempfile::tempdir().unwrap();
-    let cfg = dir.path().join("tiny.toml");
-    let far = "renderer = \"cpu\"\nno_return_far = true\ndepth_far_m = 4.0";
-    std::fs::write(&cfg, tiny_toml("d3qn", &[("renderer = \"cpu\"", far), ("env_steps = 240", "episodes = 2")])).unwrap();
-    let run = dir.path().join("run");
-    navrl_ok(dir.path(), &["train".as_ref(), "--quiet".as_ref(), "--config".as_ref(), cfg.as_os_str(), "--out".as_ref(), run.as_os_str()]);
-    let m = export(dir.path());
-    let meta: std::collections::HashMap<&str, &str> = m.metadata_props.iter().map(|e| (e.key.as_str(), e.value.as_str())).collect();
+    let m = train_and_export(dir.path(), "no_return_far = true\ndepth_far_m = 4.0");
+    let meta = metadata(&m);
     assert_eq!(meta["navrl.algo"], "d3qn");
     assert_eq!(meta["navrl.frame_stack"], "4");
     assert_eq!(meta["navrl.depth_far_m"], "4");
@@ -105,13 +115,8 @@ fn a_trained_run_exports_what_a_robot_needs_to_feed_it() {
 #[test]
 fn range_sectors_export_as_the_goal_input_with_their_metadata() {
     let dir = tempfile::tempdir().unwrap();
-    let cfg = dir.path().join("tiny.toml");
-    let sectors = "renderer = \"cpu\"\nrange_sectors = 12\nrange_sectors_far_m = 1.5";
-    std::fs::write(&cfg, tiny_toml("d3qn", &[("renderer = \"cpu\"", sectors), ("env_steps = 240", "episodes = 2")])).unwrap();
-    let run = dir.path().join("run");
-    navrl_ok(dir.path(), &["train".as_ref(), "--quiet".as_ref(), "--config".as_ref(), cfg.as_os_str(), "--out".as_ref(), run.as_os_str()]);
-    let m = export(dir.path());
-    let meta: std::collections::HashMap<&str, &str> = m.metadata_props.iter().map(|e| (e.key.as_str(), e.value.as_str())).collect();
+    let m = train_and_export(dir.path(), "range_sectors = 12\nrange_sectors_far_m = 1.5");
+    let meta = metadata(&m);
     assert_eq!((meta["navrl.range_sectors"], meta["navrl.range_sectors_far_m"]), ("12", "1.5"));
     let graph = m.graph.unwrap();
     let goal = graph.input.iter().find(|i| i.name == "goal").expect("a goal input carrying the sectors");
