@@ -80,6 +80,22 @@ pub struct EvalArgs {
     pub json: bool,
 }
 
+impl EvalArgs {
+    /// The evaluation these arguments ask for, with its envs, output directory and layouts.
+    fn options(&self, envs: usize, out_dir: PathBuf, layouts: eval::Layouts) -> EvalOptions {
+        EvalOptions {
+            world: self.world.clone(),
+            episodes: self.episodes,
+            seed: self.seed,
+            envs,
+            out_dir,
+            act: self.act,
+            collision_arc_deg: self.collision_arc_deg,
+            layouts,
+        }
+    }
+}
+
 /// The episodes the agent's run played, as its `episodes.csv` lists them (`--layouts training`
 /// plays only layouts the run met).
 fn run_episodes(loaded: &eval::LoadedAgent) -> anyhow::Result<u64> {
@@ -126,16 +142,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             };
             let suffix = if args.layouts == LayoutsArg::Training { "-training" } else { "" };
             let out = args.out.clone().unwrap_or_else(|| loaded.run_dir.join(format!("eval-{}{suffix}", world_stem(&args.world))));
-            let opts = EvalOptions {
-                world: args.world.clone(),
-                episodes: args.episodes,
-                seed: args.seed,
-                envs,
-                out_dir: out.clone(),
-                act: args.act,
-                collision_arc_deg: args.collision_arc_deg,
-                layouts,
-            };
+            let opts = args.options(envs, out.clone(), layouts);
             let trained_arc = loaded.config.env.collision_arc_deg;
             if args.collision_arc_deg.is_none() && trained_arc < eval::PROTOCOL_COLLISION_ARC_DEG {
                 eprintln!(
@@ -160,20 +167,12 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
                 _ => "oracle",
             };
             let out = args.out.clone().unwrap_or_else(|| args.runs.join(name).join(format!("eval-{}", world_stem(&args.world))));
-            let opts = EvalOptions {
-                world: args.world.clone(),
-                episodes: args.episodes,
-                seed: args.seed,
-                envs,
-                out_dir: out.clone(),
-                act: args.act,
-                collision_arc_deg: args.collision_arc_deg,
-                layouts: match args.layouts {
-                    LayoutsArg::Suite => eval::Layouts::Suite,
-                    // Training layouts are a run's: these policies have none.
-                    LayoutsArg::Training => anyhow::bail!("--layouts training needs a trained agent (--policy agent)"),
-                },
+            let layouts = match args.layouts {
+                LayoutsArg::Suite => eval::Layouts::Suite,
+                // Training layouts are a run's: these policies have none.
+                LayoutsArg::Training => anyhow::bail!("--layouts training needs a trained agent (--policy agent)"),
             };
+            let opts = args.options(envs, out.clone(), layouts);
             let report = match args.policy {
                 PolicyArg::Baseline => {
                     eval::evaluate_baseline(&env_cfg.actions, &opts, &eval::BaselineOptions::new(crate::planner::Envelope::Agent))?

@@ -174,8 +174,9 @@ impl EnvCore {
         self.dr.as_ref().map_or(0.0, |d| d.camera_dz)
     }
 
-    /// Fills every slot of the stack with the first frame.
-    pub fn finish_reset(&mut self, raw: &mut [f32]) {
+    /// What the camera reports of a rendered frame: the episode's pitch, the depth noise and the
+    /// dropped pixels, in that order (the order fixes the random streams' draws).
+    fn sense(&mut self, raw: &mut [f32]) {
         if let Some(d) = &self.dr {
             d.pitch(raw, self.cfg.width);
         }
@@ -185,6 +186,11 @@ impl EnvCore {
         if let Some(d) = &mut self.dr {
             d.degrade(&self.cfg.randomise, raw, self.cfg.width);
         }
+    }
+
+    /// Fills every slot of the stack with the first frame.
+    pub fn finish_reset(&mut self, raw: &mut [f32]) {
+        self.sense(raw);
         let p = self.pixels;
         encode_depth(self.cfg.depth_encoding(), raw, &mut self.frames[..p]);
         for k in 1..self.cfg.frame_stack {
@@ -230,15 +236,7 @@ impl EnvCore {
 
     /// Shifts the stack by one frame and writes the newest from `raw` (z-depth, m).
     pub fn push_frame(&mut self, raw: &mut [f32]) {
-        if let Some(d) = &self.dr {
-            d.pitch(raw, self.cfg.width);
-        }
-        if let Some(n) = &mut self.noise {
-            n.apply(raw);
-        }
-        if let Some(d) = &mut self.dr {
-            d.degrade(&self.cfg.randomise, raw, self.cfg.width);
-        }
+        self.sense(raw);
         let p = self.pixels;
         let len = self.frames.len();
         self.frames.copy_within(p..len, 0);
