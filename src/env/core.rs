@@ -12,18 +12,7 @@ use super::config::{EnvConfig, StartSampling};
 use super::reward::{reward, terminates, StepEvent};
 use super::{StageTimes, StepInfo, StepOutcome};
 use crate::render::{encode_depth, DepthNoise};
-use crate::sim::{Laser, Physics, Pose2, World};
-
-/// `a` wrapped into (−π, π].
-pub(super) fn wrap_angle(a: f32) -> f32 {
-    let mut a = a % (2.0 * PI);
-    if a <= -PI {
-        a += 2.0 * PI;
-    } else if a > PI {
-        a -= 2.0 * PI;
-    }
-    a
-}
+use crate::sim::{wrap_angle, Laser, Physics, Pose2, World};
 
 /// Goal distance (m) and heading error θ (rad, (−π, π]) from `pose`.
 pub(super) fn goal_polar(pose: Pose2, goal: [f32; 2]) -> (f32, f32) {

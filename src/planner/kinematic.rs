@@ -9,7 +9,7 @@
 
 use super::baseline::Baseline;
 use super::dwa::{ROBOT_ACC_OMEGA, ROBOT_ACC_V};
-use crate::sim::Pose2;
+use crate::sim::{wrap_angle, Pose2};
 use crate::Result;
 
 /// How an episode ended.
@@ -82,19 +82,9 @@ impl Unicycle {
             let mid = self.pose.yaw + 0.5 * self.omega * h;
             self.pose.x += self.v * mid.cos() * h;
             self.pose.y += self.v * mid.sin() * h;
-            self.pose.yaw = wrap(self.pose.yaw + self.omega * h);
+            self.pose.yaw = wrap_angle(self.pose.yaw + self.omega * h);
         }
     }
-}
-
-fn wrap(a: f32) -> f32 {
-    let mut a = a % std::f32::consts::TAU;
-    if a > std::f32::consts::PI {
-        a -= std::f32::consts::TAU;
-    } else if a <= -std::f32::consts::PI {
-        a += std::f32::consts::TAU;
-    }
-    a
 }
 
 /// Plans and drives one episode on the unicycle model.

@@ -10,7 +10,7 @@
 use std::f32::consts::{PI, TAU};
 
 use super::robot::{LASER_BEAMS, LASER_HEIGHT, LASER_MAX_RANGE};
-use super::scene::{Pose2, Scene};
+use super::scene::{wrap_angle, Pose2, Scene};
 use super::section::Section;
 
 /// A 360-beam laser bound to one scene.
@@ -20,17 +20,6 @@ pub struct Laser {
     /// Unit beam directions in the robot frame, beam 0 straight ahead, counter-clockwise.
     beams: Vec<[f32; 2]>,
     ranges: Vec<f32>,
-}
-
-/// `a` wrapped into (−π, π], for |a| < 3π (differences of two angles): no fmod.
-fn wrap(a: f32) -> f32 {
-    if a > PI {
-        a - TAU
-    } else if a <= -PI {
-        a + TAU
-    } else {
-        a
-    }
 }
 
 impl Laser {
@@ -74,7 +63,7 @@ impl Laser {
                             let (lx, ly) = (sx * half[0], sy * half[1]);
                             let px = center[0] + cos * lx - sin * ly - o[0];
                             let py = center[1] + sin * lx + cos * ly - o[1];
-                            let a = wrap(py.atan2(px) - phi);
+                            let a = wrap_angle(py.atan2(px) - phi);
                             lo = lo.min(a);
                             hi = hi.max(a);
                         }
@@ -83,7 +72,7 @@ impl Laser {
                 }
             };
             // Beam indices covering the interval, with one beam of slack against rounding.
-            let rel = wrap(centre - pose.yaw);
+            let rel = wrap_angle(centre - pose.yaw);
             let (k0, k1) = if hi - lo >= TAU - 2.0 * step {
                 (0, n - 1)
             } else {

@@ -11,6 +11,6 @@ mod world_file;
 
 pub use laser::Laser;
 pub use physics::{Physics, PhysicsConfig};
-pub use scene::{Pose2, Scene, Shape, Solid};
+pub use scene::{wrap_angle, Pose2, Scene, Shape, Solid};
 pub use section::Section;
 pub use world::{EpisodeRules, StartJitter, World};

@@ -23,7 +23,7 @@ use rapier3d::glamx::{Quat, Vec3};
 use rapier3d::prelude::*;
 
 use super::robot::{CONTROL_PERIOD, MAX_ANGULAR_ACCEL, MAX_ANGULAR_SPEED, MAX_LINEAR_ACCEL, MAX_LINEAR_SPEED, ROBOT_HEIGHT, ROBOT_RADIUS};
-use super::scene::{Pose2, Scene, Shape};
+use super::scene::{wrap_angle, Pose2, Scene, Shape};
 use super::section::Section;
 
 /// Extra clearance, beyond the reachable distance, before rapier is skipped, m.
@@ -142,7 +142,7 @@ impl Physics {
                 self.drive = (cv + (v - cv).clamp(-dv, dv), cw + (omega - cw).clamp(-dw, dw));
                 x += self.drive.0 * yaw.cos() * dt;
                 y += self.drive.0 * yaw.sin() * dt;
-                yaw = wrap(yaw + self.drive.1 * dt);
+                yaw = wrap_angle(yaw + self.drive.1 * dt);
             }
             self.pose = Pose2 { x, y, yaw };
             self.synced = false;
@@ -166,18 +166,6 @@ impl Physics {
         let t = b.translation();
         self.pose = Pose2 { x: t.x, y: t.y, yaw: yaw_of(*b.rotation()) };
         true
-    }
-}
-
-/// `a` wrapped into (−π, π].
-fn wrap(a: f32) -> f32 {
-    use std::f32::consts::{PI, TAU};
-    if a > PI {
-        a - TAU
-    } else if a <= -PI {
-        a + TAU
-    } else {
-        a
     }
 }
 
@@ -224,7 +212,7 @@ mod tests {
             assert!(slow.step(v, w));
             let (a, b) = (fast.pose(), slow.pose());
             assert!((a.x - b.x).abs() < 1e-4 && (a.y - b.y).abs() < 1e-4, "step {k}: {a:?} vs {b:?}");
-            assert!(wrap(a.yaw - b.yaw).abs() < 1e-4, "step {k}: {a:?} vs {b:?}");
+            assert!(wrap_angle(a.yaw - b.yaw).abs() < 1e-4, "step {k}: {a:?} vs {b:?}");
             assert_eq!(fast.drive(), slow.drive());
         }
     }

@@ -55,6 +55,20 @@ pub struct Scene {
     pub floor: bool,
 }
 
+/// `a` wrapped into (−π, π]. Angles within ±3π (a sum or difference of two wrapped angles, the
+/// hot laser and physics loops) take one add, no `fmod`; both paths give the same bits there.
+pub fn wrap_angle(a: f32) -> f32 {
+    use std::f32::consts::{PI, TAU};
+    let a = if a.abs() < 3.0 * PI { a } else { a % TAU };
+    if a > PI {
+        a - TAU
+    } else if a <= -PI {
+        a + TAU
+    } else {
+        a
+    }
+}
+
 /// A robot pose on the floor: position (x, y) in m and heading yaw in rad
 /// (counter-clockwise from +x).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -65,4 +79,39 @@ pub struct Pose2 {
     pub y: f32,
     /// Heading, rad.
     pub yaw: f32,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::wrap_angle;
+    use std::f32::consts::{PI, TAU};
+
+    #[test]
+    fn wrap_angle_lands_in_the_half_open_interval() {
+        assert_eq!(wrap_angle(0.5), 0.5);
+        assert_eq!(wrap_angle(PI), PI);
+        assert_eq!(wrap_angle(-PI), PI);
+        assert_eq!(wrap_angle(1.5 * PI), 1.5 * PI - TAU);
+        assert_eq!(wrap_angle(-1.5 * PI), -1.5 * PI + TAU);
+        // beyond ±3π the fmod path: 7.25π is 1.25π past three turns, so −0.75π
+        assert!((wrap_angle(7.25 * PI) + 0.75 * PI).abs() < 1e-5);
+        assert!((wrap_angle(-7.25 * PI) - 0.75 * PI).abs() < 1e-5);
+    }
+
+    #[test]
+    fn wrap_angle_fast_path_equals_fmod_bit_for_bit() {
+        // below 3π one add gives exactly what a % TAU and one add give (Sterbenz: a − 2π is exact)
+        for k in -30_000..=30_000 {
+            let a = k as f32 * (3.0 * PI / 30_001.0);
+            let r = a % TAU;
+            let slow = if r > PI {
+                r - TAU
+            } else if r <= -PI {
+                r + TAU
+            } else {
+                r
+            };
+            assert_eq!(wrap_angle(a).to_bits(), slow.to_bits(), "a = {a}");
+        }
+    }
 }
