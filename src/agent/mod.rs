@@ -7,6 +7,7 @@
 //! learner step every `learn_every` env steps, which reports its [`LearnStats`].
 
 pub mod d3qn;
+pub mod mirror;
 pub mod projection;
 pub mod rainbow;
 pub mod schedule;
@@ -22,6 +23,7 @@ use crate::config::{AgentConfig, AlgoKind};
 use crate::error::{Error, Result};
 use crate::nn::{Algo, Learner, LearnerConfig, QNetConfig};
 use crate::replay::{PrioritizedReplay, ReplayConfig, SampledBatch, StepRecord};
+use mirror::Mirror;
 use schedule::{ExponentialEpsilon, LinearBeta};
 pub use stats::LearnStats;
 
@@ -85,6 +87,8 @@ pub struct Agent {
     taken_q: Vec<f32>,
     /// The C51 support z_i (a copy, so it can be read while the learner is borrowed).
     support: Vec<f32>,
+    /// Left-right mirror augmentation of sampled transitions (`[agent] mirror_prob`).
+    mirror: Option<Mirror>,
 }
 
 impl std::fmt::Debug for Agent {
@@ -207,7 +211,14 @@ impl Agent {
             taken_q: vec![0.0; cfg.batch],
             support: learner.support().to_vec(),
             learner,
+            mirror: None,
         })
+    }
+
+    /// Mirrors sampled transitions with `mirror` (None: never, the default). Its draws come
+    /// from the replay's sampling stream, so an agent without a mirror draws as before.
+    pub fn set_mirror(&mut self, mirror: Option<Mirror>) {
+        self.mirror = mirror;
     }
 
     /// The config the agent was built from.
@@ -324,6 +335,9 @@ impl Agent {
         }
         let beta = self.beta();
         self.replay.sample(b, beta, &mut self.state.sample_rng, &mut self.batch)?;
+        if let Some(m) = &self.mirror {
+            m.apply(&mut self.batch, &mut self.state.sample_rng);
+        }
         let s = &self.batch;
         // The online net's forwards on s and s' run as one pass (see Learner::bootstrap_pair).
         let boot = self.learner.bootstrap_pair(&s.obs, &s.goals, &s.next_obs, &s.next_goals, b);

@@ -75,6 +75,7 @@ pub struct RawAgentConfig {
     pub threads: Option<usize>,
     pub grad_clip_norm: Option<f64>,
     pub per_beta_steps: Option<u64>,
+    pub mirror_prob: Option<f64>,
 }
 
 /// The resolved `[agent]` table: every field set, validated.
@@ -137,6 +138,11 @@ pub struct AgentConfig {
     /// over the budget, as before).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub per_beta_steps: Option<u64>,
+    /// navrl's option, not the paper's: the probability that the learner sees a sampled
+    /// transition mirrored left-right (`agent::mirror`), in [0, 1]; the env's actions must come
+    /// in (v, ±ω) pairs. Absent (the default, and the paper's configs) = never.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mirror_prob: Option<f32>,
 }
 
 impl AgentConfig {
@@ -182,6 +188,7 @@ impl AgentConfig {
             threads: raw.threads.unwrap_or(2),
             grad_clip_norm: raw.grad_clip_norm.map(|c| narrow("grad_clip_norm", c)).transpose()?,
             per_beta_steps: raw.per_beta_steps,
+            mirror_prob: raw.mirror_prob.map(|p| narrow("mirror_prob", p)).transpose()?,
         };
         let unit = |x: f32| x > 0.0 && x <= 1.0;
         if !unit(cfg.gamma) {
@@ -258,6 +265,11 @@ impl AgentConfig {
         }
         if cfg.per_beta_steps == Some(0) {
             return Err(bad("per_beta_steps", "must be at least 1 env step (or absent: anneal over the budget)".into()));
+        }
+        if let Some(p) = cfg.mirror_prob {
+            if !(0.0..=1.0).contains(&p) {
+                return Err(bad("mirror_prob", format!("must lie in [0, 1] (or be absent: never mirror), got {p}")));
+            }
         }
         Ok(cfg)
     }

@@ -92,6 +92,7 @@ impl Config {
             train: TrainConfig::resolve(raw.train, path, text)?,
         };
         check_eval_world(&config, path, text)?;
+        check_mirror(&config, path, text)?;
         memory::check(&config, path, text)?;
         Ok(config)
     }
@@ -132,6 +133,17 @@ fn check_eval_world(config: &Config, path: &Path, text: &str) -> Result<()> {
     if config.env.reward.needs_goal() && world.goals.is_empty() {
         let message = format!("the `{}` reward's agent navigates to goals; world `{}` has none", config.env.reward.name(), world.name);
         return Err(invalid(path, text, "train.eval_world", message));
+    }
+    Ok(())
+}
+
+/// Mirror augmentation needs every action's mirror image (v, −ω) in the action set.
+fn check_mirror(config: &Config, path: &Path, text: &str) -> Result<()> {
+    if config.agent.mirror_prob.is_some_and(|p| p > 0.0) {
+        if let Err(e) = crate::env::mirror_actions(&config.env.actions) {
+            let key = if written(text, "env.actions").is_some() { "env.actions" } else { "agent.mirror_prob" };
+            return Err(invalid(path, text, key, format!("{e}: `agent.mirror_prob` mirrors every action")));
+        }
     }
     Ok(())
 }

@@ -170,6 +170,19 @@ pub fn default_actions() -> Vec<(f32, f32)> {
     [0.2f32, 0.4].iter().flat_map(|&v| omegas.iter().map(move |&w| (v, w))).collect()
 }
 
+/// For each action (v, ω), the index of (v, −ω); an error naming the first action without one.
+pub fn mirror_actions(actions: &[(f32, f32)]) -> crate::Result<Vec<usize>> {
+    actions
+        .iter()
+        .enumerate()
+        .map(|(i, &(v, w))| {
+            actions.iter().position(|&(v2, w2)| v2 == v && w2 == -w).ok_or_else(|| {
+                crate::Error::Argument(format!("action {i} (v = {v}, ω = {w}) has no mirror image (v = {v}, ω = {}) in the action set", -w))
+            })
+        })
+        .collect()
+}
+
 impl EnvConfig {
     /// Defaults for `world` and `reward` (CPU renderer left at `auto`).
     pub fn new(world: &str, reward: RewardKind) -> EnvConfig {

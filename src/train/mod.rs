@@ -18,6 +18,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
+use crate::agent::mirror::Mirror;
 use crate::agent::{derive_seed, streams, Agent, ObsShape};
 use crate::config::{AlgoKind, Config};
 use crate::env::Env;
@@ -220,6 +221,9 @@ impl Session {
             actions: config.env.actions.len(),
         };
         let mut agent = Agent::new(&config.agent, shape, config.train.seed)?;
+        if let Some(p) = config.agent.mirror_prob.filter(|&p| p > 0.0) {
+            agent.set_mirror(Some(Mirror::for_env(p as f64, &config.env)?));
+        }
         let window = config.train.rolling_window;
         let csv = run.join("episodes.csv");
         let diag_csv = run.join("diagnostics.csv");

@@ -64,6 +64,7 @@ configs = {
     'grad_clip_negative': ('agent', 'grad_clip_norm', '-1.0'),
     'per_alpha_inf': ('agent', 'per_alpha', 'inf'),
     'per_beta_steps_zero': ('agent', 'per_beta_steps', '0'),
+    'mirror_prob_above_one': ('agent', 'mirror_prob', '1.5'),
     'algo_unknown': ('agent', 'algo', '"ppo"'),
     'agent_unknown_key': ('agent', 'learning_rate', '0.001'),
     'width_below_network': ('env', 'width', '20'),
@@ -106,6 +107,7 @@ for name, spec in configs.items():
 t = setkey(setkey(CONFIG, 'env', 'world', '"navigation"'), 'env', 'reward', '"negative"')
 out['eval_world_without_goals'] = ('eval_world', setkey(t, 'train', 'eval_world', '"obstacles_eval"'))
 out['start_clearance_no_room'] = ('start_clearance_m', setkey(setkey(CONFIG, 'env', 'start_sampling', '"free"'), 'env', 'start_clearance_m', '2.0'))
+out['mirror_lopsided_actions'] = ('actions', setkey(setkey(CONFIG, 'agent', 'mirror_prob', '0.5'), 'env', 'actions', '[[0.2, 0.5], [0.2, 0.0]]'))
 out['image_too_big'] = ('width', setkey(setkey(CONFIG, 'env', 'width', '4096'), 'env', 'height', '4096'))
 out['no_budget'] = ('-', setkey(CONFIG, 'train', 'env_steps', None))
 out['no_agent_table'] = ('-', CONFIG.replace('[agent]\nalgo = "rainbow"\nbuffer = 20000\nthreads = 1\n', ''))

@@ -9,6 +9,7 @@
 mod common;
 
 mod agent_learning;
+mod agent_mirror;
 mod checkpoint_integrity;
 mod cli_anywhere;
 mod config_agent;

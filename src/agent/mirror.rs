@@ -1,0 +1,176 @@
+//! Left-right mirror augmentation of sampled transitions (`[agent] mirror_prob`, navrl's
+//! option, not the paper's).
+//!
+//! Reflecting the world in the robot's heading axis maps a transition to one the robot
+//! could have lived in the mirrored room: every depth row reverses (the camera's columns
+//! are symmetric about its axis), range sector k (centred on bearing k·360/n°) becomes
+//! sector (n − k) mod n, the goal's heading error θ becomes −θ (its distance stays), and
+//! the action (v, ω) becomes (v, −ω). Every reward and termination of the paper depends on
+//! |ω|, cos θ and distances only, so the return and the bootstrap factor stay. The learner
+//! then sees each sampled transition or its mirror image, with probability `mirror_prob`.
+//!
+//! The mirror is exact for the camera and for sectors of an odd number of beams (360 / n
+//! odd: 8 sectors of 45 beams); with an even number a sector's beams sit one beam off
+//! symmetric. `tests/suite/agent_mirror.rs` checks the map against an env stepped in a
+//! mirrored world.
+
+use rand::Rng;
+
+use crate::env::{mirror_actions, EnvConfig};
+use crate::error::{Error, Result};
+use crate::replay::SampledBatch;
+
+/// How to mirror one observation layout and action set.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mirror {
+    /// Probability that a sampled transition is mirrored, in [0, 1].
+    pub prob: f64,
+    width: usize,
+    /// Index of θ / π in the vector features (None without a goal).
+    goal_theta: Option<usize>,
+    /// Where the range sectors start in the vector features, and how many.
+    sectors: (usize, usize),
+    /// Vector features per observation.
+    features: usize,
+    /// `actions[a]` = the index of action a's mirror image.
+    actions: Vec<usize>,
+}
+
+impl Mirror {
+    /// The mirror of `width`-pixel frames, vector features of `goal` (2: d, θ/π) then
+    /// `sectors` range sectors, and the actions `actions` (v, ω). Refuses an action set
+    /// in which some (v, ω) has no (v, −ω).
+    pub fn new(prob: f64, width: usize, goal: bool, sectors: usize, actions: &[(f32, f32)]) -> Result<Mirror> {
+        if !(0.0..=1.0).contains(&prob) {
+            return Err(Error::Argument(format!("mirror probability {prob} must lie in [0, 1]")));
+        }
+        let map = mirror_actions(actions)?;
+        let g = if goal { 2 } else { 0 };
+        Ok(Mirror { prob, width, goal_theta: goal.then_some(1), sectors: (g, sectors), features: g + sectors, actions: map })
+    }
+
+    /// The mirror of an env config's observations and actions.
+    pub fn for_env(prob: f64, env: &EnvConfig) -> Result<Mirror> {
+        Mirror::new(prob, env.width, env.goal_features() == 2, env.range_sectors, &env.actions)
+    }
+
+    /// The mirror image of action `a`.
+    pub fn action(&self, a: usize) -> usize {
+        self.actions[a]
+    }
+
+    /// Mirrors frames (any number of `[H, W]` frames, back to back) in place.
+    pub fn frames(&self, frames: &mut [f32]) {
+        for row in frames.chunks_exact_mut(self.width) {
+            row.reverse();
+        }
+    }
+
+    /// Mirrors one observation's vector features (goal, then sectors) in place.
+    pub fn features(&self, f: &mut [f32]) {
+        debug_assert_eq!(f.len(), self.features);
+        if let Some(i) = self.goal_theta {
+            f[i] = -f[i];
+        }
+        let (start, n) = self.sectors;
+        if n > 1 {
+            // Sector 0 (straight ahead) stays; k and n − k swap.
+            f[start + 1..start + n].reverse();
+        }
+    }
+
+    /// Mirrors each transition of `batch` with probability `prob` (one draw from `rng` per
+    /// transition), states, next states and actions together.
+    pub fn apply<R: Rng + ?Sized>(&self, batch: &mut SampledBatch, rng: &mut R) {
+        let b = batch.batch;
+        if b == 0 {
+            return;
+        }
+        let obs = batch.obs.len() / b;
+        for i in 0..b {
+            if rng.random::<f64>() >= self.prob {
+                continue;
+            }
+            self.frames(&mut batch.obs[i * obs..(i + 1) * obs]);
+            self.frames(&mut batch.next_obs[i * obs..(i + 1) * obs]);
+            let f = self.features;
+            self.features(&mut batch.goals[i * f..(i + 1) * f]);
+            self.features(&mut batch.next_goals[i * f..(i + 1) * f]);
+            batch.actions[i] = self.actions[batch.actions[i]];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hand_computed_frame_goal_and_sectors() {
+        // Two 1 × 3 frames, goal (d, θ/π), 4 sectors.
+        let m = Mirror::new(1.0, 3, true, 4, &crate::env::default_actions()).unwrap();
+        let mut frames = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
+        m.frames(&mut frames);
+        assert_eq!(frames, [3.0, 2.0, 1.0, 6.0, 5.0, 4.0]);
+        let mut f = [0.5, 0.25, 0.1, 0.2, 0.3, 0.4];
+        m.features(&mut f);
+        assert_eq!(f, [0.5, -0.25, 0.1, 0.4, 0.3, 0.2]);
+        // No goal, 8 sectors: 0 and 4 stay, 1 ↔ 7, 2 ↔ 6, 3 ↔ 5.
+        let m = Mirror::new(1.0, 3, false, 8, &crate::env::default_actions()).unwrap();
+        let mut f = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0];
+        m.features(&mut f);
+        assert_eq!(f, [0.0, 7.0, 6.0, 5.0, 4.0, 3.0, 2.0, 1.0]);
+        // A goal without sectors: only θ changes.
+        let m = Mirror::new(1.0, 3, true, 0, &crate::env::default_actions()).unwrap();
+        let mut f = [0.5, 0.25];
+        m.features(&mut f);
+        assert_eq!(f, [0.5, -0.25]);
+        // Neither goal nor sectors: nothing to mirror.
+        let m = Mirror::new(1.0, 3, false, 0, &crate::env::default_actions()).unwrap();
+        m.features(&mut []);
+        assert!(Mirror::new(1.5, 3, false, 0, &crate::env::default_actions()).is_err());
+    }
+
+    #[test]
+    fn a_batch_mirrors_each_transition_whole_or_not_at_all_and_twice_is_identity() {
+        let m = Mirror::new(0.5, 2, true, 2, &crate::env::default_actions()).unwrap();
+        let n = 64;
+        let batch = SampledBatch {
+            batch: n,
+            obs: (0..n * 4).map(|x| x as f32).collect(),
+            next_obs: (0..n * 4).map(|x| -(x as f32)).collect(),
+            goals: (0..n * 4).map(|x| x as f32 + 0.5).collect(),
+            next_goals: (0..n * 4).map(|x| x as f32 - 0.5).collect(),
+            actions: (0..n).map(|i| i % 10).collect(),
+            ..SampledBatch::default()
+        };
+        let mut rng = rand_pcg::Pcg64::new(7, 9);
+        let mut once = batch.clone();
+        m.apply(&mut once, &mut rng);
+        let mut mirrored = 0;
+        for i in 0..n {
+            let flipped = once.obs[i * 4] != batch.obs[i * 4];
+            mirrored += flipped as usize;
+            let expect_obs = if flipped { vec![batch.obs[i * 4 + 1], batch.obs[i * 4]] } else { batch.obs[i * 4..i * 4 + 2].to_vec() };
+            assert_eq!(once.obs[i * 4..i * 4 + 2], expect_obs[..]);
+            assert_eq!(once.next_obs[i * 4] != batch.next_obs[i * 4], flipped);
+            assert_eq!(once.goals[i * 4 + 1] == -batch.goals[i * 4 + 1], flipped);
+            assert_eq!(
+                once.next_goals[i * 4 + 2..i * 4 + 4],
+                batch.next_goals[i * 4 + 2..i * 4 + 4],
+                "2 sectors: 0 and 1 (behind) both stay"
+            );
+            assert_eq!(once.actions[i], if flipped { m.action(batch.actions[i]) } else { batch.actions[i] });
+        }
+        assert!((16..=48).contains(&mirrored), "about half of 64 mirrored, got {mirrored}");
+        // Mirroring the mirrored ones again gives the batch back.
+        let mut all = Mirror::new(1.0, 2, true, 2, &crate::env::default_actions()).unwrap();
+        let mut twice = batch.clone();
+        all.apply(&mut twice, &mut rng);
+        all.apply(&mut twice, &mut rng);
+        assert_eq!(twice, batch);
+        all.prob = 0.0;
+        all.apply(&mut twice, &mut rng);
+        assert_eq!(twice, batch);
+    }
+}
