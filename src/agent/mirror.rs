@@ -26,12 +26,10 @@ pub struct Mirror {
     /// Probability that a sampled transition is mirrored, in [0, 1].
     pub prob: f64,
     width: usize,
-    /// Index of θ / π in the vector features (None without a goal).
-    goal_theta: Option<usize>,
-    /// Where the range sectors start in the vector features, and how many.
-    sectors: (usize, usize),
-    /// Vector features per observation.
-    features: usize,
+    /// Whether the vector features start with the goal's (d, θ / π).
+    goal: bool,
+    /// Range sectors after the goal features.
+    sectors: usize,
     /// `actions[a]` = the index of action a's mirror image.
     actions: Vec<usize>,
 }
@@ -45,8 +43,7 @@ impl Mirror {
             return Err(Error::Argument(format!("mirror probability {prob} must lie in [0, 1]")));
         }
         let map = mirror_actions(actions)?;
-        let g = if goal { 2 } else { 0 };
-        Ok(Mirror { prob, width, goal_theta: goal.then_some(1), sectors: (g, sectors), features: g + sectors, actions: map })
+        Ok(Mirror { prob, width, goal, sectors, actions: map })
     }
 
     /// The mirror of an env config's observations and actions.
@@ -66,13 +63,22 @@ impl Mirror {
         }
     }
 
+    /// Vector features per observation: the goal's (0 or 2), then the sectors.
+    fn feature_count(&self) -> usize {
+        if self.goal {
+            2 + self.sectors
+        } else {
+            self.sectors
+        }
+    }
+
     /// Mirrors one observation's vector features (goal, then sectors) in place.
     pub fn features(&self, f: &mut [f32]) {
-        debug_assert_eq!(f.len(), self.features);
-        if let Some(i) = self.goal_theta {
-            f[i] = -f[i];
+        debug_assert_eq!(f.len(), self.feature_count());
+        let (start, n) = (if self.goal { 2 } else { 0 }, self.sectors);
+        if self.goal {
+            f[1] = -f[1];
         }
-        let (start, n) = self.sectors;
         if n > 1 {
             // Sector 0 (straight ahead) stays; k and n − k swap.
             f[start + 1..start + n].reverse();
@@ -93,7 +99,7 @@ impl Mirror {
             }
             self.frames(&mut batch.obs[i * obs..(i + 1) * obs]);
             self.frames(&mut batch.next_obs[i * obs..(i + 1) * obs]);
-            let f = self.features;
+            let f = self.feature_count();
             self.features(&mut batch.goals[i * f..(i + 1) * f]);
             self.features(&mut batch.next_goals[i * f..(i + 1) * f]);
             batch.actions[i] = self.actions[batch.actions[i]];
