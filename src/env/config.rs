@@ -40,6 +40,8 @@ pub struct RawEnvConfig {
     pub actions: Option<Vec<[f32; 2]>>,
     /// c of eqs. 3–4 (0.3).
     pub turn_penalty: Option<f32>,
+    /// Reward of a collision step (−10, the paper's, all four rewards).
+    pub collision_reward: Option<f32>,
     /// Physics steps per 0.2 s control step (10).
     pub substeps: Option<usize>,
     /// Rapier solver iterations per physics step (1).
@@ -117,6 +119,8 @@ pub struct EnvConfig {
     pub actions: Vec<(f32, f32)>,
     /// c of eqs. 3–4 (default 0.3).
     pub turn_penalty: f32,
+    /// Reward of a collision step (default −10: the paper's, in all four reward functions).
+    pub collision_reward: f32,
     /// Physics substeps and solver iterations (default 10 and 1).
     pub physics: PhysicsConfig,
     /// Laser beams within ±arc/2 of straight ahead define a collision, ° (default 360: the
@@ -199,6 +203,7 @@ impl EnvConfig {
             frame_stack: 4,
             actions: default_actions(),
             turn_penalty: 0.3,
+            collision_reward: super::reward::COLLISION_REWARD,
             physics: PhysicsConfig::default(),
             collision_arc_deg: 360.0,
             start_sampling: StartSampling::Listed,
@@ -231,6 +236,11 @@ impl EnvConfig {
     /// How frames are encoded for the network.
     pub fn depth_encoding(&self) -> DepthEncoding {
         DepthEncoding { near: self.depth_profile.near(), far: self.depth_far_m, no_return_far: self.no_return_far }
+    }
+
+    /// The constants the reward functions take.
+    pub fn reward_params(&self) -> super::reward::RewardParams {
+        super::reward::RewardParams { turn_penalty: self.turn_penalty, v_max: self.v_max(), collision: self.collision_reward }
     }
 
     /// v_max of eq. 3: the largest action speed, m/s.
@@ -299,6 +309,11 @@ impl EnvConfig {
         cfg.turn_penalty = raw.turn_penalty.unwrap_or(cfg.turn_penalty);
         if !(cfg.turn_penalty.is_finite() && cfg.turn_penalty >= 0.0) {
             return Err(err("turn_penalty", format!("must be >= 0, got {}", cfg.turn_penalty)));
+        }
+        cfg.collision_reward = raw.collision_reward.unwrap_or(cfg.collision_reward);
+        // A collision must cost something, and no more than the f32 replay and the losses handle.
+        if !(cfg.collision_reward.is_finite() && (-1000.0..0.0).contains(&cfg.collision_reward)) {
+            return Err(err("collision_reward", format!("must lie in [-1000, 0), got {}", cfg.collision_reward)));
         }
         cfg.physics.substeps = raw.substeps.unwrap_or(cfg.physics.substeps);
         if !(10..=1000).contains(&cfg.physics.substeps) {

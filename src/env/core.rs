@@ -209,7 +209,7 @@ impl EnvCore {
         let polar = self.goal.map(|g| goal_polar(pose, g));
         let goal_reached = polar.is_some_and(|(d, _)| d <= self.world.rules.goal_radius);
         let e = StepEvent { collided, goal_reached, v, omega, theta: polar.map_or(0.0, |p| p.1) };
-        let r = reward(self.cfg.reward, e, self.cfg.turn_penalty, self.cfg.v_max());
+        let r = reward(self.cfg.reward, e, self.cfg.reward_params());
         let terminated = terminates(self.cfg.reward, e, self.world.rules.collision_ends_episode);
         let truncated = !terminated && self.steps >= self.world.rules.max_steps;
         self.times.physics += t1 - t0;

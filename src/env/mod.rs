@@ -32,7 +32,7 @@ use std::time::{Duration, Instant};
 pub use self::core::range_sectors;
 pub use collision::{collision_point, CollisionPoint};
 pub use config::{default_actions, mirror_actions, EnvConfig, Randomisation, RawEnvConfig, StartSampling};
-pub use reward::{reward, terminates, RewardKind, StepEvent, COLLISION_REWARD, GOAL_REWARD, SIMPLE_STEP_REWARD};
+pub use reward::{reward, terminates, RewardKind, RewardParams, StepEvent, COLLISION_REWARD, GOAL_REWARD, SIMPLE_STEP_REWARD};
 pub use vec::VecEnv;
 
 use self::core::EnvCore;

@@ -46,7 +46,8 @@ impl std::str::FromStr for RewardKind {
     }
 }
 
-/// Reward on a collision step (all four functions).
+/// Reward on a collision step (all four functions), the paper's; `[env] collision_reward`
+/// may set another.
 pub const COLLISION_REWARD: f32 = -10.0;
 /// Reward on reaching the goal (eqs. 3 and 4).
 pub const GOAL_REWARD: f32 = 10.0;
@@ -68,13 +69,28 @@ pub struct StepEvent {
     pub theta: f32,
 }
 
-/// Reward of one step. `c` is the turn penalty of eqs. 3–4 (0.3) and
-/// `v_max` the largest action speed (0.4 m/s). A collision outranks reaching
-/// the goal in the same step.
-pub fn reward(kind: RewardKind, e: StepEvent, c: f32, v_max: f32) -> f32 {
+/// The constants of the reward functions an env config may set.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RewardParams {
+    /// c of eqs. 3–4, the turn penalty (the paper's 0.3).
+    pub turn_penalty: f32,
+    /// v_max of eq. 3, the largest action speed (0.4 m/s with the paper's actions).
+    pub v_max: f32,
+    /// Reward of a collision step ([`COLLISION_REWARD`] in the paper).
+    pub collision: f32,
+}
+
+impl RewardParams {
+    /// The paper's constants: c = 0.3, v_max = 0.4 m/s, −10 on collision.
+    pub const PAPER: RewardParams = RewardParams { turn_penalty: 0.3, v_max: 0.4, collision: COLLISION_REWARD };
+}
+
+/// Reward of one step. A collision outranks reaching the goal in the same step.
+pub fn reward(kind: RewardKind, e: StepEvent, p: RewardParams) -> f32 {
     if e.collided {
-        return COLLISION_REWARD;
+        return p.collision;
     }
+    let (c, v_max) = (p.turn_penalty, p.v_max);
     match kind {
         RewardKind::Simple => SIMPLE_STEP_REWARD,
         RewardKind::Behaviour => e.v - e.omega.abs(),
@@ -100,48 +116,63 @@ mod tests {
         StepEvent { collided, goal_reached: goal, v, omega, theta }
     }
 
+    const P: RewardParams = RewardParams::PAPER;
+
     // Values by hand from the paper's equations with c = 0.3, v_max = 0.4.
     #[test]
     fn simple_eq1() {
-        assert_eq!(reward(RewardKind::Simple, ev(true, false, 0.4, 0.0, 0.0), 0.3, 0.4), -10.0);
-        assert_eq!(reward(RewardKind::Simple, ev(false, false, 0.2, FRAC_PI_6, 0.0), 0.3, 0.4), 0.1);
+        assert_eq!(reward(RewardKind::Simple, ev(true, false, 0.4, 0.0, 0.0), P), -10.0);
+        assert_eq!(reward(RewardKind::Simple, ev(false, false, 0.2, FRAC_PI_6, 0.0), P), 0.1);
         // No goal in eq. 1: reaching one is not rewarded and does not end the episode.
-        assert_eq!(reward(RewardKind::Simple, ev(false, true, 0.2, 0.0, 0.0), 0.3, 0.4), 0.1);
+        assert_eq!(reward(RewardKind::Simple, ev(false, true, 0.2, 0.0, 0.0), P), 0.1);
         assert!(!terminates(RewardKind::Simple, ev(false, true, 0.2, 0.0, 0.0), true));
     }
 
     #[test]
     fn behaviour_eq2() {
         // 0.4 − π/6 = 0.4 − 0.5235988 = −0.1235988
-        let r = reward(RewardKind::Behaviour, ev(false, false, 0.4, -FRAC_PI_6, 0.0), 0.3, 0.4);
+        let r = reward(RewardKind::Behaviour, ev(false, false, 0.4, -FRAC_PI_6, 0.0), P);
         assert!((r - (-0.123_598_8)).abs() < 1e-6, "{r}");
-        assert_eq!(reward(RewardKind::Behaviour, ev(false, false, 0.2, 0.0, 0.0), 0.3, 0.4), 0.2);
-        assert_eq!(reward(RewardKind::Behaviour, ev(true, false, 0.2, 0.0, 0.0), 0.3, 0.4), -10.0);
+        assert_eq!(reward(RewardKind::Behaviour, ev(false, false, 0.2, 0.0, 0.0), P), 0.2);
+        assert_eq!(reward(RewardKind::Behaviour, ev(true, false, 0.2, 0.0, 0.0), P), -10.0);
     }
 
     #[test]
     fn negative_eq3() {
         // Straight at the goal at full speed: (0.4 − 0)·cos 0 − 0.4 = 0.
-        assert_eq!(reward(RewardKind::Negative, ev(false, false, 0.4, 0.0, 0.0), 0.3, 0.4), 0.0);
+        assert_eq!(reward(RewardKind::Negative, ev(false, false, 0.4, 0.0, 0.0), P), 0.0);
         // v = 0.2, ω = π/6, θ = π/3: (0.2 − 0.3·0.5235988)·0.5 − 0.4 = 0.0429204·0.5 − 0.4 = −0.3785398
-        let r = reward(RewardKind::Negative, ev(false, false, 0.2, FRAC_PI_6, FRAC_PI_3), 0.3, 0.4);
+        let r = reward(RewardKind::Negative, ev(false, false, 0.2, FRAC_PI_6, FRAC_PI_3), P);
         assert!((r - (-0.378_539_8)).abs() < 1e-6, "{r}");
         // Facing away (θ = π) at 0.4: −0.4 − 0.4 = −0.8, the bottom of [−0.8, 0].
-        let r = reward(RewardKind::Negative, ev(false, false, 0.4, 0.0, PI), 0.3, 0.4);
+        let r = reward(RewardKind::Negative, ev(false, false, 0.4, 0.0, PI), P);
         assert!((r + 0.8).abs() < 1e-6, "{r}");
-        assert_eq!(reward(RewardKind::Negative, ev(false, true, 0.4, 0.0, 0.0), 0.3, 0.4), 10.0);
-        assert_eq!(reward(RewardKind::Negative, ev(true, false, 0.4, 0.0, 0.0), 0.3, 0.4), -10.0);
+        assert_eq!(reward(RewardKind::Negative, ev(false, true, 0.4, 0.0, 0.0), P), 10.0);
+        assert_eq!(reward(RewardKind::Negative, ev(true, false, 0.4, 0.0, 0.0), P), -10.0);
         assert!(terminates(RewardKind::Negative, ev(false, true, 0.4, 0.0, 0.0), false));
     }
 
     #[test]
     fn positive_eq4() {
         // v = 0.4, ω = −π/12, θ = −π/3: (0.4 − 0.3·0.2617994)·0.5 = 0.3214602·0.5 = 0.1607301
-        let r = reward(RewardKind::Positive, ev(false, false, 0.4, -PI / 12.0, -FRAC_PI_3), 0.3, 0.4);
+        let r = reward(RewardKind::Positive, ev(false, false, 0.4, -PI / 12.0, -FRAC_PI_3), P);
         assert!((r - 0.160_730_1).abs() < 1e-6, "{r}");
-        assert_eq!(reward(RewardKind::Positive, ev(false, true, 0.2, 0.0, 1.0), 0.3, 0.4), 10.0);
+        assert_eq!(reward(RewardKind::Positive, ev(false, true, 0.2, 0.0, 1.0), P), 10.0);
         // A collision outranks the goal in the same step.
-        assert_eq!(reward(RewardKind::Positive, ev(true, true, 0.2, 0.0, 1.0), 0.3, 0.4), -10.0);
+        assert_eq!(reward(RewardKind::Positive, ev(true, true, 0.2, 0.0, 1.0), P), -10.0);
+    }
+
+    #[test]
+    fn collision_reward_is_configurable_and_only_moves_collisions() {
+        let p = RewardParams { collision: -30.0, ..P };
+        for k in [RewardKind::Simple, RewardKind::Behaviour, RewardKind::Negative, RewardKind::Positive] {
+            assert_eq!(reward(k, ev(true, false, 0.4, 0.0, 0.0), p), -30.0);
+            // A collision outranks the goal whatever it costs.
+            assert_eq!(reward(k, ev(true, true, 0.4, 0.0, 0.0), p), -30.0);
+            let step = ev(false, false, 0.2, FRAC_PI_6, FRAC_PI_3);
+            assert_eq!(reward(k, step, p), reward(k, step, P), "{k:?}: a step without collision");
+        }
+        assert_eq!(reward(RewardKind::Negative, ev(false, true, 0.4, 0.0, 0.0), p), 10.0);
     }
 
     #[test]

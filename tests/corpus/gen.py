@@ -77,6 +77,7 @@ configs = {
     'actions_too_fast': ('env', 'actions', '[[5.0, 0.0]]'),
     'actions_ragged': ('env', 'actions', '[[0.2]]'),
     'turn_penalty_negative': ('env', 'turn_penalty', '-1.0'),
+    'collision_reward_positive': ('env', 'collision_reward', '10.0'),
     'substeps_one': ('env', 'substeps', '1'),
     'collision_arc_zero': ('env', 'collision_arc_deg', '0.0'),
     'depth_far_below_near': ('env', 'depth_far_m', '0.01'),

@@ -79,6 +79,29 @@ fn step_limit_truncates_never_terminates() {
 }
 
 #[test]
+fn collision_reward_sets_the_collision_step_only() {
+    // `[env] collision_reward = -30`: driving straight at the wall earns eq. 2's 0.4 per step,
+    // then -30 on the step the laser comes within the collision distance.
+    let mut c = cfg("unused", RewardKind::Behaviour);
+    c.collision_reward = -30.0;
+    let mut env = Env::with_world(&c, wall_world(200, true, None)).unwrap();
+    env.reset(0).unwrap();
+    let mut steps = 0;
+    loop {
+        let s = env.step(7).unwrap();
+        steps += 1;
+        if s.info.collided {
+            assert_eq!(s.reward, -30.0);
+            assert!(s.terminated);
+            break;
+        }
+        assert!((s.reward - 0.4).abs() < 1e-6, "step {steps}: {}", s.reward);
+        assert!(steps < 60, "never reached the wall");
+    }
+    assert!(steps > 1, "the wall should be some steps away");
+}
+
+#[test]
 fn collision_terminates_only_when_the_rules_say_so() {
     for ends in [true, false] {
         let mut env = Env::with_world(&cfg("unused", RewardKind::Behaviour), wall_world(200, ends, None)).unwrap();
