@@ -22,6 +22,7 @@ class EnvFacts(NamedTuple):
     actions: list
     has_goal: bool
     sectors: int
+    sectors_scale: float
     max_steps: int
     world: str
     procedural: bool
@@ -61,7 +62,7 @@ def observation_space(facts: EnvFacts, uint8: bool) -> spaces.Dict:
     if facts.has_goal:
         parts["goal"] = spaces.Box(np.array([0.0, -1.0], np.float32), np.array([1.0, 1.0], np.float32), dtype=np.float32)
     if facts.sectors:
-        parts["sectors"] = spaces.Box(0.0, 1.0, (facts.sectors,), np.float32)
+        parts["sectors"] = spaces.Box(0.0, facts.sectors_scale, (facts.sectors,), np.float32)
     return spaces.Dict(parts)
 
 

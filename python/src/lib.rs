@@ -164,6 +164,8 @@ struct Facts {
     has_goal: bool,
     /// Range sectors after the goal features ([`EnvConfig::range_sectors`]).
     sectors: usize,
+    /// A sector's largest reading ([`EnvConfig::range_sectors_scale`]).
+    sectors_scale: f32,
     /// Goal features + sectors: the one vector that crosses to Python, split there.
     features: usize,
     max_steps: usize,
@@ -181,6 +183,7 @@ impl Facts {
             actions: cfg.actions.clone(),
             has_goal: cfg.reward.needs_goal(),
             sectors: cfg.range_sectors,
+            sectors_scale: cfg.range_sectors_scale,
             features: cfg.vector_features(),
             max_steps: world.rules.max_steps,
             world_name: world.name.clone(),
@@ -197,6 +200,7 @@ impl Facts {
         d.set_item("actions", self.actions.clone())?;
         d.set_item("has_goal", self.has_goal)?;
         d.set_item("sectors", self.sectors)?;
+        d.set_item("sectors_scale", self.sectors_scale)?;
         d.set_item("max_steps", self.max_steps)?;
         d.set_item("world", &self.world_name)?;
         d.set_item("procedural", self.procedural)?;
@@ -239,7 +243,7 @@ impl PyEnv {
     }
 
     /// What the Python side builds its spaces from: width, height, stack, actions [(v, ω)],
-    /// has_goal, sectors, max_steps, world, procedural, resample_every, renderer.
+    /// has_goal, sectors, sectors_scale, max_steps, world, procedural, resample_every, renderer.
     fn facts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         self.facts.to_dict(py, lock(&self.env).renderer_name())
     }

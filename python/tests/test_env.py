@@ -162,6 +162,25 @@ def test_render_and_depth_wrapper():
         navrl.DepthObservation(gymnasium.make("navrl/Navigation-v0", renderer="cpu"))
 
 
+def test_range_sectors_scale_sets_the_readings_and_the_space():
+    # range_sectors_scale = 4: every reading is 4x the unscaled one, and the space says so.
+    env = gymnasium.make("navrl/Obstacles-v0", renderer="cpu", range_sectors=8, range_sectors_scale=4.0, obs_dtype="float32")
+    plain = gymnasium.make("navrl/Obstacles-v0", renderer="cpu", range_sectors=8, obs_dtype="float32")
+    assert env.observation_space["sectors"].high.max() == 4.0
+    check_env(env.unwrapped, skip_render_check=True)
+    obs, _ = env.reset(seed=5)
+    ref, _ = plain.reset(seed=5)
+    for k in range(20):
+        assert np.array_equal(obs["sectors"], np.float32(4.0) * ref["sectors"]), k
+        assert env.observation_space["sectors"].contains(obs["sectors"])
+        obs, _, term, trunc, _ = env.step(k % 10)
+        ref, _, rterm, rtrunc, _ = plain.step(k % 10)
+        assert (term, trunc) == (rterm, rtrunc)
+        if term or trunc:
+            obs, _ = env.reset(seed=50 + k)
+            ref, _ = plain.reset(seed=50 + k)
+
+
 def test_range_sectors_reach_python_as_the_rust_env_computes_them():
     # 8 sectors on navigation: the goal keeps its two features, the sectors follow in their own key.
     env = gymnasium.make("navrl/Navigation-v0", renderer="cpu", range_sectors=8, obs_dtype="float32")

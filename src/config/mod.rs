@@ -182,6 +182,7 @@ fn env_table(e: &EnvConfig) -> toml::Table {
     t.insert("velocity_noise".into(), float(dr.velocity_noise));
     t.insert("range_sectors".into(), Value::Integer(e.range_sectors as i64));
     t.insert("range_sectors_far_m".into(), float(e.range_sectors_far_m));
+    t.insert("range_sectors_scale".into(), float(e.range_sectors_scale));
     t
 }
 

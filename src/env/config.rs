@@ -68,6 +68,8 @@ pub struct RawEnvConfig {
     pub range_sectors: Option<usize>,
     /// Range at which a sector's feature saturates at 1, m (1.0).
     pub range_sectors_far_m: Option<f32>,
+    /// Factor on every sector's reading (1.0).
+    pub range_sectors_scale: Option<f32>,
 }
 
 /// Where [`Env::reset`](super::Env::reset) puts the robot (evaluation always plays its fixed list).
@@ -139,6 +141,9 @@ pub struct EnvConfig {
     pub range_sectors: usize,
     /// A sector reads min(range, this) / this, m (default 1.0).
     pub range_sectors_far_m: f32,
+    /// A sector's reading is multiplied by this (default 1.0): a larger input weighs the sectors
+    /// more beside the 1 536 convolutional features from the first update on.
+    pub range_sectors_scale: f32,
 }
 
 /// Domain randomisation of the sensor and the actuation, drawn from each episode's seed
@@ -211,6 +216,7 @@ impl EnvConfig {
             randomise: Randomisation::default(),
             range_sectors: 0,
             range_sectors_far_m: 1.0,
+            range_sectors_scale: 1.0,
         }
     }
 
@@ -373,6 +379,10 @@ impl EnvConfig {
                 "range_sectors_far_m",
                 format!("must lie in (0, {}] m (the laser's range), got {}", crate::sim::robot::LASER_MAX_RANGE, cfg.range_sectors_far_m),
             ));
+        }
+        cfg.range_sectors_scale = raw.range_sectors_scale.unwrap_or(cfg.range_sectors_scale);
+        if !(cfg.range_sectors_scale.is_finite() && cfg.range_sectors_scale > 0.0 && cfg.range_sectors_scale <= 100.0) {
+            return Err(err("range_sectors_scale", format!("must lie in (0, 100], got {}", cfg.range_sectors_scale)));
         }
         if cfg.start_sampling == StartSampling::Free {
             // Fail here, not at the first reset: the world must have free space at this clearance.

@@ -41,7 +41,7 @@ pub fn collision_range(ranges: &[f32], arc_deg: f32) -> f32 {
 
 /// The minimum of `ranges` (beam k at k·360/n °, counter-clockwise) in `out.len()` equal
 /// sectors, sector j centred on bearing j·360/`out.len()` °, each as min(range, far) / far in
-/// [0, 1]. A sector of w beams holds beams j·w − ⌊w/2⌋ … j·w − ⌊w/2⌋ + w − 1 (mod n); n must be a
+/// [0, 1], times `scale`. A sector of w beams holds beams j·w − ⌊w/2⌋ … j·w − ⌊w/2⌋ + w − 1 (mod n); n must be a
 /// multiple of the sector count (the config checks it).
 ///
 /// ```
@@ -49,10 +49,12 @@ pub fn collision_range(ranges: &[f32], arc_deg: f32) -> f32 {
 /// laser[0] = 0.5; // straight ahead
 /// laser[100] = 0.25; // 100° to the left: the sector centred on 90°
 /// let mut s = [0.0f32; 4];
-/// navrl::env::range_sectors(&laser, 1.0, &mut s);
+/// navrl::env::range_sectors(&laser, 1.0, 1.0, &mut s);
 /// assert_eq!(s, [0.5, 0.25, 1.0, 1.0]);
+/// navrl::env::range_sectors(&laser, 1.0, 4.0, &mut s);
+/// assert_eq!(s, [2.0, 1.0, 4.0, 4.0]);
 /// ```
-pub fn range_sectors(ranges: &[f32], far: f32, out: &mut [f32]) {
+pub fn range_sectors(ranges: &[f32], far: f32, scale: f32, out: &mut [f32]) {
     let (n, sectors) = (ranges.len(), out.len());
     if sectors == 0 {
         return;
@@ -61,7 +63,7 @@ pub fn range_sectors(ranges: &[f32], far: f32, out: &mut [f32]) {
     for (j, o) in out.iter_mut().enumerate() {
         let first = (j * w + n - w / 2) % n;
         let nearest = (0..w).map(|i| ranges[(first + i) % n]).fold(far, f32::min);
-        *o = nearest.max(0.0) / far;
+        *o = scale * (nearest.max(0.0) / far);
     }
 }
 
@@ -155,7 +157,7 @@ impl EnvCore {
         self.dr =
             self.cfg.randomise.any().then(|| EpisodeRandomisation::new(&self.cfg.randomise, seed ^ 0xD1B5_4A32_D192_ED03, self.focal_px));
         self.laser.scan(pose);
-        range_sectors(self.laser.ranges(), self.cfg.range_sectors_far_m, &mut self.sectors);
+        range_sectors(self.laser.ranges(), self.cfg.range_sectors_far_m, self.cfg.range_sectors_scale, &mut self.sectors);
     }
 
     /// This episode's camera height offset, m (0 without randomisation).
@@ -202,7 +204,7 @@ impl EnvCore {
         let pose = self.physics.pose();
         let t1 = Instant::now();
         self.laser.scan(pose);
-        range_sectors(self.laser.ranges(), self.cfg.range_sectors_far_m, &mut self.sectors);
+        range_sectors(self.laser.ranges(), self.cfg.range_sectors_far_m, self.cfg.range_sectors_scale, &mut self.sectors);
         let collided = collision_range(self.laser.ranges(), self.cfg.collision_arc_deg) < self.world.rules.collision_distance;
         let t2 = Instant::now();
         self.steps += 1;

@@ -252,6 +252,7 @@ fn metadata(net: &QNetConfig, config: Option<&Config>) -> Vec<StringStringEntryP
         if e.range_sectors > 0 {
             m.push(("navrl.range_sectors", e.range_sectors.to_string()));
             m.push(("navrl.range_sectors_far_m", e.range_sectors_far_m.to_string()));
+            m.push(("navrl.range_sectors_scale", e.range_sectors_scale.to_string()));
         }
     }
     m.into_iter().map(|(k, v)| StringStringEntryProto { key: k.into(), value: v }).collect()

@@ -19,16 +19,16 @@ fn sectors_are_centred_on_their_bearing_wrap_around_and_saturate() {
     laser[23] = 0.25;
     laser[337] = 0.125; // the last beam of sector 7 (293..=337)
     let mut s = [0.0f32; 8];
-    range_sectors(&laser, far, &mut s);
+    range_sectors(&laser, far, 1.0, &mut s);
     assert_eq!(s, [0.5, 0.25, 1.0, 1.0, 1.0, 1.0, 1.0, 0.125]);
     // Beyond the far range reads 1; inside an obstacle (range 0) reads 0; the far range divides.
     let mut laser = vec![1.5f32; 360];
     laser[180] = 0.0;
     let mut s = [0.0f32; 4];
-    range_sectors(&laser, 2.0, &mut s);
+    range_sectors(&laser, 2.0, 1.0, &mut s);
     assert_eq!(s, [0.75, 0.75, 0.0, 0.75]);
     // No sectors: nothing to write.
-    range_sectors(&laser, 2.0, &mut []);
+    range_sectors(&laser, 2.0, 1.0, &mut []);
 }
 
 fn env(sectors: usize) -> Env {
@@ -45,7 +45,7 @@ fn observations_carry_the_sectors_of_the_last_scan_and_nothing_else_changes() {
     let (a, b) = (with.reset(3).unwrap(), without.reset(3).unwrap());
     assert_eq!((a.frames == b.frames, a.sectors.len(), b.sectors.len()), (true, 12, 0));
     let mut expect = vec![0.0f32; 12];
-    range_sectors(with.laser(), 1.0, &mut expect);
+    range_sectors(with.laser(), 1.0, 1.0, &mut expect);
     assert_eq!(a.sectors, expect);
     let mut near = false;
     for k in 0..60 {
@@ -54,7 +54,7 @@ fn observations_carry_the_sectors_of_the_last_scan_and_nothing_else_changes() {
         assert_eq!((s.reward, s.terminated, s.obs.frames == t.obs.frames), (t.reward, t.terminated, true));
         let got = s.obs.sectors.to_vec();
         let ended = s.terminated || s.truncated;
-        range_sectors(with.laser(), 1.0, &mut expect);
+        range_sectors(with.laser(), 1.0, 1.0, &mut expect);
         assert_eq!(got, expect, "step {k}");
         assert!(got.iter().all(|v| (0.0..=1.0).contains(v)));
         near |= got.iter().any(|&v| v < 1.0);
@@ -64,6 +64,34 @@ fn observations_carry_the_sectors_of_the_last_scan_and_nothing_else_changes() {
         }
     }
     assert!(near, "some sector must see an obstacle within 1 m in 60 steps of the obstacle room");
+}
+
+/// `range_sectors_scale` multiplies every reading and changes nothing else.
+#[test]
+fn the_sector_scale_multiplies_the_readings_only() {
+    let mut scaled_cfg = EnvConfig::new("obstacles", RewardKind::Simple);
+    scaled_cfg.renderer = RendererKind::Cpu;
+    scaled_cfg.range_sectors = 8;
+    scaled_cfg.range_sectors_scale = 4.0;
+    let (mut scaled, mut plain) = (Env::new(&scaled_cfg).unwrap(), env(8));
+    let (a, b) = (scaled.reset(5).unwrap(), plain.reset(5).unwrap());
+    assert_eq!(a.frames, b.frames);
+    assert_eq!(a.sectors, b.sectors.iter().map(|v| 4.0 * v).collect::<Vec<_>>());
+    let mut near = false;
+    for k in 0..40 {
+        let action = [7, 2, 0, 9][k % 4];
+        let (s, t) = (scaled.step(action).unwrap(), plain.step(action).unwrap());
+        assert_eq!((s.reward, s.terminated, s.obs.frames == t.obs.frames), (t.reward, t.terminated, true));
+        for (x, y) in s.obs.sectors.iter().zip(t.obs.sectors) {
+            assert_eq!(*x, 4.0 * y, "step {k}");
+        }
+        near |= t.obs.sectors.iter().any(|&v| v < 1.0);
+        if s.terminated || s.truncated {
+            scaled.reset(k as u64).unwrap();
+            plain.reset(k as u64).unwrap();
+        }
+    }
+    assert!(near, "some sector must see an obstacle within 1 m");
 }
 
 /// A goal agent with sectors: the network takes 2 + 8 vector inputs, training resumes bit for bit,
