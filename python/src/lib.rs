@@ -10,7 +10,7 @@ use std::path::Path;
 use std::sync::{Mutex, MutexGuard};
 use std::time::Instant;
 
-use navrl::env::{Env, EnvConfig, RawEnvConfig, VecEnv};
+use navrl::env::{Env, EnvConfig, FeatureLayout, RawEnvConfig, VecEnv};
 use navrl::replay::quantise;
 use navrl::shipped::{self, Kind};
 use navrl::sim::World;
@@ -161,13 +161,10 @@ struct Facts {
     height: usize,
     stack: usize,
     actions: Vec<(f32, f32)>,
-    has_goal: bool,
-    /// Range sectors after the goal features ([`EnvConfig::range_sectors`]).
-    sectors: usize,
+    /// Goal features, then sectors: the one vector that crosses to Python, split there.
+    layout: FeatureLayout,
     /// A sector's largest reading ([`EnvConfig::range_sectors_scale`]).
     sectors_scale: f32,
-    /// Goal features + sectors: the one vector that crosses to Python, split there.
-    features: usize,
     max_steps: usize,
     world_name: String,
     procedural: bool,
@@ -181,10 +178,8 @@ impl Facts {
             height: cfg.height,
             stack: cfg.frame_stack,
             actions: cfg.actions.clone(),
-            has_goal: cfg.reward.needs_goal(),
-            sectors: cfg.range_sectors,
+            layout: cfg.feature_layout(),
             sectors_scale: cfg.range_sectors_scale,
-            features: cfg.vector_features(),
             max_steps: world.rules.max_steps,
             world_name: world.name.clone(),
             procedural: world.procedural.is_some(),
@@ -198,8 +193,8 @@ impl Facts {
         d.set_item("height", self.height)?;
         d.set_item("stack", self.stack)?;
         d.set_item("actions", self.actions.clone())?;
-        d.set_item("has_goal", self.has_goal)?;
-        d.set_item("sectors", self.sectors)?;
+        d.set_item("has_goal", self.layout.goal)?;
+        d.set_item("sectors", self.layout.sectors)?;
         d.set_item("sectors_scale", self.sectors_scale)?;
         d.set_item("max_steps", self.max_steps)?;
         d.set_item("world", &self.world_name)?;
@@ -327,9 +322,9 @@ impl PyEnv {
             None => Depth::F32(obs.frames.to_vec()),
         };
         let depth = depth.into_py(py, &[f.stack, f.height, f.width])?;
-        let features = (f.features > 0).then(|| {
-            let mut v = vec![0.0f32; f.features];
-            obs.write_features(&mut v);
+        let features = (!f.layout.is_empty()).then(|| {
+            let mut v = vec![0.0f32; f.layout.len()];
+            f.layout.write(&obs, &mut v);
             PyArray1::from_vec(py, v).into_any()
         });
         Ok((depth, features))
@@ -401,7 +396,7 @@ impl PyVecEnv {
         let f = &self.facts;
         Ok((
             depth.into_py(py, &[n, f.stack, f.height, f.width])?,
-            goal.map(|g| PyArray1::from_vec(py, g).reshape([n, f.features]).map(|a| a.into_any())).transpose()?,
+            goal.map(|g| PyArray1::from_vec(py, g).reshape([n, f.layout.len()]).map(|a| a.into_any())).transpose()?,
         ))
     }
 
@@ -473,7 +468,7 @@ impl PyVecEnv {
         let items: Vec<Bound<'py, PyAny>> = vec![
             s.depth.into_py(py, &[n, f.stack, f.height, f.width])?,
             match s.goal {
-                Some(g) => PyArray1::from_vec(py, g).reshape([n, f.features])?.into_any(),
+                Some(g) => PyArray1::from_vec(py, g).reshape([n, f.layout.len()])?.into_any(),
                 None => py.None().into_bound(py),
             },
             PyArray1::from_vec(py, s.reward).into_any(),
@@ -529,11 +524,11 @@ impl PyVecEnv {
 
 /// The depth stacks and vector features (goal, then sectors) of envs `range`, concatenated.
 fn observations(facts: &Facts, stacks: &Option<U8Stacks>, venv: &VecEnv, range: std::ops::Range<usize>) -> (Depth, Option<Vec<f32>>) {
-    let f = facts.features;
+    let f = facts.layout.len();
     let mut goal = (f > 0).then(|| vec![0.0f32; f * range.len()]);
     if let Some(g) = goal.as_mut() {
         for (chunk, i) in g.chunks_exact_mut(f).zip(range.clone()) {
-            venv.observation(i).write_features(chunk);
+            facts.layout.write(&venv.observation(i), chunk);
         }
     }
     let depth = match stacks {

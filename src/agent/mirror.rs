@@ -16,7 +16,7 @@
 
 use rand::Rng;
 
-use crate::env::{mirror_actions, EnvConfig};
+use crate::env::{mirror_actions, EnvConfig, FeatureLayout};
 use crate::error::{Error, Result};
 use crate::replay::SampledBatch;
 
@@ -26,29 +26,26 @@ pub struct Mirror {
     /// Probability that a sampled transition is mirrored, in [0, 1].
     pub prob: f64,
     width: usize,
-    /// Whether the vector features start with the goal's (d, θ / π).
-    goal: bool,
-    /// Range sectors after the goal features.
-    sectors: usize,
+    /// The vector features (goal, then sectors) and how they reflect.
+    features: FeatureLayout,
     /// `actions[a]` = the index of action a's mirror image.
     actions: Vec<usize>,
 }
 
 impl Mirror {
-    /// The mirror of `width`-pixel frames, vector features of `goal` (2: d, θ/π) then
-    /// `sectors` range sectors, and the actions `actions` (v, ω). Refuses an action set
-    /// in which some (v, ω) has no (v, −ω).
-    pub fn new(prob: f64, width: usize, goal: bool, sectors: usize, actions: &[(f32, f32)]) -> Result<Mirror> {
+    /// The mirror of `width`-pixel frames, vector features laid out as `features`, and the
+    /// actions `actions` (v, ω). Refuses an action set in which some (v, ω) has no (v, −ω).
+    pub fn new(prob: f64, width: usize, features: FeatureLayout, actions: &[(f32, f32)]) -> Result<Mirror> {
         if !(0.0..=1.0).contains(&prob) {
             return Err(Error::Argument(format!("mirror probability {prob} must lie in [0, 1]")));
         }
         let map = mirror_actions(actions)?;
-        Ok(Mirror { prob, width, goal, sectors, actions: map })
+        Ok(Mirror { prob, width, features, actions: map })
     }
 
     /// The mirror of an env config's observations and actions.
     pub fn for_env(prob: f64, env: &EnvConfig) -> Result<Mirror> {
-        Mirror::new(prob, env.width, env.goal_features() == 2, env.range_sectors, &env.actions)
+        Mirror::new(prob, env.width, env.feature_layout(), &env.actions)
     }
 
     /// The mirror image of action `a`.
@@ -63,26 +60,9 @@ impl Mirror {
         }
     }
 
-    /// Vector features per observation: the goal's (0 or 2), then the sectors.
-    fn feature_count(&self) -> usize {
-        if self.goal {
-            2 + self.sectors
-        } else {
-            self.sectors
-        }
-    }
-
     /// Mirrors one observation's vector features (goal, then sectors) in place.
     pub fn features(&self, f: &mut [f32]) {
-        debug_assert_eq!(f.len(), self.feature_count());
-        let (start, n) = (if self.goal { 2 } else { 0 }, self.sectors);
-        if self.goal {
-            f[1] = -f[1];
-        }
-        if n > 1 {
-            // Sector 0 (straight ahead) stays; k and n − k swap.
-            f[start + 1..start + n].reverse();
-        }
+        self.features.mirror(f);
     }
 
     /// Mirrors each transition of `batch` with probability `prob` (one draw from `rng` per
@@ -99,7 +79,7 @@ impl Mirror {
             }
             self.frames(&mut batch.obs[i * obs..(i + 1) * obs]);
             self.frames(&mut batch.next_obs[i * obs..(i + 1) * obs]);
-            let f = self.feature_count();
+            let f = self.features.len();
             self.features(&mut batch.goals[i * f..(i + 1) * f]);
             self.features(&mut batch.next_goals[i * f..(i + 1) * f]);
             batch.actions[i] = self.actions[batch.actions[i]];
@@ -114,32 +94,20 @@ mod tests {
     #[test]
     fn hand_computed_frame_goal_and_sectors() {
         // Two 1 × 3 frames, goal (d, θ/π), 4 sectors.
-        let m = Mirror::new(1.0, 3, true, 4, &crate::env::default_actions()).unwrap();
+        let m = Mirror::new(1.0, 3, FeatureLayout { goal: true, sectors: 4 }, &crate::env::default_actions()).unwrap();
         let mut frames = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
         m.frames(&mut frames);
         assert_eq!(frames, [3.0, 2.0, 1.0, 6.0, 5.0, 4.0]);
         let mut f = [0.5, 0.25, 0.1, 0.2, 0.3, 0.4];
         m.features(&mut f);
         assert_eq!(f, [0.5, -0.25, 0.1, 0.4, 0.3, 0.2]);
-        // No goal, 8 sectors: 0 and 4 stay, 1 ↔ 7, 2 ↔ 6, 3 ↔ 5.
-        let m = Mirror::new(1.0, 3, false, 8, &crate::env::default_actions()).unwrap();
-        let mut f = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0];
-        m.features(&mut f);
-        assert_eq!(f, [0.0, 7.0, 6.0, 5.0, 4.0, 3.0, 2.0, 1.0]);
-        // A goal without sectors: only θ changes.
-        let m = Mirror::new(1.0, 3, true, 0, &crate::env::default_actions()).unwrap();
-        let mut f = [0.5, 0.25];
-        m.features(&mut f);
-        assert_eq!(f, [0.5, -0.25]);
-        // Neither goal nor sectors: nothing to mirror.
-        let m = Mirror::new(1.0, 3, false, 0, &crate::env::default_actions()).unwrap();
-        m.features(&mut []);
-        assert!(Mirror::new(1.5, 3, false, 0, &crate::env::default_actions()).is_err());
+        // The other layouts: src/env/features.rs.
+        assert!(Mirror::new(1.5, 3, FeatureLayout { goal: false, sectors: 0 }, &crate::env::default_actions()).is_err());
     }
 
     #[test]
     fn a_batch_mirrors_each_transition_whole_or_not_at_all_and_twice_is_identity() {
-        let m = Mirror::new(0.5, 2, true, 2, &crate::env::default_actions()).unwrap();
+        let m = Mirror::new(0.5, 2, FeatureLayout { goal: true, sectors: 2 }, &crate::env::default_actions()).unwrap();
         let n = 64;
         let batch = SampledBatch {
             batch: n,
@@ -170,7 +138,7 @@ mod tests {
         }
         assert!((16..=48).contains(&mirrored), "about half of 64 mirrored, got {mirrored}");
         // Mirroring the mirrored ones again gives the batch back.
-        let mut all = Mirror::new(1.0, 2, true, 2, &crate::env::default_actions()).unwrap();
+        let mut all = Mirror::new(1.0, 2, FeatureLayout { goal: true, sectors: 2 }, &crate::env::default_actions()).unwrap();
         let mut twice = batch.clone();
         all.apply(&mut twice, &mut rng);
         all.apply(&mut twice, &mut rng);

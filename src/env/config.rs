@@ -5,6 +5,7 @@ use std::path::Path;
 
 use serde::Deserialize;
 
+use super::features::FeatureLayout;
 use super::reward::RewardKind;
 use crate::render::{DepthEncoding, DepthProfile, RendererKind};
 use crate::sim::robot::{MAX_ANGULAR_SPEED, MAX_LINEAR_SPEED};
@@ -220,18 +221,20 @@ impl EnvConfig {
         }
     }
 
+    /// The agent network's vector input: the goal's features for the goal-seeking rewards, then
+    /// the range sectors.
+    pub fn feature_layout(&self) -> FeatureLayout {
+        FeatureLayout { goal: self.reward.needs_goal(), sectors: self.range_sectors }
+    }
+
     /// Goal features the agent's network takes: 2 (d, θ) for the goal-seeking rewards, else 0.
     pub fn goal_features(&self) -> usize {
-        if self.reward.needs_goal() {
-            2
-        } else {
-            0
-        }
+        self.feature_layout().goal_len()
     }
 
     /// Non-image inputs of the agent's network: the goal features, then the range sectors.
     pub fn vector_features(&self) -> usize {
-        self.goal_features() + self.range_sectors
+        self.feature_layout().len()
     }
 
     /// How far a `free` start keeps from every solid in `world`, m.

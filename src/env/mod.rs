@@ -24,6 +24,7 @@
 mod collision;
 mod config;
 mod core;
+mod features;
 mod reward;
 mod vec;
 
@@ -32,6 +33,7 @@ use std::time::{Duration, Instant};
 pub use self::core::range_sectors;
 pub use collision::{collision_point, CollisionPoint};
 pub use config::{default_actions, mirror_actions, EnvConfig, Randomisation, RawEnvConfig, StartSampling};
+pub use features::{FeatureLayout, GOAL_FEATURES};
 pub use reward::{reward, terminates, RewardKind, RewardParams, StepEvent, COLLISION_REWARD, GOAL_REWARD, SIMPLE_STEP_REWARD};
 pub use vec::VecEnv;
 
@@ -47,7 +49,8 @@ pub struct Observation {
     pub frames: Vec<f32>,
     /// Goal features (d / diagonal, θ / π) for goal-seeking rewards, else `None`.
     pub goal: Option<[f32; 2]>,
-    /// The laser's range sectors in [0, 1] (empty unless the config's `range_sectors` > 0).
+    /// The laser's range sectors in [0, `range_sectors_scale`] (empty unless the config's
+    /// `range_sectors` > 0).
     pub sectors: Vec<f32>,
 }
 
@@ -65,7 +68,8 @@ pub struct ObsRef<'a> {
     pub frames: &'a [f32],
     /// Goal features (d / diagonal, θ / π), or `None`.
     pub goal: Option<[f32; 2]>,
-    /// The laser's range sectors in [0, 1] (empty unless the config's `range_sectors` > 0).
+    /// The laser's range sectors in [0, `range_sectors_scale`] (empty unless the config's
+    /// `range_sectors` > 0).
     pub sectors: &'a [f32],
 }
 
@@ -73,18 +77,6 @@ impl ObsRef<'_> {
     /// An owned copy.
     pub fn to_owned(&self) -> Observation {
         Observation { frames: self.frames.to_vec(), goal: self.goal, sectors: self.sectors.to_vec() }
-    }
-
-    /// Writes the network's vector input into `out` ([`EnvConfig::vector_features`] entries):
-    /// the goal features, then the range sectors. The goal fills what precedes the sectors only
-    /// when the network takes it: an obstacle agent evaluated on a world with goals gets none.
-    pub fn write_features(&self, out: &mut [f32]) {
-        let s = self.sectors.len().min(out.len());
-        let (head, tail) = out.split_at_mut(out.len() - s);
-        tail.copy_from_slice(&self.sectors[..s]);
-        if let (Some(g), 2) = (self.goal, head.len()) {
-            head.copy_from_slice(&g);
-        }
     }
 }
 

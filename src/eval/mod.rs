@@ -25,7 +25,7 @@ use rand_pcg::Pcg64;
 use rayon::prelude::*;
 
 use crate::config::Config;
-use crate::env::{Env, EnvConfig};
+use crate::env::{Env, EnvConfig, FeatureLayout};
 use crate::error::{Error, Result};
 use crate::nn::Learner;
 use crate::sim::World;
@@ -181,7 +181,9 @@ struct Slot {
     queue: std::vec::IntoIter<EpisodeSpec>,
     current: Option<(EpisodeSpec, EpisodeOutcome)>,
     obs: Vec<f32>,
-    goal: Vec<f32>,
+    /// The agent's vector features (goal, then sectors) in its layout.
+    features: Vec<f32>,
+    layout: FeatureLayout,
     /// The random policy's and ε-greedy's draws, reseeded from each episode's seed.
     rng: Pcg64,
     /// γ^t of the next reward (the realised discounted return of the calibration).
@@ -216,7 +218,7 @@ impl Slot {
         self.discount = 1.0;
         self.obs.clear();
         self.obs.extend_from_slice(&o.frames);
-        o.as_ref().write_features(&mut self.goal);
+        self.layout.write(&o.as_ref(), &mut self.features);
         let start = self.env.pose();
         let shortest = goal.map(|g| ((g[0] - start.x).hypot(g[1] - start.y)) as f64);
         let first = TrajPoint { pose: start, action: None, collided: false, goal_reached: false };
@@ -258,12 +260,13 @@ impl Slot {
             goal_reached: step.info.goal_reached,
         });
         self.obs.copy_from_slice(step.obs.frames);
-        step.obs.write_features(&mut self.goal);
+        self.layout.write(&step.obs, &mut self.features);
         Ok(step.terminated || step.truncated)
     }
 }
 
-fn make_slots(env_cfg: &EnvConfig, list: &[EpisodeSpec], envs: usize, goal_features: usize, layouts: &Arc<[u64]>) -> Result<Vec<Slot>> {
+fn make_slots(env_cfg: &EnvConfig, list: &[EpisodeSpec], envs: usize, layouts: &Arc<[u64]>) -> Result<Vec<Slot>> {
+    let layout = env_cfg.feature_layout();
     let envs = envs.clamp(1, list.len().max(1));
     (0..envs)
         .map(|j| {
@@ -272,7 +275,8 @@ fn make_slots(env_cfg: &EnvConfig, list: &[EpisodeSpec], envs: usize, goal_featu
                 queue: share(list, j, envs).into_iter(),
                 current: None,
                 obs: Vec::new(),
-                goal: vec![0.0; goal_features],
+                features: vec![0.0; layout.len()],
+                layout,
                 rng: Pcg64::seed_from_u64(0),
                 discount: 1.0,
                 layouts: layouts.clone(),
@@ -504,7 +508,7 @@ fn evaluate_discrete(
     let na = env_cfg.actions.len();
     let list = episode_list(start_count(world), goal_count, n, opts.seed);
     let layouts = layout_seeds(world, opts.layouts)?;
-    let mut slots = make_slots(env_cfg, &list, opts.envs, env_cfg.vector_features(), &layouts)?;
+    let mut slots = make_slots(env_cfg, &list, opts.envs, &layouts)?;
     let renderer = slots[0].env.renderer_name();
     let gamma = match &driver {
         Driver::Agent { gamma, .. } => *gamma,
@@ -524,7 +528,7 @@ fn evaluate_discrete(
             if s.current.is_some() {
                 live.push(j);
                 obs.extend_from_slice(&s.obs);
-                goals.extend_from_slice(&s.goal);
+                goals.extend_from_slice(&s.features);
             }
         }
         if live.is_empty() {

@@ -217,7 +217,7 @@ impl Session {
             width: config.env.width,
             height: config.env.height,
             stack: config.env.frame_stack,
-            goal_features: goal_features(&config.env),
+            goal_features: config.env.vector_features(),
             actions: config.env.actions.len(),
         };
         let mut agent = Agent::new(&config.agent, shape, config.train.seed)?;
@@ -347,8 +347,8 @@ impl Session {
         let mut interrupted = false;
         let mut finishing = false;
         let mut failure: Option<Error> = None;
-        let gf = goal_features(&self.config.env);
-        let (mut obs, mut goal) = (Vec::<f32>::new(), vec![0.0f32; gf]);
+        let layout = self.config.env.feature_layout();
+        let (mut obs, mut goal) = (Vec::<f32>::new(), vec![0.0f32; layout.len()]);
 
         'episodes: while !self.budget_spent() {
             if stopped(opts) || opts.session_episodes.is_some_and(|n| session_eps >= n) {
@@ -365,7 +365,7 @@ impl Session {
             let first = self.env.reset(derive_seed(t.seed, streams::TRAIN_ENV, ep))?;
             obs.clear();
             obs.extend_from_slice(&first.frames);
-            first.as_ref().write_features(&mut goal);
+            layout.write(&first.as_ref(), &mut goal);
             self.agent.start_episode(self.env.newest_frame(), &goal)?;
             let (mut ret, mut len, mut loss_sum, mut loss_n, mut hit) = (0.0f64, 0u64, 0.0f64, 0u64, false);
             let mut collision = None;
@@ -376,7 +376,7 @@ impl Session {
                 let step = self.env.step(action)?;
                 let (reward, terminated, truncated, info) = (step.reward, step.terminated, step.truncated, step.info);
                 obs.copy_from_slice(step.obs.frames);
-                step.obs.write_features(&mut goal);
+                layout.write(&step.obs, &mut goal);
                 ret += reward as f64;
                 len += 1;
                 hit |= info.collided;
@@ -551,12 +551,6 @@ impl Session {
         }
         Ok(notes)
     }
-}
-
-/// Vector inputs the agent's network takes beside the depth: goal features, then range
-/// sectors ([`crate::env::EnvConfig::vector_features`]).
-pub fn goal_features(env: &crate::env::EnvConfig) -> usize {
-    env.vector_features()
 }
 
 /// A world name or path turned into a directory-name part.
