@@ -168,6 +168,8 @@ fn env_table(e: &EnvConfig) -> toml::Table {
     t.insert("actions".into(), Value::Array(actions));
     t.insert("turn_penalty".into(), float(e.turn_penalty));
     t.insert("collision_reward".into(), float(e.collision_reward));
+    t.insert("proximity_penalty".into(), float(e.proximity_penalty));
+    t.insert("proximity_margin_m".into(), float(e.proximity_margin_m));
     t.insert("substeps".into(), Value::Integer(e.physics.substeps as i64));
     t.insert("solver_iterations".into(), Value::Integer(e.physics.solver_iterations as i64));
     t.insert("collision_arc_deg".into(), float(e.collision_arc_deg));

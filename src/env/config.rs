@@ -43,6 +43,10 @@ pub struct RawEnvConfig {
     pub turn_penalty: Option<f32>,
     /// Reward of a collision step (−10, the paper's, all four rewards).
     pub collision_reward: Option<f32>,
+    /// navrl's proximity cost per step at contact, falling linearly to 0 at the margin (0: off).
+    pub proximity_penalty: Option<f32>,
+    /// The proximity cost's margin, m (0.5).
+    pub proximity_margin_m: Option<f32>,
     /// Physics steps per 0.2 s control step (10).
     pub substeps: Option<usize>,
     /// Rapier solver iterations per physics step (1).
@@ -124,6 +128,12 @@ pub struct EnvConfig {
     pub turn_penalty: f32,
     /// Reward of a collision step (default −10: the paper's, in all four reward functions).
     pub collision_reward: f32,
+    /// navrl's proximity cost: a step that does not collide loses
+    /// `proximity_penalty · max(0, margin − nearest range) / margin`, the nearest range over the
+    /// collision arc (default 0: off, the paper's reward).
+    pub proximity_penalty: f32,
+    /// The proximity cost's margin, m (default 0.5).
+    pub proximity_margin_m: f32,
     /// Physics substeps and solver iterations (default 10 and 1).
     pub physics: PhysicsConfig,
     /// Laser beams within ±arc/2 of straight ahead define a collision, ° (default 360: the
@@ -210,6 +220,8 @@ impl EnvConfig {
             actions: default_actions(),
             turn_penalty: 0.3,
             collision_reward: super::reward::COLLISION_REWARD,
+            proximity_penalty: 0.0,
+            proximity_margin_m: 0.5,
             physics: PhysicsConfig::default(),
             collision_arc_deg: 360.0,
             start_sampling: StartSampling::Listed,
@@ -249,7 +261,13 @@ impl EnvConfig {
 
     /// The constants the reward functions take.
     pub fn reward_params(&self) -> super::reward::RewardParams {
-        super::reward::RewardParams { turn_penalty: self.turn_penalty, v_max: self.v_max(), collision: self.collision_reward }
+        super::reward::RewardParams {
+            turn_penalty: self.turn_penalty,
+            v_max: self.v_max(),
+            collision: self.collision_reward,
+            proximity_penalty: self.proximity_penalty,
+            proximity_margin_m: self.proximity_margin_m,
+        }
     }
 
     /// v_max of eq. 3: the largest action speed, m/s.
@@ -323,6 +341,14 @@ impl EnvConfig {
         // A collision must cost something, and no more than the f32 replay and the losses handle.
         if !(cfg.collision_reward.is_finite() && (-1000.0..0.0).contains(&cfg.collision_reward)) {
             return Err(err("collision_reward", format!("must lie in [-1000, 0), got {}", cfg.collision_reward)));
+        }
+        cfg.proximity_penalty = raw.proximity_penalty.unwrap_or(cfg.proximity_penalty);
+        if !(cfg.proximity_penalty.is_finite() && (0.0..=10.0).contains(&cfg.proximity_penalty)) {
+            return Err(err("proximity_penalty", format!("must lie in [0, 10] per step, got {}", cfg.proximity_penalty)));
+        }
+        cfg.proximity_margin_m = raw.proximity_margin_m.unwrap_or(cfg.proximity_margin_m);
+        if !(cfg.proximity_margin_m.is_finite() && cfg.proximity_margin_m > 0.0 && cfg.proximity_margin_m <= 5.0) {
+            return Err(err("proximity_margin_m", format!("must lie in (0, 5] m, got {}", cfg.proximity_margin_m)));
         }
         cfg.physics.substeps = raw.substeps.unwrap_or(cfg.physics.substeps);
         if !(10..=1000).contains(&cfg.physics.substeps) {

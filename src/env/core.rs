@@ -205,12 +205,13 @@ impl EnvCore {
         let t1 = Instant::now();
         self.laser.scan(pose);
         range_sectors(self.laser.ranges(), self.cfg.range_sectors_far_m, self.cfg.range_sectors_scale, &mut self.sectors);
-        let collided = collision_range(self.laser.ranges(), self.cfg.collision_arc_deg) < self.world.rules.collision_distance;
+        let nearest_m = collision_range(self.laser.ranges(), self.cfg.collision_arc_deg);
+        let collided = nearest_m < self.world.rules.collision_distance;
         let t2 = Instant::now();
         self.steps += 1;
         let polar = self.goal.map(|g| goal_polar(pose, g));
         let goal_reached = polar.is_some_and(|(d, _)| d <= self.world.rules.goal_radius);
-        let e = StepEvent { collided, goal_reached, v, omega, theta: polar.map_or(0.0, |p| p.1) };
+        let e = StepEvent { collided, goal_reached, v, omega, theta: polar.map_or(0.0, |p| p.1), nearest_m };
         let r = reward(self.cfg.reward, e, self.cfg.reward_params());
         let terminated = terminates(self.cfg.reward, e, self.world.rules.collision_ends_episode);
         let truncated = !terminated && self.steps >= self.world.rules.max_steps;

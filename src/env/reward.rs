@@ -67,6 +67,8 @@ pub struct StepEvent {
     pub omega: f32,
     /// Heading error to the goal after the step, rad in (−π, π] (0 without a goal).
     pub theta: f32,
+    /// The nearest laser range over the collision arc after the step, m.
+    pub nearest_m: f32,
 }
 
 /// The constants of the reward functions an env config may set.
@@ -78,11 +80,23 @@ pub struct RewardParams {
     pub v_max: f32,
     /// Reward of a collision step ([`COLLISION_REWARD`] in the paper).
     pub collision: f32,
+    /// navrl's proximity cost: every step that does not collide loses
+    /// `proximity_penalty · max(0, margin − nearest) / margin` (0 in the paper: off).
+    pub proximity_penalty: f32,
+    /// The margin of the proximity cost, m.
+    pub proximity_margin_m: f32,
 }
 
 impl RewardParams {
-    /// The paper's constants: c = 0.3, v_max = 0.4 m/s, −10 on collision.
-    pub const PAPER: RewardParams = RewardParams { turn_penalty: 0.3, v_max: 0.4, collision: COLLISION_REWARD };
+    /// The paper's constants: c = 0.3, v_max = 0.4 m/s, −10 on collision, no proximity cost.
+    pub const PAPER: RewardParams =
+        RewardParams { turn_penalty: 0.3, v_max: 0.4, collision: COLLISION_REWARD, proximity_penalty: 0.0, proximity_margin_m: 0.5 };
+
+    /// The proximity cost of a step that ends `nearest_m` from the nearest solid: from 0 at the
+    /// margin and beyond, linearly to `proximity_penalty` at contact.
+    pub fn proximity_cost(&self, nearest_m: f32) -> f32 {
+        self.proximity_penalty * ((self.proximity_margin_m - nearest_m).max(0.0) / self.proximity_margin_m)
+    }
 }
 
 /// Reward of one step. A collision outranks reaching the goal in the same step.
@@ -91,12 +105,18 @@ pub fn reward(kind: RewardKind, e: StepEvent, p: RewardParams) -> f32 {
         return p.collision;
     }
     let (c, v_max) = (p.turn_penalty, p.v_max);
-    match kind {
+    let r = match kind {
         RewardKind::Simple => SIMPLE_STEP_REWARD,
         RewardKind::Behaviour => e.v - e.omega.abs(),
         RewardKind::Negative | RewardKind::Positive if e.goal_reached => GOAL_REWARD,
         RewardKind::Negative => (e.v - c * e.omega.abs()) * e.theta.cos() - v_max,
         RewardKind::Positive => (e.v - c * e.omega.abs()) * e.theta.cos(),
+    };
+    // Off (the paper's reward, bit for bit) unless the config asks for it.
+    if p.proximity_penalty > 0.0 {
+        r - p.proximity_cost(e.nearest_m)
+    } else {
+        r
     }
 }
 
@@ -113,7 +133,7 @@ mod tests {
     use std::f32::consts::{FRAC_PI_3, FRAC_PI_6, PI};
 
     fn ev(collided: bool, goal: bool, v: f32, omega: f32, theta: f32) -> StepEvent {
-        StepEvent { collided, goal_reached: goal, v, omega, theta }
+        StepEvent { collided, goal_reached: goal, v, omega, theta, nearest_m: f32::INFINITY }
     }
 
     const P: RewardParams = RewardParams::PAPER;
@@ -173,6 +193,28 @@ mod tests {
             assert_eq!(reward(k, step, p), reward(k, step, P), "{k:?}: a step without collision");
         }
         assert_eq!(reward(RewardKind::Negative, ev(false, true, 0.4, 0.0, 0.0), p), 10.0);
+    }
+
+    #[test]
+    fn proximity_cost_by_hand_and_off_by_default() {
+        let p = RewardParams { proximity_penalty: 1.0, proximity_margin_m: 0.5, ..P };
+        let near = |m: f32| StepEvent { nearest_m: m, ..ev(false, false, 0.4, 0.0, 0.0) };
+        // eq. 1's 0.1, less 1.0 · (0.5 − 0.3) / 0.5 = 0.4: −0.3.
+        assert!((reward(RewardKind::Simple, near(0.3), p) - (-0.3)).abs() < 1e-6);
+        // eq. 3 straight at the goal (0), 0.4 m away: −(0.1 / 0.5) = −0.2.
+        assert!((reward(RewardKind::Negative, near(0.4), p) - (-0.2)).abs() < 1e-6);
+        // At the margin and beyond it costs nothing; at contact the whole penalty.
+        assert_eq!(reward(RewardKind::Simple, near(0.5), p), 0.1);
+        assert_eq!(reward(RewardKind::Simple, near(3.0), p), 0.1);
+        assert_eq!(p.proximity_cost(0.0), 1.0);
+        // The goal step pays it too; a collision step is the collision reward alone.
+        let goal = StepEvent { nearest_m: 0.25, ..ev(false, true, 0.4, 0.0, 0.0) };
+        assert!((reward(RewardKind::Negative, goal, p) - 9.5).abs() < 1e-6);
+        assert_eq!(reward(RewardKind::Negative, StepEvent { nearest_m: 0.1, ..ev(true, false, 0.4, 0.0, 0.0) }, p), -10.0);
+        // The paper's reward ignores the range entirely.
+        for k in [RewardKind::Simple, RewardKind::Behaviour, RewardKind::Negative, RewardKind::Positive] {
+            assert_eq!(reward(k, near(0.31), P), reward(k, near(5.0), P), "{k:?}");
+        }
     }
 
     #[test]

@@ -78,6 +78,8 @@ configs = {
     'actions_ragged': ('env', 'actions', '[[0.2]]'),
     'turn_penalty_negative': ('env', 'turn_penalty', '-1.0'),
     'collision_reward_positive': ('env', 'collision_reward', '10.0'),
+    'proximity_penalty_negative': ('env', 'proximity_penalty', '-0.5'),
+    'proximity_margin_zero': ('env', 'proximity_margin_m', '0.0'),
     'range_sectors_scale_zero': ('env', 'range_sectors_scale', '0.0'),
     'substeps_one': ('env', 'substeps', '1'),
     'collision_arc_zero': ('env', 'collision_arc_deg', '0.0'),

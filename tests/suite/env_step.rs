@@ -102,6 +102,37 @@ fn collision_reward_sets_the_collision_step_only() {
 }
 
 #[test]
+fn proximity_penalty_costs_each_step_by_the_nearest_range() {
+    // `[env] proximity_penalty = 1, proximity_margin_m = 0.6`: driving straight at the wall,
+    // each step earns eq. 2's 0.4 less 1 · max(0, 0.6 − nearest) / 0.6, the nearest laser range
+    // after the step (the whole ring, the default arc); the collision step is −10 alone.
+    let mut c = cfg("unused", RewardKind::Behaviour);
+    (c.proximity_penalty, c.proximity_margin_m) = (1.0, 0.6);
+    let mut env = Env::with_world(&c, wall_world(200, true, None)).unwrap();
+    env.reset(0).unwrap();
+    let (mut free, mut charged) = (0, 0);
+    for step in 1.. {
+        let s = env.step(7).unwrap();
+        let (reward, collided) = (s.reward, s.info.collided);
+        if collided {
+            assert_eq!(reward, -10.0);
+            break;
+        }
+        let nearest = env.nearest_obstacle().range_m;
+        let want = 0.4 - (0.6 - nearest).max(0.0) / 0.6;
+        assert!((reward - want).abs() < 1e-6, "step {step}: nearest {nearest} m, reward {reward} against {want}");
+        if nearest < 0.6 {
+            charged += 1;
+        } else {
+            free += 1;
+        }
+        assert!(step < 60, "never reached the wall");
+    }
+    // 0.4 m/s is 8 cm a step: a few steps inside the 0.3 m between margin and collision.
+    assert!(free > 1 && charged >= 2, "{free} free steps, {charged} charged");
+}
+
+#[test]
 fn collision_terminates_only_when_the_rules_say_so() {
     for ends in [true, false] {
         let mut env = Env::with_world(&cfg("unused", RewardKind::Behaviour), wall_world(200, ends, None)).unwrap();
