@@ -1,4 +1,5 @@
-//! What the machine can hold: memory (from `/proc/meminfo`) and a cap on threads.
+//! What the machine can hold: memory (from `/proc/meminfo`), disk space (`statvfs`) and a cap
+//! on threads.
 //!
 //! Inputs are checked against these before anything is allocated, so that a config
 //! the machine cannot hold is refused with an error naming the field, instead of an
@@ -44,6 +45,26 @@ pub fn exceeds_memory(need: u64, what: &str) -> Option<String> {
     })
 }
 
+/// Bytes an unprivileged process may still write on the filesystem holding `path` (the nearest
+/// existing ancestor), or `None` where that cannot be asked.
+pub fn disk_available(path: &std::path::Path) -> Option<u64> {
+    use std::os::unix::ffi::OsStrExt;
+    let dir = path.ancestors().find(|p| p.exists())?;
+    let dir = if dir.as_os_str().is_empty() { std::path::Path::new(".") } else { dir };
+    let c = std::ffi::CString::new(dir.as_os_str().as_bytes()).ok()?;
+    let mut st = std::mem::MaybeUninit::<libc::statvfs>::uninit();
+    // SAFETY: `c` is a valid NUL-terminated path and `st` a buffer statvfs fills on success.
+    let rc = unsafe { libc::statvfs(c.as_ptr(), st.as_mut_ptr()) };
+    if rc != 0 {
+        return None;
+    }
+    // SAFETY: statvfs returned 0, so it wrote the struct.
+    let st = unsafe { st.assume_init() };
+    // The fields are u64 on 64-bit Linux, narrower elsewhere.
+    #[allow(clippy::unnecessary_cast)]
+    Some((st.f_bavail as u64).saturating_mul(st.f_frsize as u64))
+}
+
 /// `n` bytes for a person: `512.0 MB`, `257.8 GB`, `1.6e8 TB`.
 pub fn bytes(n: u64) -> String {
     let n = n as f64;
@@ -70,6 +91,15 @@ mod tests {
         let text = "MemTotal:       24000000 kB\nMemFree:         1000 kB\nMemAvailable:   22000000 kB\n";
         assert_eq!(parse_meminfo(text), Some(Memory { available: 22_000_000 * 1024, total: 24_000_000 * 1024 }));
         assert_eq!(parse_meminfo("MemTotal: 5 kB\n"), None);
+    }
+
+    #[test]
+    fn disk_space_is_asked_of_the_nearest_existing_directory() {
+        let here = disk_available(std::path::Path::new(".")).expect("statvfs of the working directory");
+        assert!(here > 0);
+        // A run directory not created yet is on the filesystem of its parent.
+        let unborn = disk_available(std::path::Path::new("./no/such/run/yet")).unwrap();
+        assert!(unborn > 0 && unborn.abs_diff(here) < here / 10 + (1 << 30), "{unborn} against {here}");
     }
 
     #[test]

@@ -50,6 +50,14 @@ pub fn replay_bytes(config: &Config) -> u64 {
     (config.agent.buffer as u64).saturating_mul(frame.saturating_add(ROW_OVERHEAD + 8))
 }
 
+/// Bytes of one checkpoint of `config` on disk, about: the replay (when `checkpoint_replay`)
+/// and the learner's online and target weights and Adam's two moments, in f32.
+pub fn checkpoint_bytes(config: &Config) -> Option<u64> {
+    let params = QNet::new(&network_config(config)).ok()?.num_params() as u64;
+    let replay = if config.train.checkpoint_replay { replay_bytes(config) } else { 0 };
+    Some(replay.saturating_add(params.saturating_mul(4 * 4)))
+}
+
 /// Bytes of the learner of `config` (parameters and a batch's activations), and its
 /// parameter count; `None` when the network cannot be built for the image size.
 pub fn learner_bytes(config: &Config) -> Option<(u64, u64)> {

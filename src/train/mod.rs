@@ -189,6 +189,29 @@ pub fn config_warnings(config: &Config) -> Vec<String> {
     out
 }
 
+/// A warning when the filesystem of `run` cannot hold what checkpointing needs: while a
+/// checkpoint is written, the new one, `latest` and `previous` exist side by side.
+fn disk_warning(config: &Config, run: &Path) -> Option<String> {
+    let one = crate::config::memory::checkpoint_bytes(config)?;
+    disk_shortfall(one, crate::resources::disk_available(run)?, config.train.checkpoint_replay, run)
+}
+
+/// [`disk_warning`] for checkpoints of `one` bytes and `free` bytes free.
+fn disk_shortfall(one: u64, free: u64, with_replay: bool, run: &Path) -> Option<String> {
+    let need = one.saturating_mul(3);
+    (free < need).then(|| {
+        let hint =
+            if with_replay { " (train.checkpoint_replay = false leaves the replay out, at the cost of a bit-exact --resume)" } else { "" };
+        format!(
+            "warning: {} is free at {}, and checkpointing needs about {} (three checkpoints of {} each while one is written){hint}",
+            crate::resources::bytes(free),
+            run.display(),
+            crate::resources::bytes(need),
+            crate::resources::bytes(one)
+        )
+    })
+}
+
 /// A training session's state.
 struct Session {
     config: Config,
@@ -241,6 +264,7 @@ impl Session {
             }
         };
         let mut warnings = config_warnings(&config);
+        warnings.extend(disk_warning(&config, &run));
         warnings.extend(stale.iter().map(|p| format!("removed {}, an unfinished checkpoint of an earlier session", p.display())));
         Ok(Session {
             config,
@@ -557,4 +581,31 @@ impl Session {
 fn sanitize(world: &str) -> String {
     let stem = Path::new(world).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| world.to_string());
     stem.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' || c == '-' { c } else { '_' }).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn disk_shortfall_names_the_need_and_the_way_out() {
+        let run = Path::new("runs/r");
+        // Checkpoints of 500 MB: 1.5 GB while one is written.
+        assert_eq!(disk_shortfall(500_000_000, 1_500_000_000, true, run), None);
+        let w = disk_shortfall(500_000_000, 1_000_000_000, true, run).unwrap();
+        assert!(w.contains("1.0 GB is free at runs/r") && w.contains("about 1.5 GB") && w.contains("500.0 MB each"), "{w}");
+        assert!(w.contains("checkpoint_replay = false"), "{w}");
+        let w = disk_shortfall(20_000_000, 1_000_000, false, run).unwrap();
+        assert!(!w.contains("checkpoint_replay"), "{w}");
+    }
+
+    #[test]
+    fn a_checkpoint_is_the_replay_and_four_parameter_copies() {
+        let mut config = crate::config::Config::find("simple_d3qn").unwrap();
+        let params = crate::nn::QNet::new(&crate::config::memory::network_config(&config)).unwrap().num_params() as u64;
+        let with = crate::config::memory::checkpoint_bytes(&config).unwrap();
+        assert_eq!(with, crate::config::memory::replay_bytes(&config) + 16 * params);
+        config.train.checkpoint_replay = false;
+        assert_eq!(crate::config::memory::checkpoint_bytes(&config).unwrap(), 16 * params);
+    }
 }
