@@ -190,20 +190,23 @@ pub fn config_warnings(config: &Config) -> Vec<String> {
 }
 
 /// A warning when the filesystem of `run` cannot hold what checkpointing needs: while a
-/// checkpoint is written, the new one, `latest` and `previous` exist side by side.
+/// checkpoint is written, the new one, `latest` and `previous` exist side by side (a resumed
+/// run already holds the ones it has).
 fn disk_warning(config: &Config, run: &Path) -> Option<String> {
     let one = crate::config::memory::checkpoint_bytes(config)?;
-    disk_shortfall(one, crate::resources::disk_available(run)?, config.train.checkpoint_replay, run)
+    let dir = crate::checkpoint::checkpoints_dir(run);
+    let held = ["latest", "previous"].iter().filter(|n| dir.join(n).is_dir()).count() as u64;
+    disk_shortfall(one, 3 - held, crate::resources::disk_available(run)?, config.train.checkpoint_replay, run)
 }
 
-/// [`disk_warning`] for checkpoints of `one` bytes and `free` bytes free.
-fn disk_shortfall(one: u64, free: u64, with_replay: bool, run: &Path) -> Option<String> {
-    let need = one.saturating_mul(3);
+/// [`disk_warning`] for `more` further checkpoints of `one` bytes and `free` bytes free.
+fn disk_shortfall(one: u64, more: u64, free: u64, with_replay: bool, run: &Path) -> Option<String> {
+    let need = one.saturating_mul(more);
     (free < need).then(|| {
         let hint =
             if with_replay { " (train.checkpoint_replay = false leaves the replay out, at the cost of a bit-exact --resume)" } else { "" };
         format!(
-            "warning: {} is free at {}, and checkpointing needs about {} (three checkpoints of {} each while one is written){hint}",
+            "warning: {} is free at {}, and checkpointing needs about {} more ({more} checkpoint(s) of {} each: latest, previous and the one being written){hint}",
             crate::resources::bytes(free),
             run.display(),
             crate::resources::bytes(need),
@@ -591,11 +594,13 @@ mod tests {
     fn disk_shortfall_names_the_need_and_the_way_out() {
         let run = Path::new("runs/r");
         // Checkpoints of 500 MB: 1.5 GB while one is written.
-        assert_eq!(disk_shortfall(500_000_000, 1_500_000_000, true, run), None);
-        let w = disk_shortfall(500_000_000, 1_000_000_000, true, run).unwrap();
-        assert!(w.contains("1.0 GB is free at runs/r") && w.contains("about 1.5 GB") && w.contains("500.0 MB each"), "{w}");
+        assert_eq!(disk_shortfall(500_000_000, 3, 1_500_000_000, true, run), None);
+        let w = disk_shortfall(500_000_000, 3, 1_000_000_000, true, run).unwrap();
+        assert!(w.contains("1.0 GB is free at runs/r") && w.contains("about 1.5 GB more") && w.contains("500.0 MB each"), "{w}");
         assert!(w.contains("checkpoint_replay = false"), "{w}");
-        let w = disk_shortfall(20_000_000, 1_000_000, false, run).unwrap();
+        // A resumed run holding latest and previous needs room for one more.
+        assert_eq!(disk_shortfall(500_000_000, 1, 1_000_000_000, true, run), None);
+        let w = disk_shortfall(20_000_000, 1, 1_000_000, false, run).unwrap();
         assert!(!w.contains("checkpoint_replay"), "{w}");
     }
 
