@@ -53,7 +53,7 @@ pub fn replay_bytes(config: &Config) -> u64 {
 /// Bytes of one checkpoint of `config` on disk, about: the replay (when `checkpoint_replay`)
 /// and the learner's online and target weights and Adam's two moments, in f32.
 pub fn checkpoint_bytes(config: &Config) -> Option<u64> {
-    let params = QNet::new(&network_config(config)).ok()?.num_params() as u64;
+    let (_, params) = learner_bytes(config)?;
     let replay = if config.train.checkpoint_replay { replay_bytes(config) } else { 0 };
     Some(replay.saturating_add(params.saturating_mul(4 * 4)))
 }
