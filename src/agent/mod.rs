@@ -252,6 +252,16 @@ impl Agent {
         self.state.progress = (fraction.clamp(0.0, 1.0) * PROGRESS_UNITS as f64).round() as u64;
     }
 
+    /// How far through the budget training is, as a fraction in [0, 1].
+    pub fn progress(&self) -> f64 {
+        self.state.progress as f64 / PROGRESS_UNITS as f64
+    }
+
+    /// The learning rate of the next learner step: `lr`, or its decay toward `lr_final`.
+    pub fn lr(&self) -> f32 {
+        self.cfg.lr_decay().map_or(self.cfg.lr, |d| d.value(self.progress()) as f32)
+    }
+
     /// PER's β now: over the budget's progress, or over env steps with `per_beta_steps`.
     pub fn beta(&self) -> f64 {
         match self.cfg.per_beta_steps {
@@ -346,6 +356,10 @@ impl Agent {
             AlgoKind::Rainbow => rainbow::categorical_targets(&self.support, boot, &s.returns, &s.discounts, &mut self.targets),
         }
         let step = self.state.learner_steps + 1;
+        if self.cfg.lr_final.is_some() {
+            // From the progress (restored on resume), so a resumed run steps with the same rates.
+            self.learner.set_lr(self.lr())?;
+        }
         let losses = self.learner.train_prepared(&s.actions, &self.targets, &s.weights)?;
         let mean = losses.iter().map(|&l| l as f64).sum::<f64>() / b as f64;
         if !mean.is_finite() {

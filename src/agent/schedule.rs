@@ -109,3 +109,47 @@ impl LinearBeta {
         self.start + (self.end - self.start) * (t as f64 / self.steps as f64)
     }
 }
+
+/// A learning rate held at `start` until the fraction `from` of the budget, then linear to `end`
+/// at the budget's end: `lr(p) = start + (end − start)·max(0, p − from)/(1 − from)`.
+///
+/// ```
+/// use navrl::agent::schedule::LinearLrDecay;
+/// let lr = LinearLrDecay::new(1e-3, 1e-4, 0.5).unwrap();
+/// assert_eq!((lr.value(0.0), lr.value(0.5), lr.value(1.0)), (1e-3, 1e-3, 1e-4));
+/// assert!((lr.value(0.75) - 5.5e-4).abs() < 1e-12);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LinearLrDecay {
+    /// The learning rate until `from` (the config's `lr`).
+    pub start: f64,
+    /// The learning rate at the end of the budget (`lr_final`).
+    pub end: f64,
+    /// Fraction of the budget where the decay begins, in [0, 1) (`lr_decay_start`).
+    pub from: f64,
+}
+
+impl LinearLrDecay {
+    /// A decay from `start` to `end` (both finite and > 0) beginning at `from` ∈ [0, 1).
+    pub fn new(start: f64, end: f64, from: f64) -> Result<LinearLrDecay> {
+        if !(start > 0.0 && start.is_finite() && end > 0.0 && end.is_finite()) {
+            return Err(Error::Argument(format!("learning-rate decay: start {start} and end {end} must be finite and > 0")));
+        }
+        if !(0.0..1.0).contains(&from) {
+            return Err(Error::Argument(format!("learning-rate decay: from = {from} must be in [0, 1)")));
+        }
+        Ok(LinearLrDecay { start, end, from })
+    }
+
+    /// The learning rate at `fraction` of the budget (clamped to [0, 1]).
+    pub fn value(&self, fraction: f64) -> f64 {
+        let p = fraction.clamp(0.0, 1.0);
+        if p <= self.from {
+            return self.start;
+        }
+        if p == 1.0 {
+            return self.end; // exactly, whatever start + (end − start) rounds to
+        }
+        self.start + (self.end - self.start) * ((p - self.from) / (1.0 - self.from))
+    }
+}

@@ -76,6 +76,8 @@ pub struct RawAgentConfig {
     pub grad_clip_norm: Option<f64>,
     pub per_beta_steps: Option<u64>,
     pub mirror_prob: Option<f64>,
+    pub lr_final: Option<f64>,
+    pub lr_decay_start: Option<f64>,
 }
 
 /// The resolved `[agent]` table: every field set, validated.
@@ -143,6 +145,15 @@ pub struct AgentConfig {
     /// in (v, ±ω) pairs. Absent (the default, and the paper's configs) = never.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub mirror_prob: Option<f32>,
+    /// navrl's option, not the paper's: the learning rate at the end of the budget, reached
+    /// linearly from `lr` after `lr_decay_start` of it (the budget's progress, as ε's schedule).
+    /// Finite, in (0, `lr`]. Absent (the default, and the paper's configs) = `lr` throughout.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lr_final: Option<f32>,
+    /// With `lr_final`: the fraction of the budget where the decay begins, in [0, 1).
+    /// Absent = 0 (the decay spans the whole budget); not allowed without `lr_final`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lr_decay_start: Option<f32>,
 }
 
 impl AgentConfig {
@@ -189,6 +200,8 @@ impl AgentConfig {
             grad_clip_norm: raw.grad_clip_norm.map(|c| narrow("grad_clip_norm", c)).transpose()?,
             per_beta_steps: raw.per_beta_steps,
             mirror_prob: raw.mirror_prob.map(|p| narrow("mirror_prob", p)).transpose()?,
+            lr_final: raw.lr_final.map(|l| narrow("lr_final", l)).transpose()?,
+            lr_decay_start: raw.lr_decay_start.map(|f| narrow("lr_decay_start", f)).transpose()?,
         };
         let unit = |x: f32| x > 0.0 && x <= 1.0;
         if !unit(cfg.gamma) {
@@ -271,6 +284,26 @@ impl AgentConfig {
                 return Err(bad("mirror_prob", format!("must lie in [0, 1] (or be absent: never mirror), got {p}")));
             }
         }
+        if let Some(l) = cfg.lr_final {
+            if !(l > 0.0 && l <= cfg.lr) {
+                return Err(bad("lr_final", format!("must lie in (0, lr = {}] (or be absent: no decay), got {l}", cfg.lr)));
+            }
+        }
+        if let Some(f) = cfg.lr_decay_start {
+            if cfg.lr_final.is_none() {
+                return Err(bad("lr_decay_start", "needs `lr_final`, the rate the decay reaches".into()));
+            }
+            if !(0.0..1.0).contains(&f) {
+                return Err(bad("lr_decay_start", format!("must lie in [0, 1), got {f}")));
+            }
+        }
         Ok(cfg)
+    }
+
+    /// The learning-rate schedule, when `lr_final` is set.
+    pub fn lr_decay(&self) -> Option<crate::agent::schedule::LinearLrDecay> {
+        let end = self.lr_final?;
+        let from = self.lr_decay_start.unwrap_or(0.0);
+        Some(crate::agent::schedule::LinearLrDecay { start: self.lr as f64, end: end as f64, from: from as f64 })
     }
 }

@@ -581,6 +581,16 @@ impl Learner {
         Ok(())
     }
 
+    /// Sets the learning rate of the next steps (a schedule's value); Adam's moments and step
+    /// count stay. Errors unless `lr` is finite and positive.
+    pub fn set_lr(&mut self, lr: f32) -> Result<()> {
+        if !(lr > 0.0 && lr.is_finite()) {
+            return Err(Error::Argument(format!("learner: learning rate must be finite and positive, got {lr}")));
+        }
+        self.cfg.lr = lr;
+        Ok(())
+    }
+
     /// The gradient clip norm (`None`: no clipping).
     pub fn grad_clip_norm(&self) -> Option<f32> {
         self.grad_clip_norm

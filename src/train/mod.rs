@@ -315,7 +315,7 @@ impl Session {
         let end = BlockEnd {
             sigma_mean_abs: (self.config.agent.algo == AlgoKind::Rainbow).then(|| learner.noise_sigma_mean()),
             online_target_diff: learner.online_target_mean_abs_diff(),
-            lr: self.config.agent.lr,
+            lr: self.agent.lr(),
         };
         if let Some(row) = self.block.row(&end) {
             self.diag.write(&row)?;

@@ -144,6 +144,40 @@ fn per_beta_runs_on_the_budget_or_on_env_steps() {
     assert_eq!(agent.beta(), 1.0);
 }
 
+/// `lr_final` decays the rate linearly after `lr_decay_start` of the budget: before it the agent
+/// steps exactly as one without a decay, at the budget's end exactly as one trained at `lr_final`.
+#[test]
+fn the_learning_rate_decays_after_its_start_and_ends_at_lr_final() {
+    let decaying = config("d3qn", "lr_final = 0.0001\nlr_decay_start = 0.5");
+    let mut agent = Agent::new(&decaying, shape(), 0).unwrap();
+    for (p, lr) in [(0.0, 0.001), (0.5, 0.001), (0.75, 0.00055), (1.0, 0.0001)] {
+        agent.set_progress(p);
+        assert!((agent.lr() - lr).abs() < 1e-9, "progress {p}: {} vs {lr}", agent.lr());
+    }
+    // Same seed, same contexts, progress held: the weights say which rate was used.
+    let run = |cfg: &AgentConfig, progress: f64| {
+        let mut agent = Agent::new(cfg, shape(), 11).unwrap();
+        let mut ctx = rand_pcg::Pcg64::seed_from_u64(5);
+        agent.set_progress(progress);
+        for _ in 0..150 {
+            let bright = ctx.random::<bool>();
+            let f = frame(bright);
+            let obs: Vec<f32> = f.iter().cycle().take(4 * W * H).copied().collect();
+            agent.start_episode(&f, &[]).unwrap();
+            let a = agent.act(&obs, &[]);
+            agent.observe(a, if (a == 1) == bright { 1.0 } else { -1.0 }, &frame(!bright), &[], true, false).unwrap();
+        }
+        assert!(agent.state().learner_steps > 50);
+        agent.learner().online_params().to_vec()
+    };
+    let constant = config("d3qn", "");
+    let at_final = AgentConfig { lr: 0.0001, ..config("d3qn", "") };
+    assert_eq!(run(&decaying, 0.4), run(&constant, 0.4), "before the decay starts: the constant rate");
+    assert_eq!(run(&decaying, 1.0), run(&at_final, 1.0), "at the budget's end: lr_final");
+    assert_ne!(run(&decaying, 0.75), run(&constant, 0.75), "in between: neither");
+    assert_ne!(run(&decaying, 0.75), run(&at_final, 0.75), "in between: neither");
+}
+
 /// The online noise is redrawn before every learner step and at no other time, so acting
 /// between two learner steps uses one fixed noise sample (learn_every = 3 here).
 #[test]

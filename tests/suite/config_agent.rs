@@ -162,6 +162,33 @@ fn grad_clip_norm_is_optional_and_positive() {
 }
 
 #[test]
+fn lr_decay_is_optional_bounded_and_needs_its_final_rate() {
+    let cfg = parse(BASE).unwrap();
+    assert_eq!((cfg.agent.lr_final, cfg.agent.lr_decay_start), (None, None), "a constant rate unless asked");
+    assert!(cfg.agent.lr_decay().is_none());
+    assert!(!cfg.to_toml().unwrap().contains("lr_"), "absent stays absent in the run's copy");
+    for v in ["0.0", "-1e-4", "0.001", "inf", "nan"] {
+        let msg = error_with(&format!("lr_final = {v}"));
+        assert!(msg.starts_with("cfg/x.toml:8: field `agent.lr_final`") && msg.contains("(0, lr = 0.00025]"), "{v}: {msg}");
+    }
+    let msg = error_with("lr_decay_start = 0.5");
+    assert!(msg.starts_with("cfg/x.toml:8: field `agent.lr_decay_start`") && msg.contains("needs `lr_final`"), "{msg}");
+    for v in ["1.0", "-0.1", "nan"] {
+        let msg = error_with(&format!("lr_final = 2.5e-5\nlr_decay_start = {v}"));
+        assert!(msg.starts_with("cfg/x.toml:9: field `agent.lr_decay_start`") && msg.contains("[0, 1)"), "{v}: {msg}");
+    }
+    let text = BASE.replace("algo = \"rainbow\"", "algo = \"rainbow\"\nlr_final = 2.5e-5\nlr_decay_start = 0.6");
+    let cfg = parse(&text).unwrap();
+    let decay = cfg.agent.lr_decay().unwrap();
+    assert_eq!((decay.start, decay.end, decay.from), (0.00025f32 as f64, 2.5e-5f32 as f64, 0.6f32 as f64));
+    let again = Config::parse(Path::new("run/config.toml"), &cfg.to_toml().unwrap()).unwrap();
+    assert_eq!(again.agent, cfg.agent, "round trip");
+    // Without a start the decay spans the whole budget.
+    let text = BASE.replace("algo = \"rainbow\"", "algo = \"rainbow\"\nlr_final = 2.5e-5");
+    assert_eq!(parse(&text).unwrap().agent.lr_decay().unwrap().from, 0.0);
+}
+
+#[test]
 fn diagnostics_every_defaults_to_100_and_must_be_positive() {
     assert_eq!(parse(BASE).unwrap().train.diagnostics_every, 100);
     let text = BASE.replace("episodes = 10", "episodes = 10\ndiagnostics_every = 0");

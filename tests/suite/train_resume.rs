@@ -216,3 +216,29 @@ fn procedural_world_resume_is_bit_exact() {
     train::train(&fixed, &train_opts(c.clone(), None)).unwrap();
     assert_ne!(episode_rows(&a), episode_rows(&c));
 }
+
+/// A learning-rate decay follows the budget's progress, which the checkpoint keeps: the split
+/// run steps with the same rates, and diagnostics.csv records them falling to `lr_final`.
+#[test]
+fn a_decaying_learning_rate_resumes_bit_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = tiny_toml("d3qn", &[("threads = 1", "threads = 1\nlr = 0.001\nlr_final = 0.0001\nlr_decay_start = 0.5")]);
+    let cfg = write_config(dir.path(), "tiny_lr_decay.toml", &text);
+    let (a, b) = (dir.path().join("straight"), dir.path().join("split"));
+    let full = train::train(&cfg, &train_opts(a.clone(), None)).unwrap();
+    assert!(full.summary.episodes >= 4, "{:?}", full.summary);
+    train::train(&cfg, &train_opts(b.clone(), Some(full.summary.episodes / 2))).unwrap();
+    train::resume(&b, &train_opts(b.clone(), None)).unwrap();
+    assert_eq!(episode_rows(&a), episode_rows(&b), "CSV rows differ");
+    let (fa, fb) = (checkpoint_files(&a), checkpoint_files(&b));
+    for (k, v) in &fa {
+        assert!(v == &fb[k], "checkpoint file {k} differs between straight and resumed decaying runs");
+    }
+    let diag = std::fs::read_to_string(a.join("diagnostics.csv")).unwrap();
+    let col = diag.lines().next().unwrap().split(',').position(|c| c == "lr").unwrap();
+    let lrs: Vec<f32> = diag.lines().skip(1).map(|l| l.split(',').nth(col).unwrap().parse().unwrap()).collect();
+    // The run's first blocks fall before half the budget; its last ends with the budget.
+    assert_eq!(lrs[0], 0.001, "{diag}");
+    assert_eq!(*lrs.last().unwrap(), 0.0001, "{diag}");
+    assert!(lrs.windows(2).all(|w| w[1] <= w[0]) && lrs.iter().any(|&l| l < 0.001 && l > 0.0001), "{lrs:?}");
+}
