@@ -15,6 +15,16 @@ pub fn checkpoints_dir(run: &Path) -> PathBuf {
     run.join("checkpoints")
 }
 
+/// The newest checkpoint of a run, under [`checkpoints_dir`].
+pub const LATEST: &str = "latest";
+
+/// The checkpoint before [`LATEST`], kept until the next one is in place (the fallback when
+/// `latest` is corrupt).
+pub const PREVIOUS: &str = "previous";
+
+/// Both checkpoint slots of a run, newest first.
+pub const SLOTS: [&str; 2] = [LATEST, PREVIOUS];
+
 /// The manifest's file name, in a checkpoint directory.
 pub const MANIFEST: &str = "manifest.json";
 
@@ -115,8 +125,8 @@ pub fn find_verified_checkpoint(path: &Path) -> Result<(PathBuf, Option<String>)
         Ok(()) => return Ok((found, None)),
         Err(e) => e,
     };
-    let previous = checkpoints_dir(path).join("previous");
-    let is_latest = found == checkpoints_dir(path).join("latest");
+    let previous = checkpoints_dir(path).join(PREVIOUS);
+    let is_latest = found == checkpoints_dir(path).join(LATEST);
     if is_latest && previous.join("loop.json").is_file() && verify_checkpoint(&previous).is_ok() {
         let warning = format!("warning: {failure}; using the checkpoint before it, {}", previous.display());
         return Ok((previous, Some(warning)));
@@ -129,7 +139,7 @@ pub fn find_verified_checkpoint(path: &Path) -> Result<(PathBuf, Option<String>)
 /// resume fell back to; it is kept for inspection. Returns where it went.
 pub fn set_aside_corrupt_latest(run: &Path) -> Result<PathBuf> {
     let dir = checkpoints_dir(run);
-    let (latest, aside) = (dir.join("latest"), dir.join("corrupt-latest"));
+    let (latest, aside) = (dir.join(LATEST), dir.join(format!("corrupt-{LATEST}")));
     if aside.exists() {
         fs::remove_dir_all(&aside).map_err(|e| Error::io("removing", &aside, e))?;
     }
@@ -180,7 +190,7 @@ pub fn find_checkpoint(path: &Path) -> Result<PathBuf> {
         return Ok(path.to_path_buf());
     }
     let dir = checkpoints_dir(path);
-    for name in ["latest", "previous"] {
+    for name in SLOTS {
         let c = dir.join(name);
         if c.join("loop.json").is_file() {
             return Ok(c);

@@ -273,7 +273,7 @@ impl Sweep {
             return RunState::Trained;
         }
         let ckpt = run.dir.join("checkpoints");
-        if ckpt.join("latest").exists() || ckpt.join("previous").exists() {
+        if crate::checkpoint::SLOTS.iter().any(|slot| ckpt.join(slot).exists()) {
             RunState::Partial
         } else {
             RunState::Fresh

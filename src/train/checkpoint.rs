@@ -77,7 +77,7 @@ pub fn write_checkpoint(run: &Path, agent: &Agent, state: &LoopState, with_repla
     crate::fsutil::atomic_write(&tmp.join(CONFIG_COPY), config_toml.as_bytes())?;
     write_manifest(&tmp)?;
     sync_tree(&tmp)?;
-    let (latest, previous) = (dir.join("latest"), dir.join("previous"));
+    let (latest, previous) = (dir.join(crate::checkpoint::LATEST), dir.join(crate::checkpoint::PREVIOUS));
     if latest.exists() {
         if previous.exists() {
             fs::remove_dir_all(&previous).map_err(|e| Error::io("removing", &previous, e))?;

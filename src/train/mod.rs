@@ -195,7 +195,7 @@ pub fn config_warnings(config: &Config) -> Vec<String> {
 fn disk_warning(config: &Config, run: &Path) -> Option<String> {
     let one = crate::config::memory::checkpoint_bytes(config)?;
     let dir = crate::checkpoint::checkpoints_dir(run);
-    let held = ["latest", "previous"].iter().filter(|n| dir.join(n).is_dir()).count() as u64;
+    let held = crate::checkpoint::SLOTS.iter().filter(|n| dir.join(n).is_dir()).count() as u64;
     disk_shortfall(one, 3 - held, crate::resources::disk_available(run)?, config.train.checkpoint_replay, run)
 }
 
