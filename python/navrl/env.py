@@ -23,6 +23,8 @@ class EnvFacts(NamedTuple):
     has_goal: bool
     sectors: int
     sectors_scale: float
+    odometry: bool
+    odometry_scale: float
     max_steps: int
     world: str
     procedural: bool
@@ -52,7 +54,8 @@ def check_obs_dtype(obs_dtype: str) -> bool:
 def observation_space(facts: EnvFacts, uint8: bool) -> spaces.Dict:
     """``depth`` [stack, H, W] (channel 0 the oldest frame); where the world has goals, ``goal``
     = (distance / the world's diagonal, bearing / π); with ``range_sectors`` = n, ``sectors`` [n]
-    = the laser's nearest range per sector, min(range, far) / far (docs/CONFIG.md)."""
+    = the laser's nearest range per sector, min(range, far) / far; with ``odometry``, ``odometry``
+    [2] = the wheels' (v / v_max, ω / ω_max) times ``odometry_scale`` (docs/CONFIG.md)."""
     shape = (facts.stack, facts.height, facts.width)
     if uint8:
         depth = spaces.Box(0, 255, shape, np.uint8)
@@ -63,18 +66,23 @@ def observation_space(facts: EnvFacts, uint8: bool) -> spaces.Dict:
         parts["goal"] = spaces.Box(np.array([0.0, -1.0], np.float32), np.array([1.0, 1.0], np.float32), dtype=np.float32)
     if facts.sectors:
         parts["sectors"] = spaces.Box(0.0, facts.sectors_scale, (facts.sectors,), np.float32)
+    if facts.odometry:
+        parts["odometry"] = spaces.Box(-facts.odometry_scale, facts.odometry_scale, (2,), np.float32)
     return spaces.Dict(parts)
 
 
 def split_features(facts: EnvFacts, obs: dict, features) -> dict:
-    """Adds ``goal`` and ``sectors`` to ``obs`` from the one features array the Rust side sends
-    (goal first, then sectors; the last axis)."""
+    """Adds ``goal``, ``sectors`` and ``odometry`` to ``obs`` from the one features array the Rust
+    side sends (goal first, then sectors, then odometry; the last axis)."""
     if features is not None:
         g = 2 if facts.has_goal else 0
+        s = g + facts.sectors
         if g:
             obs["goal"] = features[..., :g]
         if facts.sectors:
-            obs["sectors"] = features[..., g:]
+            obs["sectors"] = features[..., g:s]
+        if facts.odometry:
+            obs["odometry"] = features[..., s : s + 2]
     return obs
 
 

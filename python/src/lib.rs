@@ -161,10 +161,12 @@ struct Facts {
     height: usize,
     stack: usize,
     actions: Vec<(f32, f32)>,
-    /// Goal features, then sectors: the one vector that crosses to Python, split there.
+    /// Goal features, then sectors, then odometry: the one vector that crosses to Python, split there.
     layout: FeatureLayout,
     /// A sector's largest reading ([`EnvConfig::range_sectors_scale`]).
     sectors_scale: f32,
+    /// The odometry features' largest magnitude ([`EnvConfig::odometry_scale`]).
+    odometry_scale: f32,
     max_steps: usize,
     world_name: String,
     procedural: bool,
@@ -180,6 +182,7 @@ impl Facts {
             actions: cfg.actions.clone(),
             layout: cfg.feature_layout(),
             sectors_scale: cfg.range_sectors_scale,
+            odometry_scale: cfg.odometry_scale,
             max_steps: world.rules.max_steps,
             world_name: world.name.clone(),
             procedural: world.procedural.is_some(),
@@ -196,6 +199,8 @@ impl Facts {
         d.set_item("has_goal", self.layout.goal)?;
         d.set_item("sectors", self.layout.sectors)?;
         d.set_item("sectors_scale", self.sectors_scale)?;
+        d.set_item("odometry", self.layout.odometry)?;
+        d.set_item("odometry_scale", self.odometry_scale)?;
         d.set_item("max_steps", self.max_steps)?;
         d.set_item("world", &self.world_name)?;
         d.set_item("procedural", self.procedural)?;

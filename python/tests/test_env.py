@@ -181,6 +181,22 @@ def test_range_sectors_scale_sets_the_readings_and_the_space():
             ref, _ = plain.reset(seed=50 + k)
 
 
+def test_odometry_follows_the_sectors_and_reads_the_wheels():
+    # odometry = true: (v / 0.4, w / (pi/6)) after the sectors; at rest after a reset, then the
+    # wheels approach the command under the acceleration limits.
+    env = gymnasium.make("navrl/Navigation-v0", renderer="cpu", range_sectors=8, odometry=True, obs_dtype="float32")
+    assert env.observation_space["odometry"].shape == (2,) and env.observation_space["sectors"].shape == (8,)
+    check_env(env.unwrapped, skip_render_check=True)
+    obs, _ = env.reset(seed=3)
+    assert np.array_equal(obs["odometry"], np.zeros(2, np.float32))
+    # action 5 = (0.4 m/s, +pi/6 rad/s): v reaches 0.4 in two steps (1 m/s^2 x 0.2 s per step)
+    obs, *_ = env.step(5)
+    assert abs(obs["odometry"][0] - 0.5) < 1e-5 and obs["odometry"][1] > 0.0
+    obs, *_ = env.step(5)
+    assert abs(obs["odometry"][0] - 1.0) < 1e-5 and abs(obs["odometry"][1] - 1.0) < 1e-5
+    assert env.observation_space["odometry"].contains(obs["odometry"])
+
+
 def test_range_sectors_reach_python_as_the_rust_env_computes_them():
     # 8 sectors on navigation: the goal keeps its two features, the sectors follow in their own key.
     env = gymnasium.make("navrl/Navigation-v0", renderer="cpu", range_sectors=8, obs_dtype="float32")

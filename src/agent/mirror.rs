@@ -94,7 +94,7 @@ mod tests {
     #[test]
     fn hand_computed_frame_goal_and_sectors() {
         // Two 1 × 3 frames, goal (d, θ/π), 4 sectors.
-        let m = Mirror::new(1.0, 3, FeatureLayout { goal: true, sectors: 4 }, &crate::env::default_actions()).unwrap();
+        let m = Mirror::new(1.0, 3, FeatureLayout { goal: true, sectors: 4, odometry: false }, &crate::env::default_actions()).unwrap();
         let mut frames = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
         m.frames(&mut frames);
         assert_eq!(frames, [3.0, 2.0, 1.0, 6.0, 5.0, 4.0]);
@@ -102,12 +102,12 @@ mod tests {
         m.features(&mut f);
         assert_eq!(f, [0.5, -0.25, 0.1, 0.4, 0.3, 0.2]);
         // The other layouts: src/env/features.rs.
-        assert!(Mirror::new(1.5, 3, FeatureLayout { goal: false, sectors: 0 }, &crate::env::default_actions()).is_err());
+        assert!(Mirror::new(1.5, 3, FeatureLayout { goal: false, sectors: 0, odometry: false }, &crate::env::default_actions()).is_err());
     }
 
     #[test]
     fn a_batch_mirrors_each_transition_whole_or_not_at_all_and_twice_is_identity() {
-        let m = Mirror::new(0.5, 2, FeatureLayout { goal: true, sectors: 2 }, &crate::env::default_actions()).unwrap();
+        let m = Mirror::new(0.5, 2, FeatureLayout { goal: true, sectors: 2, odometry: false }, &crate::env::default_actions()).unwrap();
         let n = 64;
         let batch = SampledBatch {
             batch: n,
@@ -138,7 +138,8 @@ mod tests {
         }
         assert!((16..=48).contains(&mirrored), "about half of 64 mirrored, got {mirrored}");
         // Mirroring the mirrored ones again gives the batch back.
-        let mut all = Mirror::new(1.0, 2, FeatureLayout { goal: true, sectors: 2 }, &crate::env::default_actions()).unwrap();
+        let mut all =
+            Mirror::new(1.0, 2, FeatureLayout { goal: true, sectors: 2, odometry: false }, &crate::env::default_actions()).unwrap();
         let mut twice = batch.clone();
         all.apply(&mut twice, &mut rng);
         all.apply(&mut twice, &mut rng);

@@ -185,6 +185,8 @@ fn env_table(e: &EnvConfig) -> toml::Table {
     t.insert("range_sectors".into(), Value::Integer(e.range_sectors as i64));
     t.insert("range_sectors_far_m".into(), float(e.range_sectors_far_m));
     t.insert("range_sectors_scale".into(), float(e.range_sectors_scale));
+    t.insert("odometry".into(), Value::Boolean(e.odometry));
+    t.insert("odometry_scale".into(), float(e.odometry_scale));
     t
 }
 

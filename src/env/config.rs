@@ -75,6 +75,10 @@ pub struct RawEnvConfig {
     pub range_sectors_far_m: Option<f32>,
     /// Factor on every sector's reading (1.0).
     pub range_sectors_scale: Option<f32>,
+    /// The robot's own velocities as network inputs after the sectors (false).
+    pub odometry: Option<bool>,
+    /// Factor on both odometry features (1.0).
+    pub odometry_scale: Option<f32>,
 }
 
 /// Where [`Env::reset`](super::Env::reset) puts the robot (evaluation always plays its fixed list).
@@ -155,6 +159,13 @@ pub struct EnvConfig {
     /// A sector's reading is multiplied by this (default 1.0): a larger input weighs the sectors
     /// more beside the 1 536 convolutional features from the first update on.
     pub range_sectors_scale: f32,
+    /// navrl's option, not the paper's: the wheels' velocities (v, ω) after the acceleration
+    /// limits, as two network inputs after the sectors, each over the action set's largest |v|
+    /// and |ω| (default false: the paper's input). The commanded action reaches the wheels over
+    /// up to 3 control steps, so without them the velocity is state the depth stack must infer.
+    pub odometry: bool,
+    /// Both odometry features are multiplied by this (default 1.0), as `range_sectors_scale`.
+    pub odometry_scale: f32,
 }
 
 /// Domain randomisation of the sensor and the actuation, drawn from each episode's seed
@@ -230,13 +241,15 @@ impl EnvConfig {
             range_sectors: 0,
             range_sectors_far_m: 1.0,
             range_sectors_scale: 1.0,
+            odometry: false,
+            odometry_scale: 1.0,
         }
     }
 
     /// The agent network's vector input: the goal's features for the goal-seeking rewards, then
     /// the range sectors.
     pub fn feature_layout(&self) -> FeatureLayout {
-        FeatureLayout { goal: self.reward.needs_goal(), sectors: self.range_sectors }
+        FeatureLayout { goal: self.reward.needs_goal(), sectors: self.range_sectors, odometry: self.odometry }
     }
 
     /// Goal features the agent's network takes: 2 (d, θ) for the goal-seeking rewards, else 0.
@@ -268,6 +281,14 @@ impl EnvConfig {
             proximity_penalty: self.proximity_penalty,
             proximity_margin_m: self.proximity_margin_m,
         }
+    }
+
+    /// What the odometry features divide (v, ω) by: the action set's largest |v| and |ω|, or
+    /// the robot's limits where every action has 0.
+    pub fn odometry_norm(&self) -> (f32, f32) {
+        let (v, w) = self.actions.iter().fold((0.0f32, 0.0f32), |(v, w), a| (v.max(a.0.abs()), w.max(a.1.abs())));
+        let or = |x: f32, limit: f32| if x > 0.0 { x } else { limit };
+        (or(v, crate::sim::robot::MAX_LINEAR_SPEED), or(w, crate::sim::robot::MAX_ANGULAR_SPEED))
     }
 
     /// v_max of eq. 3: the largest action speed, m/s.
@@ -412,6 +433,11 @@ impl EnvConfig {
         cfg.range_sectors_scale = raw.range_sectors_scale.unwrap_or(cfg.range_sectors_scale);
         if !(cfg.range_sectors_scale.is_finite() && cfg.range_sectors_scale > 0.0 && cfg.range_sectors_scale <= 100.0) {
             return Err(err("range_sectors_scale", format!("must lie in (0, 100], got {}", cfg.range_sectors_scale)));
+        }
+        cfg.odometry = raw.odometry.unwrap_or(cfg.odometry);
+        cfg.odometry_scale = raw.odometry_scale.unwrap_or(cfg.odometry_scale);
+        if !(cfg.odometry_scale.is_finite() && cfg.odometry_scale > 0.0 && cfg.odometry_scale <= 100.0) {
+            return Err(err("odometry_scale", format!("must lie in (0, 100], got {}", cfg.odometry_scale)));
         }
         if cfg.start_sampling == StartSampling::Free {
             // Fail here, not at the first reset: the world must have free space at this clearance.

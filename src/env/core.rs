@@ -160,6 +160,14 @@ impl EnvCore {
         range_sectors(self.laser.ranges(), self.cfg.range_sectors_far_m, self.cfg.range_sectors_scale, &mut self.sectors);
     }
 
+    /// The wheels' (v, ω) as odometry features: over [`EnvConfig::odometry_norm`], times
+    /// `odometry_scale` (0 at rest, so (0, 0) after a reset).
+    pub fn odometry(&self) -> [f32; 2] {
+        let (v, w) = self.physics.drive();
+        let (nv, nw) = self.cfg.odometry_norm();
+        [v / nv * self.cfg.odometry_scale, w / nw * self.cfg.odometry_scale]
+    }
+
     /// This episode's camera height offset, m (0 without randomisation).
     pub fn camera_height_offset(&self) -> f32 {
         self.dr.as_ref().map_or(0.0, |d| d.camera_dz)

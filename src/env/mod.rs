@@ -52,12 +52,15 @@ pub struct Observation {
     /// The laser's range sectors in [0, `range_sectors_scale`] (empty unless the config's
     /// `range_sectors` > 0).
     pub sectors: Vec<f32>,
+    /// The wheels' (v, ω), each over [`EnvConfig::odometry_norm`] and times `odometry_scale`
+    /// (the network sees them only with `odometry = true`).
+    pub odometry: [f32; 2],
 }
 
 impl Observation {
     /// A borrowed view.
     pub fn as_ref(&self) -> ObsRef<'_> {
-        ObsRef { frames: &self.frames, goal: self.goal, sectors: &self.sectors }
+        ObsRef { frames: &self.frames, goal: self.goal, sectors: &self.sectors, odometry: self.odometry }
     }
 }
 
@@ -71,12 +74,14 @@ pub struct ObsRef<'a> {
     /// The laser's range sectors in [0, `range_sectors_scale`] (empty unless the config's
     /// `range_sectors` > 0).
     pub sectors: &'a [f32],
+    /// The wheels' (v, ω), normalised as [`Observation::odometry`].
+    pub odometry: [f32; 2],
 }
 
 impl ObsRef<'_> {
     /// An owned copy.
     pub fn to_owned(&self) -> Observation {
-        Observation { frames: self.frames.to_vec(), goal: self.goal, sectors: self.sectors.to_vec() }
+        Observation { frames: self.frames.to_vec(), goal: self.goal, sectors: self.sectors.to_vec(), odometry: self.odometry }
     }
 }
 
@@ -207,7 +212,12 @@ impl Env {
         self.camera.mount_height = self.base_mount_height + self.core.camera_height_offset();
         self.renderer.render(&self.camera, &[self.core.pose()], &mut self.raw)?;
         self.core.finish_reset(&mut self.raw);
-        Ok(Observation { frames: self.core.frames.clone(), goal: self.core.goal_features(), sectors: self.core.sectors.clone() })
+        Ok(Observation {
+            frames: self.core.frames.clone(),
+            goal: self.core.goal_features(),
+            sectors: self.core.sectors.clone(),
+            odometry: self.core.odometry(),
+        })
     }
 
     /// For a procedural world: switches to layout `seed` before the next reset (nothing
@@ -241,7 +251,12 @@ impl Env {
         self.core.push_frame(&mut self.raw);
         self.core.times.total += t0.elapsed();
         Ok(Step {
-            obs: ObsRef { frames: &self.core.frames, goal: self.core.goal_features(), sectors: &self.core.sectors },
+            obs: ObsRef {
+                frames: &self.core.frames,
+                goal: self.core.goal_features(),
+                sectors: &self.core.sectors,
+                odometry: self.core.odometry(),
+            },
             reward: out.reward,
             terminated: out.terminated,
             truncated: out.truncated,
@@ -251,7 +266,7 @@ impl Env {
 
     /// The current observation.
     pub fn observation(&self) -> ObsRef<'_> {
-        ObsRef { frames: &self.core.frames, goal: self.core.goal_features(), sectors: &self.core.sectors }
+        ObsRef { frames: &self.core.frames, goal: self.core.goal_features(), sectors: &self.core.sectors, odometry: self.core.odometry() }
     }
     /// The world.
     pub fn world(&self) -> &World {

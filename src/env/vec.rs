@@ -194,7 +194,7 @@ impl VecEnv {
     /// The observation of env `i`.
     pub fn observation(&self, i: usize) -> ObsRef<'_> {
         let c = &self.cores[i];
-        ObsRef { frames: &c.frames, goal: c.goal_features(), sectors: &c.sectors }
+        ObsRef { frames: &c.frames, goal: c.goal_features(), sectors: &c.sectors, odometry: c.odometry() }
     }
     /// The newest normalised frame `[H, W]` of env `i`.
     pub fn newest_frame(&self, i: usize) -> &[f32] {

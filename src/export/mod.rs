@@ -207,14 +207,19 @@ fn build_model(net: &QNet, params: &[f32], config: Option<&Config>) -> ModelProt
         "normalised depth stack, oldest frame first (docs/ONNX.md)",
     )];
     if cfg.goal_features > 0 {
-        let sectors = config.map_or(0, |c| c.env.range_sectors);
-        let doc = match sectors {
-            0 => "goal distance / arena diagonal, bearing / pi".to_string(),
-            s if s == cfg.goal_features => format!("{s} laser range sectors, min(range, far) / far (docs/ONNX.md)"),
-            s => {
-                format!("goal distance / arena diagonal, bearing / pi, then {s} laser range sectors, min(range, far) / far (docs/ONNX.md)")
-            }
-        };
+        // Without a config only the goal's two features can be named.
+        let layout = config.map_or(crate::env::FeatureLayout { goal: true, sectors: 0, odometry: false }, |c| c.env.feature_layout());
+        let mut parts = Vec::new();
+        if layout.goal {
+            parts.push("goal distance / arena diagonal, bearing / pi".to_string());
+        }
+        if layout.sectors > 0 {
+            parts.push(format!("{} laser range sectors, min(range, far) / far", layout.sectors));
+        }
+        if layout.odometry {
+            parts.push("odometry v / v_max, omega / omega_max".to_string());
+        }
+        let doc = format!("{} (docs/ONNX.md)", parts.join(", then "));
         inputs.push(value_info("goal", &[None, Some(cfg.goal_features)], &doc));
     }
     let graph = GraphProto {
@@ -253,6 +258,11 @@ fn metadata(net: &QNetConfig, config: Option<&Config>) -> Vec<StringStringEntryP
             m.push(("navrl.range_sectors", e.range_sectors.to_string()));
             m.push(("navrl.range_sectors_far_m", e.range_sectors_far_m.to_string()));
             m.push(("navrl.range_sectors_scale", e.range_sectors_scale.to_string()));
+        }
+        if e.odometry {
+            let (v, w) = e.odometry_norm();
+            m.push(("navrl.odometry_norm", format!("[{v}, {w}]")));
+            m.push(("navrl.odometry_scale", e.odometry_scale.to_string()));
         }
     }
     m.into_iter().map(|(k, v)| StringStringEntryProto { key: k.into(), value: v }).collect()

@@ -17,6 +17,7 @@ mod config_files;
 mod config_reference;
 mod env_cli;
 mod env_config;
+mod env_odometry;
 mod env_sectors;
 mod env_step;
 mod env_trace;
