@@ -69,6 +69,7 @@ fn probe_env(dir: &std::path::Path, mirrored: bool) -> Env {
     let mut cfg = EnvConfig::new(path.to_str().unwrap(), RewardKind::Negative);
     cfg.renderer = RendererKind::Cpu;
     cfg.range_sectors = 8;
+    cfg.odometry = true;
     Env::new(&cfg).unwrap()
 }
 
@@ -76,7 +77,7 @@ fn probe_env(dir: &std::path::Path, mirrored: bool) -> Env {
 /// their mirrors, the two worlds' poses stay mirror images and their observations mirrors of each
 /// other while the physics' rounding stays small; then, along a longer path, the mirrored world
 /// reset at each mirrored pose shows the mirror of the first world's newest frame, goal features
-/// and sectors.
+/// and sectors. The odometry's ω turns with the mirrored action (its v stays).
 #[test]
 fn the_mirror_of_an_observation_is_what_the_mirrored_world_shows() {
     let dir = tempfile::tempdir().unwrap();
@@ -92,9 +93,11 @@ fn the_mirror_of_an_observation_is_what_the_mirrored_world_shows() {
         let off = frames.iter().zip(b_frames).filter(|(x, y)| (*x - *y).abs() > 1e-4).count();
         // A ray grazing an edge may land on either side of it: allow a few such pixels.
         assert!(off * 500 <= pixels, "{what}: {off} of {pixels} pixels differ");
-        let mut f = [a.goal.unwrap().to_vec(), a.sectors.clone()].concat();
+        // A reset at a pose starts at rest: its odometry is (0, 0) whatever the first world's.
+        let odometry = if newest { [0.0; 2] } else { a.odometry };
+        let mut f = [a.goal.unwrap().to_vec(), a.sectors.clone(), odometry.to_vec()].concat();
         m.features(&mut f);
-        let g = [b.goal.unwrap().to_vec(), b.sectors.clone()].concat();
+        let g = [b.goal.unwrap().to_vec(), b.sectors.clone(), b.odometry.to_vec()].concat();
         for (k, (x, y)) in f.iter().zip(&g).enumerate() {
             assert!((x - y).abs() < 1e-4, "{what}: feature {k}: the mirror predicts {x}, the mirrored world shows {y}\n{f:?}\n{g:?}");
         }
@@ -109,6 +112,7 @@ fn the_mirror_of_an_observation_is_what_the_mirrored_world_shows() {
         assert_eq!((sa.terminated, sa.truncated), (sb.terminated, sb.truncated), "step {k}");
         let (oa, ob) = (sa.obs.to_owned(), sb.obs.to_owned());
         compare(&oa, &ob, false, &format!("step {k}"));
+        assert!(act % 5 == 2 || oa.odometry[1] != 0.0, "step {k}: a turning action moves ω off 0");
         let (pa, pb) = (plain.pose(), mirrored.pose());
         assert!((pa.x - pb.x).abs() < 1e-5 && (pa.y + pb.y).abs() < 1e-5 && (pa.yaw + pb.yaw).abs() < 1e-5, "step {k}: {pa:?} vs {pb:?}");
     }
