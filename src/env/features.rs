@@ -140,6 +140,7 @@ mod tests {
 
         // Odometry after the sectors: v stays under the mirror, ω changes sign.
         let odo = FeatureLayout { goal: true, sectors: 4, odometry: true };
+        let obs = ObsRef { frames: &[], goal: Some([0.5, 0.25]), sectors: &[0.1, 0.2, 0.3, 0.4], odometry: [0.7, -0.3] };
         assert_eq!((odo.len(), odo.odometry_len(), odo.sector_range(), odo.odometry_range()), (8, 2, 2..6, 6..8));
         let mut f = [9.0; 8];
         odo.write(&obs, &mut f);
@@ -150,7 +151,7 @@ mod tests {
         assert_eq!(f, [0.5, 0.25, 0.1, 0.2, 0.3, 0.4, 0.7, -0.3]);
         let only = FeatureLayout { goal: false, sectors: 0, odometry: true };
         let mut f = [9.0; 2];
-        only.write(&obs, &mut f);
+        only.write(&ObsRef { frames: &[], goal: None, sectors: &[], odometry: [0.7, -0.3] }, &mut f);
         assert_eq!(f, [0.7, -0.3]);
     }
 }
