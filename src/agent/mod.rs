@@ -24,7 +24,7 @@ use crate::error::{Error, Result};
 use crate::nn::{Algo, Learner, LearnerConfig, QNetConfig};
 use crate::replay::{PrioritizedReplay, ReplayConfig, SampledBatch, StepRecord};
 use mirror::Mirror;
-use schedule::{ExponentialEpsilon, LinearBeta};
+use schedule::{ExponentialEpsilon, LinearBeta, LinearLrDecay};
 pub use stats::LearnStats;
 
 /// Resolution of the training-progress clock the schedules run on: progress
@@ -259,7 +259,7 @@ impl Agent {
 
     /// The learning rate of the next learner step: `lr`, or its decay toward `lr_final`.
     pub fn lr(&self) -> f32 {
-        self.cfg.lr_decay().map_or(self.cfg.lr, |d| d.value(self.progress()) as f32)
+        LinearLrDecay::of(&self.cfg).map_or(self.cfg.lr, |d| d.value(self.progress()) as f32)
     }
 
     /// PER's β now: over the budget's progress, or over env steps with `per_beta_steps`.

@@ -141,6 +141,13 @@ impl LinearLrDecay {
         Ok(LinearLrDecay { start, end, from })
     }
 
+    /// The schedule of an agent config (validated), when it sets `lr_final`.
+    pub fn of(cfg: &crate::config::AgentConfig) -> Option<LinearLrDecay> {
+        let end = cfg.lr_final?;
+        let from = cfg.lr_decay_start.unwrap_or(0.0);
+        Some(LinearLrDecay { start: cfg.lr as f64, end: end as f64, from: from as f64 })
+    }
+
     /// The learning rate at `fraction` of the budget (clamped to [0, 1]).
     pub fn value(&self, fraction: f64) -> f64 {
         let p = fraction.clamp(0.0, 1.0);

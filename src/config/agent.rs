@@ -299,11 +299,4 @@ impl AgentConfig {
         }
         Ok(cfg)
     }
-
-    /// The learning-rate schedule, when `lr_final` is set.
-    pub fn lr_decay(&self) -> Option<crate::agent::schedule::LinearLrDecay> {
-        let end = self.lr_final?;
-        let from = self.lr_decay_start.unwrap_or(0.0);
-        Some(crate::agent::schedule::LinearLrDecay { start: self.lr as f64, end: end as f64, from: from as f64 })
-    }
 }

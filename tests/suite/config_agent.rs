@@ -3,6 +3,7 @@
 
 use std::path::Path;
 
+use navrl::agent::schedule::LinearLrDecay;
 use navrl::config::{AlgoKind, Config, PriorityKind};
 
 const BASE: &str = r#"
@@ -165,7 +166,7 @@ fn grad_clip_norm_is_optional_and_positive() {
 fn lr_decay_is_optional_bounded_and_needs_its_final_rate() {
     let cfg = parse(BASE).unwrap();
     assert_eq!((cfg.agent.lr_final, cfg.agent.lr_decay_start), (None, None), "a constant rate unless asked");
-    assert!(cfg.agent.lr_decay().is_none());
+    assert!(LinearLrDecay::of(&cfg.agent).is_none());
     assert!(!cfg.to_toml().unwrap().contains("lr_"), "absent stays absent in the run's copy");
     for v in ["0.0", "-1e-4", "0.001", "inf", "nan"] {
         let msg = error_with(&format!("lr_final = {v}"));
@@ -179,13 +180,13 @@ fn lr_decay_is_optional_bounded_and_needs_its_final_rate() {
     }
     let text = BASE.replace("algo = \"rainbow\"", "algo = \"rainbow\"\nlr_final = 2.5e-5\nlr_decay_start = 0.6");
     let cfg = parse(&text).unwrap();
-    let decay = cfg.agent.lr_decay().unwrap();
+    let decay = LinearLrDecay::of(&cfg.agent).unwrap();
     assert_eq!((decay.start, decay.end, decay.from), (0.00025f32 as f64, 2.5e-5f32 as f64, 0.6f32 as f64));
     let again = Config::parse(Path::new("run/config.toml"), &cfg.to_toml().unwrap()).unwrap();
     assert_eq!(again.agent, cfg.agent, "round trip");
     // Without a start the decay spans the whole budget.
     let text = BASE.replace("algo = \"rainbow\"", "algo = \"rainbow\"\nlr_final = 2.5e-5");
-    assert_eq!(parse(&text).unwrap().agent.lr_decay().unwrap().from, 0.0);
+    assert_eq!(LinearLrDecay::of(&parse(&text).unwrap().agent).unwrap().from, 0.0);
 }
 
 #[test]
