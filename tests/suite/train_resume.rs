@@ -34,6 +34,23 @@ fn checkpoint_files(run: &Path) -> BTreeMap<String, Vec<u8>> {
     out
 }
 
+/// Trains `cfg` straight into `dir/straight` and split at half its episodes into `dir/split`
+/// (train, then resume); asserts the episode rows and every checkpoint file agree. Returns the
+/// straight run.
+fn split_equals_straight(cfg: &Config, dir: &Path, what: &str) -> std::path::PathBuf {
+    let (a, b) = (dir.join("straight"), dir.join("split"));
+    let full = train::train(cfg, &train_opts(a.clone(), None)).unwrap();
+    assert!(full.summary.episodes >= 4, "{:?}", full.summary);
+    train::train(cfg, &train_opts(b.clone(), Some(full.summary.episodes / 2))).unwrap();
+    train::resume(&b, &train_opts(b.clone(), None)).unwrap();
+    assert_eq!(episode_rows(&a), episode_rows(&b), "CSV rows differ");
+    let (fa, fb) = (checkpoint_files(&a), checkpoint_files(&b));
+    for (k, v) in &fa {
+        assert!(v == &fb[k], "checkpoint file {k} differs between straight and resumed {what} runs");
+    }
+    a
+}
+
 fn straight_equals_split(algo: &str) {
     let dir = tempfile::tempdir().unwrap();
     let cfg = tiny(dir.path(), algo);
@@ -200,16 +217,7 @@ fn procedural_world_resume_is_bit_exact() {
         )],
     );
     let cfg = write_config(dir.path(), "tiny_procedural.toml", &text);
-    let (a, b) = (dir.path().join("straight"), dir.path().join("split"));
-    let full = train::train(&cfg, &train_opts(a.clone(), None)).unwrap();
-    assert!(full.summary.episodes >= 4, "{:?}", full.summary);
-    train::train(&cfg, &train_opts(b.clone(), Some(full.summary.episodes / 2))).unwrap();
-    train::resume(&b, &train_opts(b.clone(), None)).unwrap();
-    assert_eq!(episode_rows(&a), episode_rows(&b), "CSV rows differ");
-    let (fa, fb) = (checkpoint_files(&a), checkpoint_files(&b));
-    for (k, v) in &fa {
-        assert!(v == &fb[k], "checkpoint file {k} differs between straight and resumed procedural runs");
-    }
+    let a = split_equals_straight(&cfg, dir.path(), "procedural");
     // And the layouts matter: the fixed world's run is another run.
     let fixed = write_config(dir.path(), "tiny_fixed.toml", &tiny_toml("rainbow", &[]));
     let c = dir.path().join("fixed");
@@ -224,16 +232,7 @@ fn a_decaying_learning_rate_resumes_bit_exactly() {
     let dir = tempfile::tempdir().unwrap();
     let text = tiny_toml("d3qn", &[("threads = 1", "threads = 1\nlr = 0.001\nlr_final = 0.0001\nlr_decay_start = 0.5")]);
     let cfg = write_config(dir.path(), "tiny_lr_decay.toml", &text);
-    let (a, b) = (dir.path().join("straight"), dir.path().join("split"));
-    let full = train::train(&cfg, &train_opts(a.clone(), None)).unwrap();
-    assert!(full.summary.episodes >= 4, "{:?}", full.summary);
-    train::train(&cfg, &train_opts(b.clone(), Some(full.summary.episodes / 2))).unwrap();
-    train::resume(&b, &train_opts(b.clone(), None)).unwrap();
-    assert_eq!(episode_rows(&a), episode_rows(&b), "CSV rows differ");
-    let (fa, fb) = (checkpoint_files(&a), checkpoint_files(&b));
-    for (k, v) in &fa {
-        assert!(v == &fb[k], "checkpoint file {k} differs between straight and resumed decaying runs");
-    }
+    let a = split_equals_straight(&cfg, dir.path(), "decaying");
     let diag = std::fs::read_to_string(a.join("diagnostics.csv")).unwrap();
     let col = diag.lines().next().unwrap().split(',').position(|c| c == "lr").unwrap();
     let lrs: Vec<f32> = diag.lines().skip(1).map(|l| l.split(',').nth(col).unwrap().parse().unwrap()).collect();
