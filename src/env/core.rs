@@ -85,6 +85,8 @@ pub(super) struct EnvCore {
     pixels: usize,
     /// The camera's focal length, pixels (the pitch jitter's rows per radian, to first order).
     focal_px: f32,
+    /// [`EnvConfig::odometry_norm`], once: the odometry is read every step.
+    odometry_norm: (f32, f32),
 }
 
 impl EnvCore {
@@ -102,6 +104,7 @@ impl EnvCore {
             steps: 0,
             times: StageTimes::default(),
             pixels,
+            odometry_norm: cfg.odometry_norm(),
             focal_px: 0.5 * cfg.width as f32 / crate::render::CameraModel::turtlebot(cfg.width, cfg.height).tan_half_h(),
             cfg: cfg.clone(),
             world,
@@ -164,7 +167,7 @@ impl EnvCore {
     /// `odometry_scale` (0 at rest, so (0, 0) after a reset).
     pub fn odometry(&self) -> [f32; 2] {
         let (v, w) = self.physics.drive();
-        let (nv, nw) = self.cfg.odometry_norm();
+        let (nv, nw) = self.odometry_norm;
         [v / nv * self.cfg.odometry_scale, w / nw * self.cfg.odometry_scale]
     }
 
