@@ -25,6 +25,17 @@ pub const PREVIOUS: &str = "previous";
 /// Both checkpoint slots of a run, newest first.
 pub const SLOTS: [&str; 2] = [LATEST, PREVIOUS];
 
+/// The name of the snapshot a run keeps after `episodes` episodes (`[train] snapshot_every`):
+/// `ep<episodes>`, under [`checkpoints_dir`] beside the two slots.
+pub fn snapshot_name(episodes: u64) -> String {
+    format!("ep{episodes}")
+}
+
+/// The episode count of snapshot directory name `name` (`ep1500` → 1500), `None` for a slot.
+pub fn snapshot_episodes(name: &str) -> Option<u64> {
+    name.strip_prefix("ep").and_then(|n| n.parse().ok())
+}
+
 /// The manifest's file name, in a checkpoint directory.
 pub const MANIFEST: &str = "manifest.json";
 

@@ -96,12 +96,12 @@ impl EvalArgs {
     }
 }
 
-/// The episodes the agent's run played, as its `episodes.csv` lists them (`--layouts training`
-/// plays only layouts the run met).
+/// The episodes the agent's run had played at its checkpoint (`loop.json`; for a snapshot,
+/// fewer than the run's): `--layouts training` plays only layouts the run had met by then.
 fn run_episodes(loaded: &eval::LoadedAgent) -> anyhow::Result<u64> {
-    let log = loaded.run_dir.join("episodes.csv");
-    let text = std::fs::read_to_string(&log).with_context(|| format!("--layouts training reads {}", log.display()))?;
-    Ok(text.lines().skip(1).filter(|l| !l.trim().is_empty()).count() as u64)
+    let state = crate::train::checkpoint::read_loop_state(&loaded.checkpoint)
+        .with_context(|| format!("--layouts training reads the episodes of {}", loaded.checkpoint.display()))?;
+    Ok(state.episodes)
 }
 
 fn collision_arc(s: &str) -> Result<f32, String> {
@@ -141,7 +141,11 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
                 }
             };
             let suffix = if args.layouts == LayoutsArg::Training { "-training" } else { "" };
-            let out = args.out.clone().unwrap_or_else(|| loaded.run_dir.join(format!("eval-{}{suffix}", world_stem(&args.world))));
+            // A snapshot's evaluation goes beside it, where `navrl report` does not pool it with
+            // the run's own (final) evaluations.
+            let snapshot = loaded.checkpoint.file_name().and_then(|n| crate::checkpoint::snapshot_episodes(&n.to_string_lossy())).is_some();
+            let home = if snapshot { &loaded.checkpoint } else { &loaded.run_dir };
+            let out = args.out.clone().unwrap_or_else(|| home.join(format!("eval-{}{suffix}", world_stem(&args.world))));
             let opts = args.options(envs, out.clone(), layouts);
             let trained_arc = loaded.config.env.collision_arc_deg;
             if args.collision_arc_deg.is_none() && trained_arc < eval::PROTOCOL_COLLISION_ARC_DEG {

@@ -17,6 +17,7 @@ pub struct RawTrainConfig {
     pub seed: Option<u64>,
     pub checkpoint_every: Option<u64>,
     pub checkpoint_replay: Option<bool>,
+    pub snapshot_every: Option<u64>,
     pub report: Option<bool>,
     pub eval_world: Option<String>,
     pub eval_episodes: Option<usize>,
@@ -46,6 +47,10 @@ pub struct TrainConfig {
     /// Whether checkpoints include the replay buffer and sum tree (needed for a
     /// bit-exact `--resume`). Default true.
     pub checkpoint_replay: bool,
+    /// Episodes between snapshots (`checkpoints/ep<N>/`: the weights without the replay
+    /// buffer, kept for evaluating the policy of that moment); `None` = none. Default none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub snapshot_every: Option<u64>,
     /// Draw the training figures into `figures/` when training ends. Default false.
     pub report: bool,
     /// World evaluated (greedy policy) when training ends, e.g. `obstacles_eval`;
@@ -78,6 +83,7 @@ impl TrainConfig {
             seed: raw.seed.unwrap_or(0),
             checkpoint_every: raw.checkpoint_every.unwrap_or(100),
             checkpoint_replay: raw.checkpoint_replay.unwrap_or(true),
+            snapshot_every: raw.snapshot_every,
             report: raw.report.unwrap_or(false),
             eval_world: raw.eval_world.filter(|w| !w.is_empty()),
             eval_episodes: raw.eval_episodes,
@@ -94,6 +100,9 @@ impl TrainConfig {
         }
         if cfg.env_steps == Some(0) {
             return Err(bad("env_steps", "must be at least 1".into()));
+        }
+        if cfg.snapshot_every == Some(0) {
+            return Err(bad("snapshot_every", "must be at least 1 (episodes between snapshots; leave it out for none)".into()));
         }
         if cfg.eval_episodes == Some(0) {
             return Err(bad("eval_episodes", "must be at least 1".into()));

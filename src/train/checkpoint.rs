@@ -7,6 +7,8 @@
 //!   `config.toml` is the session's resolved config, so that `--resume` can tell an
 //!   edited run `config.toml` from the one the checkpoint was trained with.
 //! - `previous/`: the checkpoint before `latest`.
+//! - `ep<N>/` (with `[train] snapshot_every`): a snapshot after N episodes, the same files
+//!   without the replay buffer: for evaluating the policy of that moment, not for resuming.
 //!
 //! A checkpoint is built in `tmp-<pid>/`, every file fsynced, then `latest`
 //! is renamed to `previous` and `tmp-<pid>` to `latest`. A crash leaves either
@@ -64,6 +66,37 @@ pub const CONFIG_COPY: &str = "config.toml";
 /// Writes `agent`, `state` and `config_toml` (the session's resolved config) as the new
 /// `latest` checkpoint of `run`.
 pub fn write_checkpoint(run: &Path, agent: &Agent, state: &LoopState, with_replay: bool, config_toml: &str) -> Result<PathBuf> {
+    let (dir, tmp) = build_in_tmp(run, agent, state, with_replay, config_toml)?;
+    let (latest, previous) = (dir.join(crate::checkpoint::LATEST), dir.join(crate::checkpoint::PREVIOUS));
+    if latest.exists() {
+        if previous.exists() {
+            fs::remove_dir_all(&previous).map_err(|e| Error::io("removing", &previous, e))?;
+        }
+        fs::rename(&latest, &previous).map_err(|e| Error::io("renaming", &latest, e))?;
+    }
+    fs::rename(&tmp, &latest).map_err(|e| Error::io("renaming into place", &latest, e))?;
+    if let Ok(d) = fs::File::open(&dir) {
+        let _ = d.sync_all(); // best effort: not every filesystem syncs directories
+    }
+    Ok(latest)
+}
+
+/// Writes `agent`, `state` and `config_toml` without the replay buffer as the snapshot
+/// `checkpoints/ep<episodes>` of `run` (replacing one of that name: a resumed run rewrites the
+/// snapshots after its checkpoint, bit for bit).
+pub fn write_snapshot(run: &Path, agent: &Agent, state: &LoopState, config_toml: &str) -> Result<PathBuf> {
+    let (dir, tmp) = build_in_tmp(run, agent, state, false, config_toml)?;
+    let snapshot = dir.join(crate::checkpoint::snapshot_name(state.episodes));
+    if snapshot.exists() {
+        fs::remove_dir_all(&snapshot).map_err(|e| Error::io("removing", &snapshot, e))?;
+    }
+    fs::rename(&tmp, &snapshot).map_err(|e| Error::io("renaming into place", &snapshot, e))?;
+    Ok(snapshot)
+}
+
+/// Builds a complete, fsynced checkpoint in `checkpoints/tmp-<pid>` of `run`; returns the
+/// checkpoints directory and the tmp directory, for the caller to rename into place.
+fn build_in_tmp(run: &Path, agent: &Agent, state: &LoopState, with_replay: bool, config_toml: &str) -> Result<(PathBuf, PathBuf)> {
     agent.check_weights()?;
     let dir = checkpoints_dir(run);
     fs::create_dir_all(&dir).map_err(|e| Error::io("creating directory", &dir, e))?;
@@ -77,18 +110,7 @@ pub fn write_checkpoint(run: &Path, agent: &Agent, state: &LoopState, with_repla
     crate::fsutil::atomic_write(&tmp.join(CONFIG_COPY), config_toml.as_bytes())?;
     write_manifest(&tmp)?;
     sync_tree(&tmp)?;
-    let (latest, previous) = (dir.join(crate::checkpoint::LATEST), dir.join(crate::checkpoint::PREVIOUS));
-    if latest.exists() {
-        if previous.exists() {
-            fs::remove_dir_all(&previous).map_err(|e| Error::io("removing", &previous, e))?;
-        }
-        fs::rename(&latest, &previous).map_err(|e| Error::io("renaming", &latest, e))?;
-    }
-    fs::rename(&tmp, &latest).map_err(|e| Error::io("renaming into place", &latest, e))?;
-    if let Ok(d) = fs::File::open(&dir) {
-        let _ = d.sync_all(); // best effort: not every filesystem syncs directories
-    }
-    Ok(latest)
+    Ok((dir, tmp))
 }
 
 /// Reads the [`LoopState`] of a checkpoint directory.

@@ -23,7 +23,7 @@ use crate::agent::{derive_seed, streams, Agent, ObsShape};
 use crate::config::{AlgoKind, Config};
 use crate::env::Env;
 use crate::error::{Error, Result};
-use checkpoint::{find_verified_checkpoint, read_loop_state, run_of_checkpoint, write_checkpoint, LoopState};
+use checkpoint::{find_verified_checkpoint, read_loop_state, run_of_checkpoint, write_checkpoint, write_snapshot, LoopState};
 use diagnostics::{BlockEnd, DiagBlock, DiagnosticsLog};
 use progress::{Progress, Rolling};
 use record::{EpisodeLog, EpisodeRow, Summary};
@@ -327,8 +327,21 @@ impl Session {
     fn checkpoint(&mut self, wall: f64) -> Result<PathBuf> {
         self.log.sync()?;
         self.diag.sync()?;
+        let state = self.loop_state(wall);
+        let path = write_checkpoint(&self.run, &self.agent, &state, self.config.train.checkpoint_replay, &self.config.to_toml()?)?;
+        self.last_checkpoint = Some(path.clone());
+        Ok(path)
+    }
+
+    /// Keeps the weights of this moment as `checkpoints/ep<episodes>` (`[train] snapshot_every`).
+    fn snapshot(&self, wall: f64) -> Result<PathBuf> {
+        let state = self.loop_state(wall);
+        write_snapshot(&self.run, &self.agent, &state, &self.config.to_toml()?)
+    }
+
+    fn loop_state(&self, wall: f64) -> LoopState {
         let (recent, recent_returns) = self.rolling.parts();
-        let state = LoopState {
+        LoopState {
             config: self.config.name.clone(),
             episodes: self.episodes,
             wall_time_s: wall,
@@ -337,10 +350,7 @@ impl Session {
             mid_episode: false,
             diagnostics: self.block.clone(),
             warmup_episodes: self.warmup_episodes,
-        };
-        let path = write_checkpoint(&self.run, &self.agent, &state, self.config.train.checkpoint_replay, &self.config.to_toml()?)?;
-        self.last_checkpoint = Some(path.clone());
-        Ok(path)
+        }
     }
 
     fn run(mut self, opts: &TrainOptions) -> Result<TrainOutcome> {
@@ -465,6 +475,18 @@ impl Session {
             };
             self.log.write(&row)?;
             progress.update(position(&self), ep, row.env_steps, &self.rolling, row.exploration);
+            let snapshot = t.snapshot_every.is_some_and(|n| self.episodes.is_multiple_of(n));
+            if snapshot {
+                if let Err(e) = self.snapshot(wall(&self)) {
+                    match e {
+                        Error::NonFinite { .. } => {
+                            failure = Some(e);
+                            break;
+                        }
+                        e => return Err(e),
+                    }
+                }
+            }
             if t.checkpoint_every > 0 && self.episodes.is_multiple_of(t.checkpoint_every) && !self.budget_spent() {
                 if let Err(e) = self.checkpoint(wall(&self)) {
                     match e {

@@ -47,6 +47,7 @@ mod sweep_cli;
 mod train_cli;
 mod train_nonfinite;
 mod train_resume;
+mod train_snapshots;
 
 /// A file in tests/suite/ that no `mod` line above names would never be compiled: each is one.
 #[test]
