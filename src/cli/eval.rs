@@ -33,9 +33,11 @@ pub enum LayoutsArg {
 /// Arguments of `navrl eval`.
 #[derive(Debug, Args)]
 pub struct EvalArgs {
-    /// Run directory or checkpoint directory (default: the newest run under --runs).
-    #[arg(long, value_name = "RUN_OR_DIR")]
-    pub checkpoint: Option<PathBuf>,
+    /// Run directory or checkpoint directory (default: the newest run under --runs). Several
+    /// (`--checkpoint A B ...`, e.g. a run's last snapshots) act as one ensemble: each step the
+    /// argmax of their mean Q (their [env] must agree; docs/EVALUATION.md).
+    #[arg(long, value_name = "RUN_OR_DIR", num_args = 1..)]
+    pub checkpoint: Vec<PathBuf>,
     /// World to evaluate on: a name (obstacles_eval, circuit, navigation_eval; `navrl list worlds`) or a file.
     #[arg(long, value_name = "NAME_OR_FILE")]
     pub world: String,
@@ -121,18 +123,34 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     let envs = args.envs.unwrap_or_else(eval::default_envs);
     let report = match args.policy {
         PolicyArg::Agent => {
-            let target = match &args.checkpoint {
-                Some(p) => p.clone(),
-                None => {
-                    let run = crate::train::newest_run(&args.runs)
-                        .with_context(|| format!("no --checkpoint given and no run with a checkpoint under {}", args.runs.display()))?;
-                    eprintln!("evaluating the newest run: {}", run.display());
-                    run
-                }
+            let targets = if args.checkpoint.is_empty() {
+                let run = crate::train::newest_run(&args.runs)
+                    .with_context(|| format!("no --checkpoint given and no run with a checkpoint under {}", args.runs.display()))?;
+                eprintln!("evaluating the newest run: {}", run.display());
+                vec![run]
+            } else {
+                args.checkpoint.clone()
             };
-            let loaded = eval::load_checkpoint(&target, &args.world)?;
-            if let Some(w) = &loaded.warning {
-                eprintln!("{w}");
+            let mut members = Vec::new();
+            for target in &targets {
+                let m = eval::load_checkpoint(target, &args.world)?;
+                if let Some(w) = &m.warning {
+                    eprintln!("{w}");
+                }
+                members.push(m);
+            }
+            let loaded = members.remove(0);
+            for m in &members {
+                if m.config.env != loaded.config.env || m.config.agent.algo != loaded.config.agent.algo {
+                    anyhow::bail!(
+                        "--checkpoint {} and {} cannot act as one ensemble: their [env] or algorithm differ",
+                        loaded.checkpoint.display(),
+                        m.checkpoint.display()
+                    );
+                }
+                if args.layouts == LayoutsArg::Training && m.run_dir != loaded.run_dir {
+                    anyhow::bail!("--layouts training plays one run's layouts; the ensemble's checkpoints come from several runs");
+                }
             }
             let layouts = match args.layouts {
                 LayoutsArg::Suite => eval::Layouts::Suite,
@@ -140,7 +158,10 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
                     eval::Layouts::Training { run_seed: loaded.config.train.seed, run_episodes: run_episodes(&loaded)? }
                 }
             };
-            let suffix = if args.layouts == LayoutsArg::Training { "-training" } else { "" };
+            let mut suffix = if args.layouts == LayoutsArg::Training { "-training" } else { "" }.to_string();
+            if !members.is_empty() {
+                suffix += &format!("-ensemble{}", members.len() + 1);
+            }
             // A snapshot's evaluation goes beside it, where `navrl report` does not pool it with
             // the run's own (final) evaluations.
             let snapshot = loaded.checkpoint.file_name().and_then(|n| crate::checkpoint::snapshot_episodes(&n.to_string_lossy())).is_some();
@@ -154,8 +175,11 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
                      (the protocol's); --collision-arc-deg {trained_arc} counts its own"
                 );
             }
-            let mut learner = loaded.learner;
-            let report = eval::evaluate_agent(&loaded.config, &mut learner, &loaded.checkpoint, &opts)?;
+            let checkpoints: Vec<PathBuf> =
+                std::iter::once(loaded.checkpoint.clone()).chain(members.iter().map(|m| m.checkpoint.clone())).collect();
+            let mut learners: Vec<crate::nn::Learner> =
+                std::iter::once(loaded.learner).chain(members.into_iter().map(|m| m.learner)).collect();
+            let report = eval::evaluate_ensemble(&loaded.config, &mut learners, &checkpoints, &opts)?;
             eprintln!("wrote {}", out.join("eval.json").display());
             report
         }

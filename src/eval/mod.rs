@@ -361,8 +361,9 @@ pub fn baseline_env_config(name_or_path: &str) -> Result<EnvConfig> {
 
 /// Who picks the actions of [`evaluate_discrete`].
 enum Driver<'a> {
-    /// A trained agent in a mode, with its γ for the calibration.
-    Agent { learner: &'a mut Learner, act: ActMode, gamma: f64 },
+    /// A trained agent in a mode, with its γ for the calibration: one learner, or several
+    /// checkpoints of one agent acting on their mean Q ([`evaluate_ensemble`]).
+    Agent { learners: &'a mut [Learner], act: ActMode, gamma: f64 },
     /// Uniform random actions.
     Random,
     /// The privileged reactive policy: one for a fixed world, else one per layout, built by each env.
@@ -372,6 +373,20 @@ enum Driver<'a> {
 /// Evaluates `learner` for the agent `config` on `opts.world` in mode `opts.act`,
 /// writes `eval.json` + `trajectories.csv` into `opts.out_dir`, and returns the report.
 pub fn evaluate_agent(config: &Config, learner: &mut Learner, checkpoint: &Path, opts: &EvalOptions) -> Result<EvalReport> {
+    evaluate_ensemble(config, std::slice::from_mut(learner), &[checkpoint.to_path_buf()], opts)
+}
+
+/// [`evaluate_agent`] for several checkpoints of the agent `config` (`learners[i]` loaded from
+/// `checkpoints[i]`, all built from that config): each step's action is the argmax of their
+/// mean Q (greedy or ε-greedy; Rainbow: of their mean expected values). One checkpoint is
+/// [`evaluate_agent`]. eval.json names the first as `checkpoint` and the others as `ensemble`.
+pub fn evaluate_ensemble(config: &Config, learners: &mut [Learner], checkpoints: &[PathBuf], opts: &EvalOptions) -> Result<EvalReport> {
+    if learners.is_empty() || learners.len() != checkpoints.len() {
+        return Err(Error::Argument(format!("an ensemble needs one learner per checkpoint: {} and {}", learners.len(), checkpoints.len())));
+    }
+    if opts.act == ActMode::Noisy && learners.len() > 1 {
+        return Err(Error::Argument("--act noisy samples one network's noise; an ensemble of checkpoints acts greedy or epsilon=E".into()));
+    }
     if opts.act == ActMode::Noisy && config.agent.algo == crate::config::AlgoKind::D3qn {
         return Err(Error::Argument(format!(
             "--act noisy: agent {} is a D3QN, which has no noisy layers; use --act greedy or --act epsilon=E",
@@ -384,8 +399,13 @@ pub fn evaluate_agent(config: &Config, learner: &mut Learner, checkpoint: &Path,
     }
     let env_cfg = eval_env(&config.env, opts);
     let policy = config.agent.algo.name();
-    let driver = Driver::Agent { learner, act: opts.act, gamma: config.agent.gamma as f64 };
-    evaluate_discrete(&env_cfg, &world, &config.name, policy, &checkpoint.display().to_string(), driver, opts)
+    let driver = Driver::Agent { learners, act: opts.act, gamma: config.agent.gamma as f64 };
+    let mut report = evaluate_discrete(&env_cfg, &world, &config.name, policy, &checkpoints[0].display().to_string(), driver, opts)?;
+    if checkpoints.len() > 1 {
+        report.ensemble = checkpoints[1..].iter().map(|c| c.display().to_string()).collect();
+        output::write_json(&opts.out_dir, &report)?;
+    }
+    Ok(report)
 }
 
 /// `Layouts::Training` replays the layouts the agent `config`'s run met: `evaluated` must be
@@ -446,7 +466,7 @@ fn best_action(q: &[f32]) -> (usize, f32) {
 /// An agent's actions for the live slots `live` (observations `obs`, goals `goals`), and
 /// each one's greedy value V(s) = max_a Q(s, a) under the mode's weights.
 fn agent_actions(
-    learner: &mut Learner,
+    learners: &mut [Learner],
     act: ActMode,
     slots: &mut [Slot],
     live: &[usize],
@@ -457,14 +477,28 @@ fn agent_actions(
     let n = live.len();
     match act {
         ActMode::Greedy | ActMode::Epsilon(_) => {
-            let q = learner.q_values(obs, goals, n, false);
-            let a = q.len() / n.max(1);
+            let mut mean: Vec<f32> = Vec::new();
+            for (i, learner) in learners.iter_mut().enumerate() {
+                let q = learner.q_values(obs, goals, n, false);
+                if i == 0 {
+                    mean.extend_from_slice(q);
+                } else {
+                    mean.iter_mut().zip(q).for_each(|(m, v)| *m += v);
+                }
+            }
+            if learners.len() > 1 {
+                let k = learners.len() as f32;
+                mean.iter_mut().for_each(|m| *m /= k);
+            }
+            let a = mean.len() / n.max(1);
             for (k, o) in out.iter_mut().enumerate().take(n) {
-                *o = best_action(&q[k * a..(k + 1) * a]);
+                *o = best_action(&mean[k * a..(k + 1) * a]);
             }
         }
         ActMode::Noisy => {
-            // One forward per env, each under the noise of its own (episode, step).
+            // One forward per env, each under the noise of its own (episode, step); an ensemble
+            // is refused noisy acting, so there is one learner.
+            let learner = &mut learners[0];
             let (ol, gl) = (obs.len() / n.max(1), goals.len() / n.max(1));
             for (k, &j) in live.iter().enumerate() {
                 let (spec, out_k) = slots[j].current.as_ref().expect("live slot");
@@ -475,7 +509,7 @@ fn agent_actions(
         }
     }
     if let ActMode::Epsilon(eps) = act {
-        let na = learner.net().cfg.actions;
+        let na = learners[0].net().cfg.actions;
         for (k, &j) in live.iter().enumerate() {
             let rng = &mut slots[j].rng;
             if rng.random::<f32>() < eps {
@@ -536,9 +570,9 @@ fn evaluate_discrete(
         }
         // The network acts for every live env at once; the other policies act per env, in parallel below.
         let mut chosen: Vec<Option<usize>> = vec![None; slots.len()];
-        if let Driver::Agent { learner, act, .. } = &mut driver {
+        if let Driver::Agent { learners, act, .. } = &mut driver {
             picked.resize(live.len(), (0, 0.0));
-            agent_actions(learner, *act, &mut slots, &live, &obs, &goals, &mut picked);
+            agent_actions(learners, *act, &mut slots, &live, &obs, &goals, &mut picked);
             for (k, &j) in live.iter().enumerate() {
                 chosen[j] = Some(picked[k].0);
                 let (_, out) = slots[j].current.as_mut().expect("live slot");

@@ -205,8 +205,12 @@ pub struct EvalReport {
     pub policy: String,
     /// How an agent acted: `greedy`, `noisy` or `epsilon=E` (`-` for the other policies).
     pub act: String,
-    /// Checkpoint evaluated (empty for the baseline).
+    /// Checkpoint evaluated (with an ensemble, the first of its checkpoints) (empty for the baseline).
     pub checkpoint: String,
+    /// The ensemble's other checkpoints, whose mean Q with `checkpoint`'s chose the actions
+    /// (`navrl eval --checkpoint A B ...`); empty, and absent from eval.json, for one checkpoint.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub ensemble: Vec<String>,
     /// World evaluated.
     pub world: String,
     /// Episodes played.
@@ -316,6 +320,7 @@ pub fn aggregate(
         policy: policy.into(),
         checkpoint: checkpoint.into(),
         act: "-".into(),
+        ensemble: Vec::new(),
         world: world.name.clone(),
         episodes: outcomes.len(),
         seed,
@@ -371,6 +376,11 @@ pub fn trajectories_csv(outcomes: &[EpisodeOutcome]) -> String {
 /// Writes `eval.json` and `trajectories.csv` into `dir`.
 pub fn write(dir: &Path, report: &EvalReport, outcomes: &[EpisodeOutcome]) -> Result<()> {
     crate::fsutil::atomic_write(&dir.join(&report.trajectories_csv), trajectories_csv(outcomes).as_bytes())?;
+    write_json(dir, report)
+}
+
+/// Writes `dir/eval.json` alone.
+pub fn write_json(dir: &Path, report: &EvalReport) -> Result<()> {
     let json = serde_json::to_vec_pretty(report).map_err(|e| Error::Argument(format!("serialising eval report: {e}")))?;
     crate::fsutil::atomic_write(&dir.join("eval.json"), &json)
 }

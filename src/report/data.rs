@@ -315,6 +315,9 @@ pub struct Eval {
     /// How an agent acted (`greedy`, `noisy`, `epsilon=E`; `-` or absent for other policies).
     #[serde(default)]
     pub act: Option<String>,
+    /// The other checkpoints of an ensemble evaluation (`navrl eval --checkpoint A B ...`).
+    #[serde(default)]
+    pub ensemble: Vec<String>,
     /// 95 % Wilson interval of `collision_pct` over the episodes (absent in older files).
     #[serde(default)]
     pub collision_ci95: Option<[f64; 2]>,
@@ -363,6 +366,9 @@ impl Eval {
             None | Some("-") | Some("greedy") => self.agent.clone(),
             Some(mode) => format!("{} ({mode})", self.agent),
         };
+        if !self.ensemble.is_empty() {
+            label += &format!(" (mean Q of {} checkpoints)", self.ensemble.len() + 1);
+        }
         if let Some(arc) = self.collision_arc_deg.filter(|&a| a < 360.0) {
             label += &format!(" (collisions on a {arc}° arc)");
         }

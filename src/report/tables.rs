@@ -356,9 +356,12 @@ mod tests {
         // A count on a front arc (navrl eval --collision-arc-deg) is its own row too.
         let mut arc = a.clone();
         arc.collision_arc_deg = Some(180.0);
-        let t = &build_tables(&[a, arc], 200, 0)[0];
+        // And so is an ensemble of checkpoints (navrl eval --checkpoint A B C).
+        let mut ensemble = a.clone();
+        ensemble.ensemble = vec!["b".into(), "c".into()];
+        let t = &build_tables(&[a, arc, ensemble], 200, 0)[0];
         let labels: Vec<&str> = t.rows.iter().map(|r| r.agent.as_str()).collect();
-        assert_eq!(labels, ["simple_rainbow", "simple_rainbow (collisions on a 180° arc)"]);
+        assert_eq!(labels, ["simple_rainbow", "simple_rainbow (collisions on a 180° arc)", "simple_rainbow (mean Q of 3 checkpoints)"]);
     }
 
     #[test]

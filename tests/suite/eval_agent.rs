@@ -51,6 +51,71 @@ fn greedy_evaluation_ignores_the_learners_noise_and_noisy_evaluation_draws_its_o
     assert_ne!(g1, n1, "with σ0 = 4 noisy acting differs from greedy");
 }
 
+/// An ensemble acts on its checkpoints' mean Q: two copies of one learner play exactly its
+/// episodes, the order does not matter, and a D3QN beside its negation (the last layers of both
+/// streams negated, so Q → −Q) has a mean Q of exactly 0, whose argmax is the first action at
+/// every step. Noisy acting is refused for an ensemble.
+#[test]
+fn an_ensemble_acts_on_the_mean_q_of_its_checkpoints() {
+    use navrl::eval::evaluate_ensemble;
+    use std::path::PathBuf;
+    let config = Config::parse(Path::new("tiny.toml"), &tiny_toml("d3qn", &[("threads = 1", "threads = 1")])).unwrap();
+    let shape = ObsShape { width: 36, height: 36, stack: 4, goal_features: 0, actions: config.env.actions.len() };
+    let learner = |seed: u64| make_learner(&config.agent, &shape, seed).unwrap();
+    let negated = |seed: u64| {
+        let mut l = learner(seed);
+        let ranges: Vec<_> = l
+            .net()
+            .layout
+            .entries
+            .iter()
+            .filter(|e| e.name.starts_with("value.2.") || e.name.starts_with("advantage.2."))
+            .map(|e| e.range())
+            .collect();
+        assert_eq!(ranges.len(), 4, "weight and bias of both streams' last layers");
+        for r in ranges {
+            l.online_params_mut()[r].iter_mut().for_each(|w| *w = -*w);
+        }
+        l
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let opts = |out: &str, act: ActMode| EvalOptions {
+        world: "obstacles_eval".into(),
+        episodes: Some(12),
+        seed: 1_000_000,
+        envs: 2,
+        out_dir: tmp.path().join(out),
+        act,
+        collision_arc_deg: None,
+        layouts: Default::default(),
+    };
+    let names = |k: usize| (0..k).map(|i| PathBuf::from(format!("ckpt{i}"))).collect::<Vec<_>>();
+    let play = |mut learners: Vec<navrl::nn::Learner>, out: &str| {
+        let checkpoints = names(learners.len());
+        let report = evaluate_ensemble(&config, &mut learners, &checkpoints, &opts(out, ActMode::Greedy)).unwrap();
+        (outcomes(&tmp.path().join(out)), report)
+    };
+    let (one, _) = play(vec![learner(3)], "one");
+    let (twice, report) = play(vec![learner(3), learner(3)], "twice");
+    assert_eq!(one, twice, "the mean of two equal Q-functions is that Q-function");
+    assert_eq!(report.ensemble, ["ckpt1"]);
+    let (ab, _) = play(vec![learner(3), learner(5)], "ab");
+    let (ba, _) = play(vec![learner(5), learner(3)], "ba");
+    assert_eq!(ab, ba, "the mean does not depend on the order");
+    let (zero, _) = play(vec![learner(3), negated(3)], "zero");
+    let actions: Vec<&str> = zero.lines().skip(1).filter_map(|l| l.split(',').nth(5)).filter(|a| !a.is_empty()).collect();
+    assert!(actions.len() > 12, "{zero}");
+    assert!(actions.iter().all(|&a| a == "0"), "Q + (−Q) = 0 everywhere: the first action on every step: {actions:?}");
+    assert!(one.lines().skip(1).filter_map(|l| l.split(',').nth(5)).any(|a| !a.is_empty() && a != "0"), "one net alone acts otherwise");
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(tmp.path().join("ab/eval.json")).unwrap()).unwrap();
+    assert_eq!(json["ensemble"], serde_json::json!(["ckpt1"]));
+    assert!(tmp.path().join("ab/trajectories.csv").metadata().unwrap().len() > 100, "the trajectories stay written");
+
+    let mut pair = vec![learner(3), learner(5)];
+    let err = evaluate_ensemble(&config, &mut pair, &names(2), &opts("noisy", ActMode::Noisy)).unwrap_err().to_string();
+    assert!(err.contains("ensemble"), "{err}");
+}
+
 /// Evaluations count collisions on the whole laser ring unless told otherwise, whatever arc the
 /// agent trained with; a front arc counts a subset of the ring's beams, so with the same actions
 /// every episode that collides on the arc collides on the ring too, and some only on the ring.

@@ -1,6 +1,6 @@
 //! `[train] snapshot_every`: weights kept every N episodes as `checkpoints/ep<N>/`, equal to
 //! those of a run stopped at that episode, without changing the run; a resumed run rewrites
-//! them bit for bit; `navrl eval` of a snapshot writes beside it.
+//! them bit for bit; `navrl eval` of a snapshot (or of several, as an ensemble) writes beside it.
 
 use std::path::Path;
 
@@ -100,4 +100,11 @@ fn evaluating_a_snapshot_writes_beside_it() {
         serde_json::from_slice(&std::fs::read(run.join("checkpoints/ep4/eval-obstacles_eval/eval.json")).unwrap()).unwrap();
     assert!(json["checkpoint"].as_str().unwrap().ends_with("checkpoints/ep4"), "{}", json["checkpoint"]);
     assert!(!run.join("eval-obstacles_eval").exists(), "the run's own evaluation directory is left to its final checkpoint");
+
+    // Two snapshots as one ensemble: written beside the first, named for the ensemble.
+    let args = ["eval", "--checkpoint", "run/checkpoints/ep4", "run/checkpoints/ep2", "--world", "obstacles_eval", "--episodes", "2"];
+    navrl_ok(dir.path(), &args);
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(run.join("checkpoints/ep4/eval-obstacles_eval-ensemble2/eval.json")).unwrap()).unwrap();
+    assert!(json["ensemble"][0].as_str().unwrap().ends_with("checkpoints/ep2"), "{}", json["ensemble"]);
 }
