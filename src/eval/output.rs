@@ -205,7 +205,7 @@ pub struct EvalReport {
     pub policy: String,
     /// How an agent acted: `greedy`, `noisy` or `epsilon=E` (`-` for the other policies).
     pub act: String,
-    /// Checkpoint evaluated (with an ensemble, the first of its checkpoints) (empty for the baseline).
+    /// Checkpoint evaluated: with an ensemble, its first; empty for the baseline.
     pub checkpoint: String,
     /// The ensemble's other checkpoints, whose mean Q with `checkpoint`'s chose the actions
     /// (`navrl eval --checkpoint A B ...`); empty, and absent from eval.json, for one checkpoint.

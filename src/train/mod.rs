@@ -191,22 +191,42 @@ pub fn config_warnings(config: &Config) -> Vec<String> {
 
 /// A warning when the filesystem of `run` cannot hold what checkpointing needs: while a
 /// checkpoint is written, the new one, `latest` and `previous` exist side by side (a resumed
-/// run already holds the ones it has).
+/// run already holds the ones it has), and every snapshot still to come stays.
 fn disk_warning(config: &Config, run: &Path) -> Option<String> {
     let one = crate::config::memory::checkpoint_bytes(config)?;
     let dir = crate::checkpoint::checkpoints_dir(run);
     let held = crate::checkpoint::SLOTS.iter().filter(|n| dir.join(n).is_dir()).count() as u64;
-    disk_shortfall(one, 3 - held, crate::resources::disk_available(run)?, config.train.checkpoint_replay, run)
+    let snapshots = snapshots_to_come(config, &dir);
+    disk_shortfall(one, 3 - held, snapshots, crate::resources::disk_available(run)?, config.train.checkpoint_replay, run)
 }
 
-/// [`disk_warning`] for `more` further checkpoints of `one` bytes and `free` bytes free.
-fn disk_shortfall(one: u64, more: u64, free: u64, with_replay: bool, run: &Path) -> Option<String> {
-    let need = one.saturating_mul(more);
+/// How many snapshots (`[train] snapshot_every`) a run with checkpoints directory `dir` will still
+/// write, at least, and the bytes of one: an episode budget's count over the interval less
+/// those already there (a step budget's episode count is unknown, so it counts none).
+fn snapshots_to_come(config: &Config, dir: &Path) -> (u64, u64) {
+    let (Some(every), Some(episodes)) = (config.train.snapshot_every, config.train.episodes) else { return (0, 0) };
+    let Some((_, params)) = crate::config::memory::learner_bytes(config) else { return (0, 0) };
+    let held = std::fs::read_dir(dir)
+        .map(|d| d.flatten().filter(|e| crate::checkpoint::snapshot_episodes(&e.file_name().to_string_lossy()).is_some()).count())
+        .unwrap_or(0) as u64;
+    // A snapshot is the learner's four parameter copies (online, target, Adam's two moments), f32.
+    ((episodes / every).saturating_sub(held), params.saturating_mul(4 * 4))
+}
+
+/// [`disk_warning`] for `more` further checkpoints of `one` bytes, `snapshots` (count, bytes of
+/// one) and `free` bytes free.
+fn disk_shortfall(one: u64, more: u64, snapshots: (u64, u64), free: u64, with_replay: bool, run: &Path) -> Option<String> {
+    let need = one.saturating_mul(more).saturating_add(snapshots.0.saturating_mul(snapshots.1));
     (free < need).then(|| {
         let hint =
             if with_replay { " (train.checkpoint_replay = false leaves the replay out, at the cost of a bit-exact --resume)" } else { "" };
+        let also = if snapshots.0 > 0 {
+            format!(", and {} snapshot(s) of {} each (train.snapshot_every)", snapshots.0, crate::resources::bytes(snapshots.1))
+        } else {
+            String::new()
+        };
         format!(
-            "warning: {} is free at {}, and checkpointing needs about {} more ({more} checkpoint(s) of {} each: latest, previous and the one being written){hint}",
+            "warning: {} is free at {}, and checkpointing needs about {} more ({more} checkpoint(s) of {} each: latest, previous and the one being written{also}){hint}",
             crate::resources::bytes(free),
             run.display(),
             crate::resources::bytes(need),
@@ -616,14 +636,18 @@ mod tests {
     fn disk_shortfall_names_the_need_and_the_way_out() {
         let run = Path::new("runs/r");
         // Checkpoints of 500 MB: 1.5 GB while one is written.
-        assert_eq!(disk_shortfall(500_000_000, 3, 1_500_000_000, true, run), None);
-        let w = disk_shortfall(500_000_000, 3, 1_000_000_000, true, run).unwrap();
+        assert_eq!(disk_shortfall(500_000_000, 3, (0, 0), 1_500_000_000, true, run), None);
+        let w = disk_shortfall(500_000_000, 3, (0, 0), 1_000_000_000, true, run).unwrap();
         assert!(w.contains("1.0 GB is free at runs/r") && w.contains("about 1.5 GB more") && w.contains("500.0 MB each"), "{w}");
-        assert!(w.contains("checkpoint_replay = false"), "{w}");
+        assert!(w.contains("checkpoint_replay = false") && !w.contains("snapshot"), "{w}");
         // A resumed run holding latest and previous needs room for one more.
-        assert_eq!(disk_shortfall(500_000_000, 1, 1_000_000_000, true, run), None);
-        let w = disk_shortfall(20_000_000, 1, 1_000_000, false, run).unwrap();
+        assert_eq!(disk_shortfall(500_000_000, 1, (0, 0), 1_000_000_000, true, run), None);
+        let w = disk_shortfall(20_000_000, 1, (0, 0), 1_000_000, false, run).unwrap();
         assert!(!w.contains("checkpoint_replay"), "{w}");
+        // Snapshots stay: 150 of 27 MB need 4.05 GB beside the checkpoints.
+        assert_eq!(disk_shortfall(500_000_000, 3, (150, 27_000_000), 5_600_000_000, true, run), None);
+        let w = disk_shortfall(500_000_000, 3, (150, 27_000_000), 5_000_000_000, true, run).unwrap();
+        assert!(w.contains("about 5.5 GB more") && w.contains("150 snapshot(s) of 27.0 MB each"), "{w}");
     }
 
     #[test]
@@ -634,5 +658,23 @@ mod tests {
         assert_eq!(with, crate::config::memory::replay_bytes(&config) + 16 * params);
         config.train.checkpoint_replay = false;
         assert_eq!(crate::config::memory::checkpoint_bytes(&config).unwrap(), 16 * params);
+    }
+
+    #[test]
+    fn snapshots_to_come_are_the_budgets_less_those_written() {
+        let mut config = crate::config::Config::find("simple_d3qn").unwrap();
+        let params = crate::nn::QNet::new(&crate::config::memory::network_config(&config)).unwrap().num_params() as u64;
+        let dir = tempfile::tempdir().unwrap();
+        assert_eq!(snapshots_to_come(&config, dir.path()), (0, 0), "no snapshot_every, no snapshots");
+        config.train.snapshot_every = Some(100);
+        assert_eq!(config.train.episodes, Some(1500));
+        assert_eq!(snapshots_to_come(&config, dir.path()), (15, 16 * params));
+        for name in ["ep100", "ep200", "latest"] {
+            std::fs::create_dir(dir.path().join(name)).unwrap();
+        }
+        assert_eq!(snapshots_to_come(&config, dir.path()).0, 13, "a resumed run has written two");
+        config.train.episodes = None;
+        config.train.env_steps = Some(50_000);
+        assert_eq!(snapshots_to_come(&config, dir.path()), (0, 0), "a step budget's episodes are unknown");
     }
 }
