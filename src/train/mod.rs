@@ -495,28 +495,24 @@ impl Session {
             };
             self.log.write(&row)?;
             progress.update(position(&self), ep, row.env_steps, &self.rolling, row.exploration);
-            let snapshot = t.snapshot_every.is_some_and(|n| self.episodes.is_multiple_of(n));
-            if snapshot {
-                if let Err(e) = self.snapshot(wall(&self)) {
-                    match e {
-                        Error::NonFinite { .. } => {
-                            failure = Some(e);
-                            break;
-                        }
-                        e => return Err(e),
-                    }
+            let snapshot_due = t.snapshot_every.is_some_and(|n| self.episodes.is_multiple_of(n));
+            let checkpoint_due = t.checkpoint_every > 0 && self.episodes.is_multiple_of(t.checkpoint_every) && !self.budget_spent();
+            // Both writes check the weights first: non-finite ones end the run, keeping the last good checkpoint.
+            let w = wall(&self);
+            let written = if snapshot_due { self.snapshot(w).map(drop) } else { Ok(()) }.and_then(|()| {
+                if checkpoint_due {
+                    self.checkpoint(w).map(drop)
+                } else {
+                    Ok(())
                 }
-            }
-            if t.checkpoint_every > 0 && self.episodes.is_multiple_of(t.checkpoint_every) && !self.budget_spent() {
-                if let Err(e) = self.checkpoint(wall(&self)) {
-                    match e {
-                        Error::NonFinite { .. } => {
-                            failure = Some(e);
-                            break;
-                        }
-                        e => return Err(e),
-                    }
+            });
+            match written {
+                Ok(()) => {}
+                Err(e @ Error::NonFinite { .. }) => {
+                    failure = Some(e);
+                    break;
                 }
+                Err(e) => return Err(e),
             }
         }
         progress.finish();
