@@ -38,6 +38,11 @@ pub struct EvalArgs {
     /// argmax of their mean Q (their [env] must agree; docs/EVALUATION.md).
     #[arg(long, value_name = "RUN_OR_DIR", num_args = 1..)]
     pub checkpoint: Vec<PathBuf>,
+    /// Act on the mean Q of N checkpoints of one run, N ≥ 2: the one --checkpoint names
+    /// (default: the run's final checkpoint) and the N − 1 newest snapshots before it (kept by
+    /// `[train] snapshot_every`).
+    #[arg(long, value_name = "N", value_parser = at_least_two)]
+    pub ensemble: Option<usize>,
     /// World to evaluate on: a name (obstacles_eval, circuit, navigation_eval; `navrl list worlds`) or a file.
     #[arg(long, value_name = "NAME_OR_FILE")]
     pub world: String,
@@ -106,6 +111,32 @@ fn run_episodes(loaded: &eval::LoadedAgent) -> anyhow::Result<u64> {
     Ok(state.episodes)
 }
 
+/// The `n` − 1 newest snapshots of `first`'s run before it, for `--ensemble n`.
+fn ensemble_snapshots(first: &eval::LoadedAgent, n: usize) -> anyhow::Result<Vec<PathBuf>> {
+    let run = crate::checkpoint::run_of_checkpoint(&first.checkpoint)
+        .with_context(|| format!("--ensemble {n}: {} is not a checkpoint inside a run's checkpoints/", first.checkpoint.display()))?;
+    let episodes = crate::train::checkpoint::read_loop_state(&first.checkpoint)?.episodes;
+    let mut snapshots = crate::checkpoint::snapshots_before(&run, episodes)?;
+    if snapshots.len() < n - 1 {
+        anyhow::bail!(
+            "--ensemble {n} needs {} snapshots of {} before episode {episodes}; it has {} (a run keeps them with [train] snapshot_every)",
+            n - 1,
+            run.display(),
+            snapshots.len()
+        );
+    }
+    snapshots.truncate(n - 1);
+    Ok(snapshots)
+}
+
+fn at_least_two(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(n) if n >= 2 => Ok(n),
+        Ok(_) => Err("an ensemble has at least 2 checkpoints".into()),
+        Err(_) => Err(format!("`{s}` is not a whole number")),
+    }
+}
+
 fn collision_arc(s: &str) -> Result<f32, String> {
     match s.parse::<f32>() {
         Ok(v) if v.is_finite() && (1.0..=360.0).contains(&v) => Ok(v),
@@ -138,6 +169,17 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
                     eprintln!("{w}");
                 }
                 members.push(m);
+            }
+            if let Some(n) = args.ensemble {
+                if members.len() != 1 {
+                    anyhow::bail!(
+                        "--ensemble {n} takes its checkpoints from one run's snapshots; give one --checkpoint, not {}",
+                        members.len()
+                    );
+                }
+                for snapshot in ensemble_snapshots(&members[0], n)? {
+                    members.push(eval::load_checkpoint(&snapshot, &args.world)?);
+                }
             }
             let loaded = members.remove(0);
             for m in &members {
@@ -184,6 +226,9 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             report
         }
         PolicyArg::Baseline | PolicyArg::Random | PolicyArg::Oracle => {
+            if args.ensemble.is_some() {
+                anyhow::bail!("--ensemble combines a trained agent's checkpoints (--policy agent)");
+            }
             // The random policy's default config has a goal reward on goal worlds, so that
             // reaching the goal ends its episodes as it does for the navigation agents.
             let goal_world = args.policy != PolicyArg::Baseline && !crate::sim::World::load(&args.world)?.goals.is_empty();

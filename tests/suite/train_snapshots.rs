@@ -8,7 +8,7 @@ use navrl::checkpoint::{snapshot_episodes, verify_checkpoint};
 use navrl::config::Config;
 use navrl::train;
 
-use crate::common::{episode_rows, navrl_ok, tiny_toml, train_opts, write_config};
+use crate::common::{episode_rows, navrl, navrl_ok, stderr, tiny_toml, train_opts, write_config};
 
 const LEARNER_FILES: [&str; 3] = ["online.safetensors", "target.safetensors", "optimizer.safetensors"];
 
@@ -107,4 +107,23 @@ fn evaluating_a_snapshot_writes_beside_it() {
     let json: serde_json::Value =
         serde_json::from_slice(&std::fs::read(run.join("checkpoints/ep4/eval-obstacles_eval-ensemble2/eval.json")).unwrap()).unwrap();
     assert!(json["ensemble"][0].as_str().unwrap().ends_with("checkpoints/ep2"), "{}", json["ensemble"]);
+
+    // `--ensemble 3` of the run: its final checkpoint and the two newest snapshots before it
+    // (a snapshot at the final checkpoint's episode holds its weights and is left out).
+    let episodes = snapshots(&run).last().copied().unwrap();
+    let last = navrl::train::checkpoint::read_loop_state(&run.join("checkpoints/latest")).unwrap().episodes;
+    let newest_before = if episodes == last { episodes - 2 } else { episodes };
+    navrl_ok(dir.path(), &["eval", "--checkpoint", "run", "--ensemble", "3", "--world", "obstacles_eval", "--episodes", "2"]);
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(run.join("eval-obstacles_eval-ensemble3/eval.json")).unwrap()).unwrap();
+    assert!(json["checkpoint"].as_str().unwrap().ends_with("checkpoints/latest"), "{}", json["checkpoint"]);
+    let members: Vec<String> = json["ensemble"].as_array().unwrap().iter().map(|m| m.as_str().unwrap().to_string()).collect();
+    assert_eq!(members.len(), 2, "{members:?}");
+    assert!(members[0].ends_with(&format!("checkpoints/ep{newest_before}")), "{members:?}");
+    assert!(members[1].ends_with(&format!("checkpoints/ep{}", newest_before - 2)), "{members:?}");
+
+    // More members than the run kept snapshots: refused, saying how many it has.
+    let out = navrl(dir.path(), &["eval", "--checkpoint", "run", "--ensemble", "50", "--world", "obstacles_eval", "--episodes", "2"]);
+    let err = stderr(&out);
+    assert!(!out.status.success() && err.contains("--ensemble 50 needs 49 snapshots") && err.contains("snapshot_every"), "{err}");
 }
