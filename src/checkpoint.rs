@@ -36,22 +36,28 @@ pub fn snapshot_episodes(name: &str) -> Option<u64> {
     name.strip_prefix("ep").and_then(|n| n.parse().ok())
 }
 
-/// The snapshots of run directory `run` taken before its checkpoint at `episodes` episodes,
-/// newest first (a snapshot at `episodes` itself holds that checkpoint's weights, so is left out).
-pub fn snapshots_before(run: &Path, episodes: u64) -> Result<Vec<PathBuf>> {
+/// The snapshots (`checkpoints/ep<E>/` directories) of run directory `run` with their episodes,
+/// newest first.
+pub fn snapshots(run: &Path) -> Result<Vec<(u64, PathBuf)>> {
     let dir = checkpoints_dir(run);
     let entries = fs::read_dir(&dir).map_err(|e| Error::io("listing", &dir, e))?;
     let mut found = Vec::new();
     for entry in entries {
         let entry = entry.map_err(|e| Error::io("listing", &dir, e))?;
         if let Some(ep) = snapshot_episodes(&entry.file_name().to_string_lossy()) {
-            if ep < episodes && entry.path().is_dir() {
+            if entry.path().is_dir() {
                 found.push((ep, entry.path()));
             }
         }
     }
     found.sort_by_key(|(ep, _)| std::cmp::Reverse(*ep));
-    Ok(found.into_iter().map(|(_, path)| path).collect())
+    Ok(found)
+}
+
+/// The snapshots of run directory `run` taken before its checkpoint at `episodes` episodes,
+/// newest first (a snapshot at `episodes` itself holds that checkpoint's weights, so is left out).
+pub fn snapshots_before(run: &Path, episodes: u64) -> Result<Vec<PathBuf>> {
+    Ok(snapshots(run)?.into_iter().filter(|(ep, _)| *ep < episodes).map(|(_, path)| path).collect())
 }
 
 /// The manifest's file name, in a checkpoint directory.

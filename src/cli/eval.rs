@@ -30,6 +30,16 @@ pub enum LayoutsArg {
     Training,
 }
 
+/// How an ensemble's checkpoints choose together (`--ensemble-rule`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum EnsembleRuleArg {
+    /// The argmax of their mean Q (one confident checkpoint can outweigh the rest).
+    MeanQ,
+    /// A majority of their greedy actions, ties going to the larger mean Q (one checkpoint
+    /// cannot overturn the others).
+    Vote,
+}
+
 /// Arguments of `navrl eval`.
 #[derive(Debug, Args)]
 pub struct EvalArgs {
@@ -43,6 +53,11 @@ pub struct EvalArgs {
     /// `[train] snapshot_every`).
     #[arg(long, value_name = "N", value_parser = at_least_two)]
     pub ensemble: Option<usize>,
+    /// How an ensemble (--ensemble N, or several --checkpoint) chooses each action: mean-q,
+    /// the argmax of the members' mean Q (the default), or vote, the action most members
+    /// pick, ties going to the larger mean Q (docs/EVALUATION.md).
+    #[arg(long, value_enum, value_name = "RULE")]
+    pub ensemble_rule: Option<EnsembleRuleArg>,
     /// World to evaluate on: a name (obstacles_eval, circuit, navigation_eval; `navrl list worlds`) or a file.
     #[arg(long, value_name = "NAME_OR_FILE")]
     pub world: String,
@@ -182,6 +197,13 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
                 }
             }
             let loaded = members.remove(0);
+            if members.is_empty() && args.ensemble_rule.is_some() {
+                anyhow::bail!("--ensemble-rule chooses among several checkpoints; give --ensemble N or several --checkpoint");
+            }
+            let rule = match args.ensemble_rule {
+                Some(EnsembleRuleArg::Vote) => eval::EnsembleRule::Vote,
+                Some(EnsembleRuleArg::MeanQ) | None => eval::EnsembleRule::MeanQ,
+            };
             for m in &members {
                 if m.config.env != loaded.config.env || m.config.agent.algo != loaded.config.agent.algo {
                     anyhow::bail!(
@@ -203,6 +225,9 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             let mut suffix = if args.layouts == LayoutsArg::Training { "-training" } else { "" }.to_string();
             if !members.is_empty() {
                 suffix += &format!("-ensemble{}", members.len() + 1);
+                if rule == eval::EnsembleRule::Vote {
+                    suffix += "-vote";
+                }
             }
             // A snapshot's evaluation goes beside it, where `navrl report` does not pool it with
             // the run's own (final) evaluations.
@@ -221,13 +246,13 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
                 std::iter::once(loaded.checkpoint.clone()).chain(members.iter().map(|m| m.checkpoint.clone())).collect();
             let mut learners: Vec<crate::nn::Learner> =
                 std::iter::once(loaded.learner).chain(members.into_iter().map(|m| m.learner)).collect();
-            let report = eval::evaluate_ensemble(&loaded.config, &mut learners, &checkpoints, &opts)?;
+            let report = eval::evaluate_ensemble(&loaded.config, &mut learners, &checkpoints, rule, &opts)?;
             eprintln!("wrote {}", out.join("eval.json").display());
             report
         }
         PolicyArg::Baseline | PolicyArg::Random | PolicyArg::Oracle => {
-            if args.ensemble.is_some() {
-                anyhow::bail!("--ensemble combines a trained agent's checkpoints (--policy agent)");
+            if args.ensemble.is_some() || args.ensemble_rule.is_some() {
+                anyhow::bail!("--ensemble and --ensemble-rule combine a trained agent's checkpoints (--policy agent)");
             }
             // The random policy's default config has a goal reward on goal worlds, so that
             // reaching the goal ends its episodes as it does for the navigation agents.

@@ -359,11 +359,65 @@ pub fn baseline_env_config(name_or_path: &str) -> Result<EnvConfig> {
     Ok(Config::find(name_or_path)?.env)
 }
 
+/// How an ensemble of checkpoints ([`evaluate_ensemble`]) turns its members' Q values into one
+/// action.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum EnsembleRule {
+    /// The argmax of the members' mean Q. A member whose Q values differ most between actions
+    /// weighs most, so one confident member can outvote the rest.
+    #[default]
+    MeanQ,
+    /// Each member votes for its own greedy action; the most votes win, and a tie goes to the
+    /// tied action with the larger mean Q. One member cannot overturn a majority, however large
+    /// its Q differences.
+    Vote,
+}
+
+impl EnsembleRule {
+    /// The rule's name in eval.json and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            EnsembleRule::MeanQ => "mean-q",
+            EnsembleRule::Vote => "vote",
+        }
+    }
+}
+
+/// The action `rule` picks from `members` (each member's Q over the same actions) and their
+/// element-wise mean `mean`, with the mean Q at that action (the ensemble's value estimate).
+pub fn ensemble_action(rule: EnsembleRule, members: &[&[f32]], mean: &[f32]) -> (usize, f32) {
+    match rule {
+        EnsembleRule::MeanQ => best_action(mean),
+        EnsembleRule::Vote => {
+            let mut votes = vec![0usize; mean.len()];
+            for q in members {
+                votes[crate::agent::d3qn::greedy(q)] += 1;
+            }
+            let most = votes.iter().copied().max().unwrap_or(0);
+            // Among the actions with the most votes, the larger mean Q (the first on ties).
+            let a = (0..mean.len()).filter(|&a| votes[a] == most).fold(None, |best: Option<usize>, a| match best {
+                Some(b) if mean[b] >= mean[a] => Some(b),
+                _ => Some(a),
+            });
+            let a = a.unwrap_or(0);
+            (a, mean[a])
+        }
+    }
+}
+
+/// A trained agent in a mode, with its γ for the calibration: one learner, or several
+/// checkpoints of one agent acting together by `rule` ([`evaluate_ensemble`]).
+struct AgentDriver<'a> {
+    learners: &'a mut [Learner],
+    act: ActMode,
+    rule: EnsembleRule,
+    gamma: f64,
+}
+
 /// Who picks the actions of [`evaluate_discrete`].
 enum Driver<'a> {
-    /// A trained agent in a mode, with its γ for the calibration: one learner, or several
-    /// checkpoints of one agent acting on their mean Q ([`evaluate_ensemble`]).
-    Agent { learners: &'a mut [Learner], act: ActMode, gamma: f64 },
+    /// A trained agent.
+    Agent(AgentDriver<'a>),
     /// Uniform random actions.
     Random,
     /// The privileged reactive policy: one for a fixed world, else one per layout, built by each env.
@@ -373,14 +427,21 @@ enum Driver<'a> {
 /// Evaluates `learner` for the agent `config` on `opts.world` in mode `opts.act`,
 /// writes `eval.json` + `trajectories.csv` into `opts.out_dir`, and returns the report.
 pub fn evaluate_agent(config: &Config, learner: &mut Learner, checkpoint: &Path, opts: &EvalOptions) -> Result<EvalReport> {
-    evaluate_ensemble(config, std::slice::from_mut(learner), &[checkpoint.to_path_buf()], opts)
+    evaluate_ensemble(config, std::slice::from_mut(learner), &[checkpoint.to_path_buf()], EnsembleRule::MeanQ, opts)
 }
 
 /// [`evaluate_agent`] for several checkpoints of the agent `config` (`learners[i]` loaded from
-/// `checkpoints[i]`, all built from that config): each step's action is the argmax of their
-/// mean Q (greedy or ε-greedy; Rainbow: of their mean expected values). One checkpoint is
-/// [`evaluate_agent`]. eval.json names the first as `checkpoint` and the others as `ensemble`.
-pub fn evaluate_ensemble(config: &Config, learners: &mut [Learner], checkpoints: &[PathBuf], opts: &EvalOptions) -> Result<EvalReport> {
+/// `checkpoints[i]`, all built from that config): each step's action is the one `rule` picks
+/// from their Q values (greedy or ε-greedy; Rainbow: their expected values). One checkpoint is
+/// [`evaluate_agent`] under either rule. eval.json names the first as `checkpoint`, the others
+/// as `ensemble` and the rule as `ensemble_rule`.
+pub fn evaluate_ensemble(
+    config: &Config,
+    learners: &mut [Learner],
+    checkpoints: &[PathBuf],
+    rule: EnsembleRule,
+    opts: &EvalOptions,
+) -> Result<EvalReport> {
     if learners.is_empty() || learners.len() != checkpoints.len() {
         return Err(Error::Argument(format!("an ensemble needs one learner per checkpoint: {} and {}", learners.len(), checkpoints.len())));
     }
@@ -399,10 +460,11 @@ pub fn evaluate_ensemble(config: &Config, learners: &mut [Learner], checkpoints:
     }
     let env_cfg = eval_env(&config.env, opts);
     let policy = config.agent.algo.name();
-    let driver = Driver::Agent { learners, act: opts.act, gamma: config.agent.gamma as f64 };
+    let driver = Driver::Agent(AgentDriver { learners, act: opts.act, rule, gamma: config.agent.gamma as f64 });
     let mut report = evaluate_discrete(&env_cfg, &world, &config.name, policy, &checkpoints[0].display().to_string(), driver, opts)?;
     if checkpoints.len() > 1 {
         report.ensemble = checkpoints[1..].iter().map(|c| c.display().to_string()).collect();
+        report.ensemble_rule = Some(rule.name().to_string());
         output::write_json(&opts.out_dir, &report)?;
     }
     Ok(report)
@@ -465,19 +527,15 @@ fn best_action(q: &[f32]) -> (usize, f32) {
 
 /// An agent's actions for the live slots `live` (observations `obs`, goals `goals`), and
 /// each one's greedy value V(s) = max_a Q(s, a) under the mode's weights.
-fn agent_actions(
-    learners: &mut [Learner],
-    act: ActMode,
-    slots: &mut [Slot],
-    live: &[usize],
-    obs: &[f32],
-    goals: &[f32],
-    out: &mut [(usize, f32)],
-) {
+fn agent_actions(agent: &mut AgentDriver<'_>, slots: &mut [Slot], live: &[usize], obs: &[f32], goals: &[f32], out: &mut [(usize, f32)]) {
     let n = live.len();
+    let AgentDriver { learners, act, rule, .. } = agent;
+    let (act, rule) = (*act, *rule);
     match act {
         ActMode::Greedy | ActMode::Epsilon(_) => {
             let mut mean: Vec<f32> = Vec::new();
+            // The vote needs every member's own Q; the mean needs only their sum.
+            let mut each: Vec<Vec<f32>> = Vec::new();
             for (i, learner) in learners.iter_mut().enumerate() {
                 let q = learner.q_values(obs, goals, n, false);
                 if i == 0 {
@@ -485,14 +543,20 @@ fn agent_actions(
                 } else {
                     mean.iter_mut().zip(q).for_each(|(m, v)| *m += v);
                 }
+                if rule == EnsembleRule::Vote {
+                    each.push(q.to_vec());
+                }
             }
             if learners.len() > 1 {
                 let k = learners.len() as f32;
                 mean.iter_mut().for_each(|m| *m /= k);
             }
             let a = mean.len() / n.max(1);
+            let mut members: Vec<&[f32]> = Vec::with_capacity(each.len());
             for (k, o) in out.iter_mut().enumerate().take(n) {
-                *o = best_action(&mean[k * a..(k + 1) * a]);
+                members.clear();
+                members.extend(each.iter().map(|q| &q[k * a..(k + 1) * a]));
+                *o = ensemble_action(rule, &members, &mean[k * a..(k + 1) * a]);
             }
         }
         ActMode::Noisy => {
@@ -531,7 +595,7 @@ fn evaluate_discrete(
 ) -> Result<EvalReport> {
     let clock = Instant::now();
     let n = episode_count(world, opts)?;
-    let is_agent = matches!(driver, Driver::Agent { .. });
+    let is_agent = matches!(driver, Driver::Agent(_));
     // Goals only for agents that see them (an obstacle agent on a world with goals drives
     // without one); the random policy and the oracle play the world's goals, as the baseline does.
     let gf = env_cfg.goal_features();
@@ -545,7 +609,7 @@ fn evaluate_discrete(
     let mut slots = make_slots(env_cfg, &list, opts.envs, &layouts)?;
     let renderer = slots[0].env.renderer_name();
     let gamma = match &driver {
-        Driver::Agent { gamma, .. } => *gamma,
+        Driver::Agent(agent) => agent.gamma,
         _ => 1.0,
     };
     let mut done: Vec<Option<EpisodeOutcome>> = vec![None; n];
@@ -570,9 +634,9 @@ fn evaluate_discrete(
         }
         // The network acts for every live env at once; the other policies act per env, in parallel below.
         let mut chosen: Vec<Option<usize>> = vec![None; slots.len()];
-        if let Driver::Agent { learners, act, .. } = &mut driver {
+        if let Driver::Agent(agent) = &mut driver {
             picked.resize(live.len(), (0, 0.0));
-            agent_actions(learners, *act, &mut slots, &live, &obs, &goals, &mut picked);
+            agent_actions(agent, &mut slots, &live, &obs, &goals, &mut picked);
             for (k, &j) in live.iter().enumerate() {
                 chosen[j] = Some(picked[k].0);
                 let (_, out) = slots[j].current.as_mut().expect("live slot");
@@ -629,8 +693,8 @@ fn evaluate_discrete(
     let mut report = output::aggregate(agent, policy, checkpoint, world, opts.seed, &outcomes, &env_cfg.actions);
     report.collision_arc_deg = env_cfg.collision_arc_deg;
     report.layouts = world.procedural.is_some().then(|| opts.layouts.name().to_string());
-    if let Driver::Agent { act, .. } = &driver {
-        report.act = act.to_string();
+    if let Driver::Agent(agent) = &driver {
+        report.act = agent.act.to_string();
         report.calibration = output::calibration(gamma, &outcomes);
     }
     report.envs = slots.len();
@@ -772,4 +836,46 @@ fn shortest_lengths(world: &World, outcomes: &[EpisodeOutcome], layouts: &[u64])
 fn straight_line(world: &World, spec: &EpisodeSpec) -> f64 {
     let s = world.rules.start_jitter.apply(world.starts[spec.start], spec.jitter);
     spec.goal.map_or(0.0, |g| ((world.goals[g][0] - s.x).hypot(world.goals[g][1] - s.y)) as f64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{ensemble_action, EnsembleRule};
+
+    fn mean(members: &[&[f32]]) -> Vec<f32> {
+        let k = members.len() as f32;
+        (0..members[0].len()).map(|a| members.iter().map(|q| q[a]).sum::<f32>() / k).collect()
+    }
+
+    /// Four members prefer action 1 by 0.1; the fifth prefers action 2 by 10. Their mean Q,
+    /// [0, 0.08, 2.0], picks 2; the vote picks 1, four to one.
+    #[test]
+    fn one_confident_member_carries_the_mean_but_not_the_vote() {
+        let calm: &[f32] = &[0.0, 0.1, 0.0];
+        let loud: &[f32] = &[0.0, 0.0, 10.0];
+        let members = [calm, calm, calm, calm, loud];
+        let m = mean(&members);
+        assert!((m[1] - 0.08).abs() < 1e-6 && (m[2] - 2.0).abs() < 1e-6, "{m:?}");
+        assert_eq!(ensemble_action(EnsembleRule::MeanQ, &members, &m), (2, m[2]));
+        assert_eq!(ensemble_action(EnsembleRule::Vote, &members, &m), (1, m[1]));
+    }
+
+    /// Two votes each for actions 0 and 3 (and one for 1): the tie goes to the larger mean Q;
+    /// equal means go to the first action, as a single network's argmax does.
+    #[test]
+    fn a_tied_vote_goes_to_the_larger_mean_q() {
+        let a: &[f32] = &[1.0, 0.0, 0.0, 0.5];
+        let b: &[f32] = &[0.0, 0.0, 0.0, 3.0];
+        let c: &[f32] = &[0.0, 2.0, 0.0, 0.0];
+        let members = [a, a, b, b, c];
+        let m = mean(&members); // [0.4, 0.4, 0, 1.4]
+        assert_eq!(ensemble_action(EnsembleRule::Vote, &members, &m).0, 3);
+        let even: &[f32] = &[1.0, 0.0, 1.0];
+        let flip: &[f32] = &[0.0, 0.0, 1.0];
+        let first: &[f32] = &[1.0, 0.0, 0.0];
+        let members = [first, flip];
+        assert_eq!(ensemble_action(EnsembleRule::Vote, &members, even).0, 0, "1 vote each, equal mean: the first");
+        // One member: its own argmax under both rules.
+        assert_eq!(ensemble_action(EnsembleRule::Vote, &[b], b), ensemble_action(EnsembleRule::MeanQ, &[b], b));
+    }
 }

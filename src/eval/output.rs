@@ -207,10 +207,14 @@ pub struct EvalReport {
     pub act: String,
     /// Checkpoint evaluated: with an ensemble, its first; empty for the baseline.
     pub checkpoint: String,
-    /// The ensemble's other checkpoints, whose mean Q with `checkpoint`'s chose the actions
-    /// (`navrl eval --checkpoint A B ...`); empty, and absent from eval.json, for one checkpoint.
+    /// The ensemble's other checkpoints, which with `checkpoint` chose the actions by
+    /// `ensemble_rule` (`navrl eval --checkpoint A B ...`); empty, and absent from eval.json, for one checkpoint.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub ensemble: Vec<String>,
+    /// How the ensemble chose (`mean-q` or `vote`, [`super::EnsembleRule`]); absent for one
+    /// checkpoint.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ensemble_rule: Option<String>,
     /// World evaluated.
     pub world: String,
     /// Episodes played.
@@ -321,6 +325,7 @@ pub fn aggregate(
         checkpoint: checkpoint.into(),
         act: "-".into(),
         ensemble: Vec::new(),
+        ensemble_rule: None,
         world: world.name.clone(),
         episodes: outcomes.len(),
         seed,

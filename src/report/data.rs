@@ -318,6 +318,10 @@ pub struct Eval {
     /// The other checkpoints of an ensemble evaluation (`navrl eval --checkpoint A B ...`).
     #[serde(default)]
     pub ensemble: Vec<String>,
+    /// How that ensemble chose: `mean-q` (also when absent, as in files before the rule was
+    /// recorded) or `vote`.
+    #[serde(default)]
+    pub ensemble_rule: Option<String>,
     /// 95 % Wilson interval of `collision_pct` over the episodes (absent in older files).
     #[serde(default)]
     pub collision_ci95: Option<[f64; 2]>,
@@ -367,7 +371,8 @@ impl Eval {
             Some(mode) => format!("{} ({mode})", self.agent),
         };
         if !self.ensemble.is_empty() {
-            label += &format!(" (mean Q of {} checkpoints)", self.ensemble.len() + 1);
+            let how = if self.ensemble_rule.as_deref() == Some("vote") { "vote" } else { "mean Q" };
+            label += &format!(" ({how} of {} checkpoints)", self.ensemble.len() + 1);
         }
         if let Some(arc) = self.collision_arc_deg.filter(|&a| a < 360.0) {
             label += &format!(" (collisions on a {arc}° arc)");

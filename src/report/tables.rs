@@ -359,9 +359,20 @@ mod tests {
         // And so is an ensemble of checkpoints (navrl eval --checkpoint A B C).
         let mut ensemble = a.clone();
         ensemble.ensemble = vec!["b".into(), "c".into()];
-        let t = &build_tables(&[a, arc, ensemble], 200, 0)[0];
+        // The same checkpoints voting are another policy, so another row.
+        let mut vote = ensemble.clone();
+        vote.ensemble_rule = Some("vote".into());
+        let t = &build_tables(&[a, arc, ensemble, vote], 200, 0)[0];
         let labels: Vec<&str> = t.rows.iter().map(|r| r.agent.as_str()).collect();
-        assert_eq!(labels, ["simple_rainbow", "simple_rainbow (collisions on a 180° arc)", "simple_rainbow (mean Q of 3 checkpoints)"]);
+        assert_eq!(
+            labels,
+            [
+                "simple_rainbow",
+                "simple_rainbow (collisions on a 180° arc)",
+                "simple_rainbow (mean Q of 3 checkpoints)",
+                "simple_rainbow (vote of 3 checkpoints)"
+            ]
+        );
     }
 
     #[test]

@@ -196,19 +196,17 @@ fn disk_warning(config: &Config, run: &Path) -> Option<String> {
     let one = crate::config::memory::checkpoint_bytes(config)?;
     let dir = crate::checkpoint::checkpoints_dir(run);
     let held = crate::checkpoint::SLOTS.iter().filter(|n| dir.join(n).is_dir()).count() as u64;
-    let snapshots = snapshots_to_come(config, &dir);
+    let snapshots = snapshots_to_come(config, run);
     disk_shortfall(one, 3 - held, snapshots, crate::resources::disk_available(run)?, config.train.checkpoint_replay, run)
 }
 
-/// How many snapshots (`[train] snapshot_every`) a run with checkpoints directory `dir` will still
-/// write, at least, and the bytes of one: an episode budget's count over the interval less
-/// those already there (a step budget's episode count is unknown, so it counts none).
-fn snapshots_to_come(config: &Config, dir: &Path) -> (u64, u64) {
+/// How many snapshots (`[train] snapshot_every`) run directory `run` will still get, at least,
+/// and the bytes of one: an episode budget's count over the interval less those already there
+/// (none before the first checkpoint; a step budget's episode count is unknown, so it counts none).
+fn snapshots_to_come(config: &Config, run: &Path) -> (u64, u64) {
     let (Some(every), Some(episodes)) = (config.train.snapshot_every, config.train.episodes) else { return (0, 0) };
     let Some((_, params)) = crate::config::memory::learner_bytes(config) else { return (0, 0) };
-    let held = std::fs::read_dir(dir)
-        .map(|d| d.flatten().filter(|e| crate::checkpoint::snapshot_episodes(&e.file_name().to_string_lossy()).is_some()).count())
-        .unwrap_or(0) as u64;
+    let held = crate::checkpoint::snapshots(run).map_or(0, |s| s.len()) as u64;
     // A snapshot is the learner's four parameter copies (online, target, Adam's two moments), f32.
     ((episodes / every).saturating_sub(held), params.saturating_mul(4 * 4))
 }
@@ -666,8 +664,10 @@ mod tests {
         assert_eq!(config.train.episodes, Some(1500));
         assert_eq!(snapshots_to_come(&config, dir.path()), (15, 16 * params));
         for name in ["ep100", "ep200", "latest"] {
-            std::fs::create_dir(dir.path().join(name)).unwrap();
+            std::fs::create_dir_all(crate::checkpoint::checkpoints_dir(dir.path()).join(name)).unwrap();
         }
+        // A file named like a snapshot is not one.
+        std::fs::write(crate::checkpoint::checkpoints_dir(dir.path()).join("ep300"), b"").unwrap();
         assert_eq!(snapshots_to_come(&config, dir.path()).0, 13, "a resumed run has written two");
         config.train.episodes = None;
         config.train.env_steps = Some(50_000);

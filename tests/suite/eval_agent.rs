@@ -54,15 +54,18 @@ fn greedy_evaluation_ignores_the_learners_noise_and_noisy_evaluation_draws_its_o
 /// An ensemble acts on its checkpoints' mean Q: two copies of one learner play exactly its
 /// episodes, the order does not matter, and a D3QN beside its negation (the last layers of both
 /// streams negated, so Q → −Q) has a mean Q of exactly 0, whose argmax is the first action at
-/// every step. Noisy acting is refused for an ensemble.
+/// every step. Voting, two copies of a learner outvote a third member scaled to −10 Q, whose
+/// large Q differences carry the mean: the vote plays the learner's episodes, the mean its
+/// negation's. Noisy acting is refused for an ensemble.
 #[test]
-fn an_ensemble_acts_on_the_mean_q_of_its_checkpoints() {
-    use navrl::eval::evaluate_ensemble;
+fn an_ensemble_acts_on_the_mean_q_or_the_vote_of_its_checkpoints() {
+    use navrl::eval::{evaluate_ensemble, EnsembleRule};
     use std::path::PathBuf;
     let config = Config::parse(Path::new("tiny.toml"), &tiny_toml("d3qn", &[("threads = 1", "threads = 1")])).unwrap();
     let shape = ObsShape { width: 36, height: 36, stack: 4, goal_features: 0, actions: config.env.actions.len() };
     let learner = |seed: u64| make_learner(&config.agent, &shape, seed).unwrap();
-    let negated = |seed: u64| {
+    // Q → factor · Q: Q = V + A − mean(A) is linear in both streams' last layers.
+    let scaled = |seed: u64, factor: f32| {
         let mut l = learner(seed);
         let ranges: Vec<_> = l
             .net()
@@ -74,10 +77,11 @@ fn an_ensemble_acts_on_the_mean_q_of_its_checkpoints() {
             .collect();
         assert_eq!(ranges.len(), 4, "weight and bias of both streams' last layers");
         for r in ranges {
-            l.online_params_mut()[r].iter_mut().for_each(|w| *w = -*w);
+            l.online_params_mut()[r].iter_mut().for_each(|w| *w *= factor);
         }
         l
     };
+    let negated = |seed: u64| scaled(seed, -1.0);
     let tmp = tempfile::tempdir().unwrap();
     let opts = |out: &str, act: ActMode| EvalOptions {
         world: "obstacles_eval".into(),
@@ -90,11 +94,12 @@ fn an_ensemble_acts_on_the_mean_q_of_its_checkpoints() {
         layouts: Default::default(),
     };
     let names = |k: usize| (0..k).map(|i| PathBuf::from(format!("ckpt{i}"))).collect::<Vec<_>>();
-    let play = |mut learners: Vec<navrl::nn::Learner>, out: &str| {
+    let play_by = |mut learners: Vec<navrl::nn::Learner>, rule: EnsembleRule, out: &str| {
         let checkpoints = names(learners.len());
-        let report = evaluate_ensemble(&config, &mut learners, &checkpoints, &opts(out, ActMode::Greedy)).unwrap();
+        let report = evaluate_ensemble(&config, &mut learners, &checkpoints, rule, &opts(out, ActMode::Greedy)).unwrap();
         (outcomes(&tmp.path().join(out)), report)
     };
+    let play = |learners: Vec<navrl::nn::Learner>, out: &str| play_by(learners, EnsembleRule::MeanQ, out);
     let (one, _) = play(vec![learner(3)], "one");
     let (twice, report) = play(vec![learner(3), learner(3)], "twice");
     assert_eq!(one, twice, "the mean of two equal Q-functions is that Q-function");
@@ -111,8 +116,22 @@ fn an_ensemble_acts_on_the_mean_q_of_its_checkpoints() {
     assert_eq!(json["ensemble"], serde_json::json!(["ckpt1"]));
     assert!(tmp.path().join("ab/trajectories.csv").metadata().unwrap().len() > 100, "the trajectories stay written");
 
+    assert_eq!(json["ensemble_rule"], "mean-q");
+
+    let outvoted = || vec![learner(3), learner(3), scaled(3, -10.0)];
+    let (vote, report) = play_by(outvoted(), EnsembleRule::Vote, "vote");
+    assert_eq!(vote, one, "two votes for the learner's action beat one for its opposite");
+    assert_eq!(report.ensemble_rule.as_deref(), Some("vote"));
+    let (mean, _) = play_by(outvoted(), EnsembleRule::MeanQ, "mean");
+    let (alone, _) = play(vec![negated(3)], "negated");
+    assert_eq!(mean, alone, "the mean (2Q − 10Q) / 3 = −8Q/3 acts as −Q");
+    assert_ne!(mean, one);
+    let (single, _) = play_by(vec![learner(3)], EnsembleRule::Vote, "single");
+    assert_eq!(single, one, "one checkpoint acts alike under both rules");
+
     let mut pair = vec![learner(3), learner(5)];
-    let err = evaluate_ensemble(&config, &mut pair, &names(2), &opts("noisy", ActMode::Noisy)).unwrap_err().to_string();
+    let err =
+        evaluate_ensemble(&config, &mut pair, &names(2), EnsembleRule::MeanQ, &opts("noisy", ActMode::Noisy)).unwrap_err().to_string();
     assert!(err.contains("ensemble"), "{err}");
 }
 

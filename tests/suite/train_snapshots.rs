@@ -121,6 +121,21 @@ fn evaluating_a_snapshot_writes_beside_it() {
     assert_eq!(members.len(), 2, "{members:?}");
     assert!(members[0].ends_with(&format!("checkpoints/ep{newest_before}")), "{members:?}");
     assert!(members[1].ends_with(&format!("checkpoints/ep{}", newest_before - 2)), "{members:?}");
+    assert_eq!(json["ensemble_rule"], "mean-q", "the default rule is recorded");
+
+    // The same members voting: their own directory, the rule in eval.json.
+    let vote =
+        ["eval", "--checkpoint", "run", "--ensemble", "3", "--ensemble-rule", "vote", "--world", "obstacles_eval", "--episodes", "2"];
+    navrl_ok(dir.path(), &vote);
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(run.join("eval-obstacles_eval-ensemble3-vote/eval.json")).unwrap()).unwrap();
+    assert_eq!(json["ensemble_rule"], "vote");
+    assert_eq!(json["ensemble"].as_array().unwrap().len(), 2);
+    // A rule without an ensemble is refused rather than ignored.
+    let out =
+        navrl(dir.path(), &["eval", "--checkpoint", "run", "--ensemble-rule", "vote", "--world", "obstacles_eval", "--episodes", "2"]);
+    let err = stderr(&out);
+    assert!(!out.status.success() && err.contains("--ensemble-rule chooses among several checkpoints"), "{err}");
 
     // More members than the run kept snapshots: refused, saying how many it has.
     let out = navrl(dir.path(), &["eval", "--checkpoint", "run", "--ensemble", "50", "--world", "obstacles_eval", "--episodes", "2"]);
