@@ -526,7 +526,8 @@ fn best_action(q: &[f32]) -> (usize, f32) {
 }
 
 /// An agent's actions for the live slots `live` (observations `obs`, goals `goals`), and
-/// each one's greedy value V(s) = max_a Q(s, a) under the mode's weights.
+/// each one's value under the mode's weights: Q(s, a) of the action taken, for an ensemble its
+/// members' mean (greedy on one network or the mean Q: V(s) = max_a Q(s, a)).
 fn agent_actions(agent: &mut AgentDriver<'_>, slots: &mut [Slot], live: &[usize], obs: &[f32], goals: &[f32], out: &mut [(usize, f32)]) {
     let n = live.len();
     let AgentDriver { learners, act, rule, .. } = agent;
