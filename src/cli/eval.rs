@@ -169,6 +169,10 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     let envs = args.envs.unwrap_or_else(eval::default_envs);
     let report = match args.policy {
         PolicyArg::Agent => {
+            // Refused before any checkpoint is read.
+            if args.ensemble_rule.is_some() && args.ensemble.is_none() && args.checkpoint.len() < 2 {
+                anyhow::bail!("--ensemble-rule chooses among several checkpoints; give --ensemble N or several --checkpoint");
+            }
             let targets = if args.checkpoint.is_empty() {
                 let run = crate::train::newest_run(&args.runs)
                     .with_context(|| format!("no --checkpoint given and no run with a checkpoint under {}", args.runs.display()))?;
@@ -197,9 +201,6 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
                 }
             }
             let loaded = members.remove(0);
-            if members.is_empty() && args.ensemble_rule.is_some() {
-                anyhow::bail!("--ensemble-rule chooses among several checkpoints; give --ensemble N or several --checkpoint");
-            }
             let rule = match args.ensemble_rule {
                 Some(EnsembleRuleArg::Vote) => eval::EnsembleRule::Vote,
                 Some(EnsembleRuleArg::MeanQ) | None => eval::EnsembleRule::MeanQ,

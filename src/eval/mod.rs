@@ -461,12 +461,13 @@ pub fn evaluate_ensemble(
     let env_cfg = eval_env(&config.env, opts);
     let policy = config.agent.algo.name();
     let driver = Driver::Agent(AgentDriver { learners, act: opts.act, rule, gamma: config.agent.gamma as f64 });
-    let mut report = evaluate_discrete(&env_cfg, &world, &config.name, policy, &checkpoints[0].display().to_string(), driver, opts)?;
+    let (mut report, outcomes) =
+        evaluate_discrete(&env_cfg, &world, &config.name, policy, &checkpoints[0].display().to_string(), driver, opts)?;
     if checkpoints.len() > 1 {
         report.ensemble = checkpoints[1..].iter().map(|c| c.display().to_string()).collect();
         report.ensemble_rule = Some(rule.name().to_string());
-        output::write_json(&opts.out_dir, &report)?;
     }
+    output::write(&opts.out_dir, &report, &outcomes)?;
     Ok(report)
 }
 
@@ -503,7 +504,9 @@ fn check_training_layouts(config: &Config, evaluated: &World, run_episodes: u64)
 /// learned policy has to beat, on the same episode list as the agents.
 pub fn evaluate_random(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<EvalReport> {
     let world = World::load(&opts.world)?;
-    evaluate_discrete(&eval_env(env_cfg, opts), &world, "random", "random", "", Driver::Random, opts)
+    let (report, outcomes) = evaluate_discrete(&eval_env(env_cfg, opts), &world, "random", "random", "", Driver::Random, opts)?;
+    output::write(&opts.out_dir, &report, &outcomes)?;
+    Ok(report)
 }
 
 /// Evaluates the oracle ([`oracle`]) with the discrete actions of `env_cfg`: the ceiling
@@ -516,7 +519,9 @@ pub fn evaluate_oracle(env_cfg: &EnvConfig, opts: &EvalOptions) -> Result<EvalRe
         None => Some(Box::new(Oracle::new(&world, &env_cfg.actions, env_cfg.physics.substeps)?)),
     };
     let driver = Driver::Oracle { fixed, actions: env_cfg.actions.clone(), substeps: env_cfg.physics.substeps };
-    evaluate_discrete(&eval_env(env_cfg, opts), &world, "oracle", "oracle", "", driver, opts)
+    let (report, outcomes) = evaluate_discrete(&eval_env(env_cfg, opts), &world, "oracle", "oracle", "", driver, opts)?;
+    output::write(&opts.out_dir, &report, &outcomes)?;
+    Ok(report)
 }
 
 /// Index and value of the largest of `q` (the first on ties).
@@ -584,7 +589,8 @@ fn agent_actions(agent: &mut AgentDriver<'_>, slots: &mut [Slot], live: &[usize]
     }
 }
 
-/// The agent, the random policy or the oracle on `world` (`opts.world`, loaded).
+/// The agent, the random policy or the oracle on `world` (`opts.world`, loaded), without
+/// writing: the report and every episode (the caller completes the report, then writes it once).
 fn evaluate_discrete(
     env_cfg: &EnvConfig,
     world: &World,
@@ -593,7 +599,7 @@ fn evaluate_discrete(
     checkpoint: &str,
     mut driver: Driver<'_>,
     opts: &EvalOptions,
-) -> Result<EvalReport> {
+) -> Result<(EvalReport, Vec<EpisodeOutcome>)> {
     let clock = Instant::now();
     let n = episode_count(world, opts)?;
     let is_agent = matches!(driver, Driver::Agent(_));
@@ -701,8 +707,7 @@ fn evaluate_discrete(
     report.envs = slots.len();
     report.wall_time_s = clock.elapsed().as_secs_f64();
     report.renderer = renderer;
-    output::write(&opts.out_dir, &report, &outcomes)?;
-    Ok(report)
+    Ok((report, outcomes))
 }
 
 /// Evaluates the classical baseline (A* on the known map, QP smoothing, DWA) on

@@ -371,7 +371,7 @@ impl Eval {
             Some(mode) => format!("{} ({mode})", self.agent),
         };
         if !self.ensemble.is_empty() {
-            let how = if self.ensemble_rule.as_deref() == Some("vote") { "vote" } else { "mean Q" };
+            let how = if self.ensemble_rule.as_deref() == Some(crate::eval::EnsembleRule::Vote.name()) { "vote" } else { "mean Q" };
             label += &format!(" ({how} of {} checkpoints)", self.ensemble.len() + 1);
         }
         if let Some(arc) = self.collision_arc_deg.filter(|&a| a < 360.0) {

@@ -130,12 +130,18 @@ fn evaluating_a_snapshot_writes_beside_it() {
     let json: serde_json::Value =
         serde_json::from_slice(&std::fs::read(run.join("eval-obstacles_eval-ensemble3-vote/eval.json")).unwrap()).unwrap();
     assert_eq!(json["ensemble_rule"], "vote");
+    assert!(run.join("eval-obstacles_eval-ensemble3-vote/trajectories.csv").exists(), "written with its eval.json");
     assert_eq!(json["ensemble"].as_array().unwrap().len(), 2);
     // A rule without an ensemble is refused rather than ignored.
     let out =
         navrl(dir.path(), &["eval", "--checkpoint", "run", "--ensemble-rule", "vote", "--world", "obstacles_eval", "--episodes", "2"]);
     let err = stderr(&out);
     assert!(!out.status.success() && err.contains("--ensemble-rule chooses among several checkpoints"), "{err}");
+    // ... before any checkpoint is read: a missing one is not what the error names.
+    let out = navrl(dir.path(), &["eval", "--checkpoint", "no-such-run", "--ensemble-rule", "vote", "--world", "obstacles_eval"]);
+    let err = stderr(&out);
+    assert!(!out.status.success() && err.contains("--ensemble-rule chooses among several checkpoints"), "{err}");
+    assert!(!err.contains("no-such-run"), "{err}");
 
     // More members than the run kept snapshots: refused, saying how many it has.
     let out = navrl(dir.path(), &["eval", "--checkpoint", "run", "--ensemble", "50", "--world", "obstacles_eval", "--episodes", "2"]);
