@@ -381,11 +381,6 @@ pub fn trajectories_csv(outcomes: &[EpisodeOutcome]) -> String {
 /// Writes `eval.json` and `trajectories.csv` into `dir`.
 pub fn write(dir: &Path, report: &EvalReport, outcomes: &[EpisodeOutcome]) -> Result<()> {
     crate::fsutil::atomic_write(&dir.join(&report.trajectories_csv), trajectories_csv(outcomes).as_bytes())?;
-    write_json(dir, report)
-}
-
-/// Writes `dir/eval.json` alone.
-pub fn write_json(dir: &Path, report: &EvalReport) -> Result<()> {
     let json = serde_json::to_vec_pretty(report).map_err(|e| Error::Argument(format!("serialising eval report: {e}")))?;
     crate::fsutil::atomic_write(&dir.join("eval.json"), &json)
 }
