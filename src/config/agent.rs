@@ -80,8 +80,9 @@ pub struct RawAgentConfig {
     pub lr_decay_start: Option<f64>,
 }
 
-/// The resolved `[agent]` table: every field set, validated.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// The resolved `[agent]` table: every field set, validated. It serialises every key its
+/// algorithm reads and no other, so that a run's `config.toml` shows nothing that is ignored.
+#[derive(Debug, Clone, PartialEq)]
 pub struct AgentConfig {
     /// The algorithm. Required.
     pub algo: AlgoKind,
@@ -133,27 +134,89 @@ pub struct AgentConfig {
     /// Clip the global L2 norm of each learner step's gradient (all online parameters) to this
     /// before Adam: every gradient is scaled by `min(1, clip / norm)`. A finite number > 0;
     /// absent (the default, and the paper's configs) = no clipping.
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub grad_clip_norm: Option<f32>,
     /// Anneal PER's β from `per_beta0` to 1 over this many env steps instead of over the
     /// budget, so that a run continued with a larger budget keeps its β (absent, the default:
     /// over the budget, as before).
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub per_beta_steps: Option<u64>,
     /// navrl's option, not the paper's: the probability that the learner sees a sampled
     /// transition mirrored left-right (`agent::mirror`), in [0, 1]; the env's actions must come
     /// in (v, ±ω) pairs. Absent (the default, and the paper's configs) = never.
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub mirror_prob: Option<f32>,
     /// navrl's option, not the paper's: the learning rate at the end of the budget, reached
     /// linearly from `lr` after `lr_decay_start` of it (the budget's progress, as ε's schedule).
     /// Finite, in (0, `lr`]. Absent (the default, and the paper's configs) = `lr` throughout.
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub lr_final: Option<f32>,
     /// With `lr_final`: the fraction of the budget where the decay begins, in [0, 1).
     /// Absent = 0 (the decay spans the whole budget); not allowed without `lr_final`.
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub lr_decay_start: Option<f32>,
+}
+
+impl Serialize for AgentConfig {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> std::result::Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        let mut t = serializer.serialize_struct("AgentConfig", 30)?;
+        let unread = unread_keys(self.algo);
+        macro_rules! keys {
+            ($($key:ident),*) => {$(
+                if !unread.contains(&stringify!($key)) {
+                    t.serialize_field(stringify!($key), &self.$key)?;
+                }
+            )*};
+        }
+        macro_rules! optional_keys {
+            ($($key:ident),*) => {$(
+                if let Some(value) = &self.$key {
+                    t.serialize_field(stringify!($key), value)?;
+                }
+            )*};
+        }
+        keys!(algo, gamma, lr, adam_eps, batch, buffer, hidden, n_step, tau);
+        keys!(epsilon_start, epsilon_min, epsilon_decay_fraction, v_min, v_max, atoms, sigma0, priority);
+        keys!(per_alpha, per_beta0, per_eps, learn_every, initial_random_steps, threads);
+        optional_keys!(grad_clip_norm, per_beta_steps, mirror_prob, lr_final, lr_decay_start);
+        t.end()
+    }
+}
+
+/// The keys only the other algorithm reads: ε's schedule is D3QN's (Rainbow explores with its
+/// noisy layers), the C51 support, σ0 and the priority kind are Rainbow's.
+const D3QN_ONLY: [&str; 3] = ["epsilon_start", "epsilon_min", "epsilon_decay_fraction"];
+const RAINBOW_ONLY: [&str; 5] = ["v_min", "v_max", "atoms", "sigma0", "priority"];
+
+/// The keys of `algo`'s table that it never reads (a resolved config leaves them out).
+pub fn unread_keys(algo: AlgoKind) -> &'static [&'static str] {
+    match algo {
+        AlgoKind::D3qn => &RAINBOW_ONLY,
+        AlgoKind::Rainbow => &D3QN_ONLY,
+    }
+}
+
+/// Refuses a key the chosen algorithm would silently ignore. One holding its default is let
+/// through: run `config.toml` files written before navrl left these keys out carry every key
+/// with its default, and a default changes nothing.
+fn refuse_unread_keys(raw: &RawAgentConfig, algo: AlgoKind, bad: &dyn Fn(&str, String) -> crate::error::Error) -> Result<()> {
+    let differs = |key: &str| -> bool {
+        match key {
+            "epsilon_start" => raw.epsilon_start.is_some_and(|v| v != 1.0),
+            "epsilon_min" => raw.epsilon_min.is_some_and(|v| v != 0.01),
+            "epsilon_decay_fraction" => raw.epsilon_decay_fraction.is_some_and(|v| v != 0.6),
+            "v_min" => raw.v_min.is_some_and(|v| v != -10.0),
+            "v_max" => raw.v_max.is_some_and(|v| v != 10.0),
+            "atoms" => raw.atoms.is_some_and(|v| v != 51),
+            "sigma0" => raw.sigma0.is_some_and(|v| v != 0.5),
+            "priority" => raw.priority.is_some_and(|v| v != PriorityKind::Kl),
+            _ => unreachable!("not an algorithm-specific key: {key}"),
+        }
+    };
+    let why = match algo {
+        AlgoKind::Rainbow => "`algo = \"rainbow\"` explores with its noisy layers and never reads ε's schedule",
+        AlgoKind::D3qn => "`algo = \"d3qn\"` learns one value per action with ε-greedy exploration; this key is Rainbow's",
+    };
+    match unread_keys(algo).iter().find(|k| differs(k)) {
+        Some(key) => Err(bad(key, format!("{why}; remove the key"))),
+        None => Ok(()),
+    }
 }
 
 impl AgentConfig {
@@ -203,6 +266,7 @@ impl AgentConfig {
             lr_final: raw.lr_final.map(|l| narrow("lr_final", l)).transpose()?,
             lr_decay_start: raw.lr_decay_start.map(|f| narrow("lr_decay_start", f)).transpose()?,
         };
+        refuse_unread_keys(&raw, algo, &bad)?;
         let unit = |x: f32| x > 0.0 && x <= 1.0;
         if !unit(cfg.gamma) {
             return Err(bad("gamma", format!("must lie in (0, 1], got {}", cfg.gamma)));

@@ -59,7 +59,9 @@ configs = {
     'batch_zero': ('agent', 'batch', '0'),
     'batch_above_buffer': ('agent', 'batch', '30000'),
     'n_step_zero': ('agent', 'n_step', '0'),
-    'epsilon_above_one': ('agent', 'epsilon_start', '2.0'),
+    'epsilon_on_rainbow': ('agent', 'epsilon_min', '0.05'),
+    'sigma0_on_d3qn': None,  # written below
+    'epsilon_above_one': None,  # written below
     'learn_every_zero': ('agent', 'learn_every', '0'),
     'grad_clip_negative': ('agent', 'grad_clip_norm', '-1.0'),
     'per_alpha_inf': ('agent', 'per_alpha', 'inf'),
@@ -113,6 +115,9 @@ out['eval_world_without_goals'] = ('eval_world', setkey(t, 'train', 'eval_world'
 out['start_clearance_no_room'] = ('start_clearance_m', setkey(setkey(CONFIG, 'env', 'start_sampling', '"free"'), 'env', 'start_clearance_m', '2.0'))
 out['mirror_lopsided_actions'] = ('actions', setkey(setkey(CONFIG, 'agent', 'mirror_prob', '0.5'), 'env', 'actions', '[[0.2, 0.5], [0.2, 0.0]]'))
 out['image_too_big'] = ('width', setkey(setkey(CONFIG, 'env', 'width', '4096'), 'env', 'height', '4096'))
+d3qn = setkey(CONFIG, 'agent', 'algo', '"d3qn"')
+out['epsilon_above_one'] = ('epsilon_start', setkey(d3qn, 'agent', 'epsilon_start', '2.0'))
+out['sigma0_on_d3qn'] = ('sigma0', setkey(d3qn, 'agent', 'sigma0', '1.0'))
 out['no_budget'] = ('-', setkey(CONFIG, 'train', 'env_steps', None))
 out['no_agent_table'] = ('-', CONFIG.replace('[agent]\nalgo = "rainbow"\nbuffer = 20000\nthreads = 1\n', ''))
 out['no_algo'] = ('-', setkey(CONFIG, 'agent', 'algo', None))

@@ -17,8 +17,10 @@ const W: usize = 36;
 const H: usize = 36;
 
 fn config(algo: &str, extra: &str) -> AgentConfig {
+    // The C51 support is Rainbow's alone (a D3QN config refuses it).
+    let support = if algo == "rainbow" { "atoms = 11\nv_min = -2.0\nv_max = 2.0\n" } else { "" };
     let text = format!(
-        "[env]\nworld = \"obstacles\"\nreward = \"simple\"\n[agent]\nalgo = \"{algo}\"\nhidden = 16\natoms = 11\nv_min = -2.0\nv_max = 2.0\nbatch = 16\nbuffer = 2000\n\
+        "[env]\nworld = \"obstacles\"\nreward = \"simple\"\n[agent]\nalgo = \"{algo}\"\nhidden = 16\n{support}batch = 16\nbuffer = 2000\n\
          initial_random_steps = 64\nlearn_every = 1\nlr = 0.001\ntau = 0.05\nthreads = 1\n{extra}\n[train]\nenv_steps = 1000\n"
     );
     Config::parse(Path::new("bandit.toml"), &text).unwrap().agent

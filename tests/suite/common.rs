@@ -92,6 +92,9 @@ diagnostics_every = 5
 /// An edit whose text is not there fails the test, which would otherwise run the unedited config.
 pub fn tiny_toml(algo: &str, edits: &[(&str, &str)]) -> String {
     let mut text = TINY.replace("ALGO", algo);
+    if algo == "d3qn" {
+        text = text.replace("atoms = 11\n", ""); // Rainbow's key: refused in a D3QN config
+    }
     for (from, to) in edits {
         assert!(text.contains(from), "no `{from}` in the tiny config:\n{text}");
         text = text.replacen(from, to, 1);

@@ -128,6 +128,34 @@ fn resolved_copy_parses_back_to_the_same_config() {
 }
 
 #[test]
+fn a_key_the_algorithm_never_reads_is_refused_and_left_out_of_the_copy() {
+    let msg = error_with("epsilon_min = 0.05");
+    assert!(msg.starts_with("cfg/x.toml:8: field `agent.epsilon_min`"), "{msg}");
+    assert!(msg.contains("noisy layers") && msg.contains("remove the key"), "{msg}");
+    let d3qn = |line: &str| BASE.replace("algo = \"rainbow\"", &format!("algo = \"d3qn\"\n{line}"));
+    for line in ["sigma0 = 1.0", "v_min = -40.0", "v_max = 40.0", "atoms = 21", "priority = \"ce\""] {
+        let msg = parse(&d3qn(line)).expect_err(line).to_string();
+        let key = line.split(' ').next().unwrap();
+        assert!(msg.starts_with(&format!("cfg/x.toml:8: field `agent.{key}`")) && msg.contains("Rainbow's"), "{line}: {msg}");
+    }
+    // The other algorithm's keys at their defaults are what run copies written before navrl left
+    // them out hold: they change nothing and still parse.
+    let old_rainbow =
+        BASE.replace("algo = \"rainbow\"", "algo = \"rainbow\"\nepsilon_start = 1.0\nepsilon_min = 0.01\nepsilon_decay_fraction = 0.6");
+    assert_eq!(parse(&old_rainbow).unwrap().agent, parse(BASE).unwrap().agent);
+    let old_d3qn = d3qn("v_min = -10.0\nv_max = 10.0\natoms = 51\nsigma0 = 0.5\npriority = \"kl\"");
+    assert_eq!(parse(&old_d3qn).unwrap().agent, parse(&d3qn("")).unwrap().agent);
+    // A run's copy shows only what its algorithm reads.
+    let rainbow_copy = parse(BASE).unwrap().to_toml().unwrap();
+    assert!(rainbow_copy.contains("sigma0 = 0.5") && !rainbow_copy.contains("epsilon"), "{rainbow_copy}");
+    let d3qn_copy = parse(&d3qn("")).unwrap().to_toml().unwrap();
+    assert!(d3qn_copy.contains("epsilon_min = 0.01"), "{d3qn_copy}");
+    for key in ["v_min", "v_max", "atoms", "sigma0", "priority"] {
+        assert!(!d3qn_copy.contains(&format!("\n{key} = ")), "{key} in\n{d3qn_copy}");
+    }
+}
+
+#[test]
 fn the_source_is_recorded_and_survives_the_copy() {
     let cfg = parse(BASE).unwrap();
     assert!(cfg.source.starts_with("path:/") && cfg.source.ends_with("/cfg/x.toml"), "{}", cfg.source);

@@ -63,7 +63,16 @@ fn every_accepted_key_is_documented_and_every_documented_key_is_accepted() {
 
 #[test]
 fn plain_documented_defaults_are_the_parsers() {
-    let resolved: toml::Table = Config::parse(Path::new("minimal.toml"), MINIMAL).unwrap().to_toml().unwrap().parse().unwrap();
+    let resolve =
+        |text: &str| -> toml::Table { Config::parse(Path::new("minimal.toml"), text).unwrap().to_toml().unwrap().parse().unwrap() };
+    // A run's copy holds only its algorithm's keys: ε's schedule comes from a D3QN's.
+    let mut resolved = resolve(MINIMAL);
+    let d3qn = resolve(&MINIMAL.replace("rainbow", "d3qn"));
+    for (key, value) in d3qn["agent"].as_table().unwrap() {
+        if key.starts_with("epsilon") {
+            resolved.get_mut("agent").and_then(|t| t.as_table_mut()).unwrap().insert(key.clone(), value.clone());
+        }
+    }
     let mut checked = 0;
     for (table, rows) in documented() {
         let Some(values) = resolved.get(&table).and_then(|v| v.as_table()) else { continue };
