@@ -1,6 +1,6 @@
 //! `navrl eval`.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::{Args, ValueEnum};
@@ -159,11 +159,6 @@ fn collision_arc(s: &str) -> Result<f32, String> {
     }
 }
 
-fn world_stem(world: &str) -> String {
-    let stem = Path::new(world).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| world.into());
-    stem.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' || c == '-' { c } else { '_' }).collect()
-}
-
 /// Runs `navrl eval`.
 pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     let envs = args.envs.unwrap_or_else(eval::default_envs);
@@ -234,7 +229,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             // the run's own (final) evaluations.
             let snapshot = loaded.checkpoint.file_name().and_then(|n| crate::checkpoint::snapshot_episodes(&n.to_string_lossy())).is_some();
             let home = if snapshot { &loaded.checkpoint } else { &loaded.run_dir };
-            let out = args.out.clone().unwrap_or_else(|| home.join(format!("eval-{}{suffix}", world_stem(&args.world))));
+            let out = args.out.clone().unwrap_or_else(|| home.join(format!("eval-{}{suffix}", eval::world_stem(&args.world))));
             let opts = args.options(envs, out.clone(), layouts);
             let trained_arc = loaded.config.env.collision_arc_deg;
             if args.collision_arc_deg.is_none() && trained_arc < eval::PROTOCOL_COLLISION_ARC_DEG {
@@ -265,7 +260,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
                 PolicyArg::Random => "random",
                 _ => "oracle",
             };
-            let out = args.out.clone().unwrap_or_else(|| args.runs.join(name).join(format!("eval-{}", world_stem(&args.world))));
+            let out = args.out.clone().unwrap_or_else(|| args.runs.join(name).join(format!("eval-{}", eval::world_stem(&args.world))));
             let layouts = match args.layouts {
                 LayoutsArg::Suite => eval::Layouts::Suite,
                 // Training layouts are a run's: these policies have none.

@@ -11,6 +11,7 @@ mod list;
 mod plan;
 mod render;
 mod report;
+mod select;
 mod show;
 mod sweep;
 mod train;
@@ -41,6 +42,8 @@ pub enum Command {
     Plan(plan::PlanArgs),
     /// Draw figures and tables for runs and evaluations.
     Report(report::ReportArgs),
+    /// Choose among a run's checkpoints on a validation world (never a test world) and say which to evaluate.
+    Select(select::SelectArgs),
     /// Measure the speed of the simulator, the learner or the planner.
     Bench(bench::BenchArgs),
     /// List the configs and worlds available by name (shipped, and on disk here).
@@ -72,6 +75,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Render(args) => render::run(args),
         Command::Plan(args) => plan::run(args),
         Command::Report(args) => report::run(args),
+        Command::Select(args) => select::run(args),
         Command::Bench(args) => bench::run(args),
         Command::List(args) => list::run(args),
         Command::Show(args) => show::run(args),

@@ -15,6 +15,7 @@ pub mod baseline;
 pub use crate::episodes;
 pub mod oracle;
 pub mod output;
+pub mod select;
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -352,6 +353,13 @@ pub fn load_checkpoint(target: &Path, world: &str) -> Result<LoadedAgent> {
     let mut learner = crate::agent::make_learner(&config.agent, &shape, 0)?;
     learner.load(&checkpoint.join("agent").join("learner"))?;
     Ok(LoadedAgent { config, learner, checkpoint, run_dir, warning })
+}
+
+/// A world's name as it appears in output directories (`eval-<stem>`): a file's stem, with any
+/// character other than letters, digits, `_` and `-` replaced by `_`.
+pub fn world_stem(world: &str) -> String {
+    let stem = Path::new(world).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| world.into());
+    stem.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' || c == '-' { c } else { '_' }).collect()
 }
 
 /// The `[env]` of the agent config `name_or_path` ([`Config::find`]): what the baseline drives in.

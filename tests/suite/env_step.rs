@@ -316,6 +316,12 @@ fn every_obstacles_eval_start_is_fair_under_jitter() {
 }
 
 #[test]
+fn every_obstacles_val_start_is_fair_under_jitter() {
+    // The validation starts that choose among checkpoints obey the test's rule.
+    assert_fair_starts("obstacles_val");
+}
+
+#[test]
 fn every_circuit_start_is_fair_and_circling_fails_everywhere() {
     assert_fair_starts("circuit");
     let mut c = cfg("circuit", RewardKind::Simple);

@@ -22,6 +22,7 @@ mod env_sectors;
 mod env_step;
 mod env_trace;
 mod eval_agent;
+mod eval_select;
 mod layers;
 mod nn_checkpoint;
 mod nn_golden;

@@ -166,6 +166,23 @@ fn shipped_worlds_match_spec() {
     assert_eq!((n.starts.len(), n.goals.len()), (5, 6));
     assert_eq!((ne.starts.len(), ne.goals.len()), (5, 10));
     assert_eq!(o.scene, oe.scene, "obstacles_eval has the geometry of obstacles");
+    let ov = World::load("obstacles_val").unwrap();
+    assert_eq!(o.scene, ov.scene, "obstacles_val has the geometry of obstacles");
+    assert_eq!((ov.starts.len(), ov.rules.eval_episodes), (12, 240));
+    assert_eq!(
+        (ov.rules.max_steps, ov.rules.collision_distance, ov.rules.start_jitter),
+        (oe.rules.max_steps, oe.rules.collision_distance, oe.rules.start_jitter)
+    );
+    // The validation starts are their own: none within 0.25 m of a test or training start
+    // with a heading within 45° of it.
+    let repeats = |v: &navrl::sim::Pose2, e: &navrl::sim::Pose2| {
+        let turn = ((v.yaw - e.yaw + std::f32::consts::PI).rem_euclid(2.0 * std::f32::consts::PI) - std::f32::consts::PI).abs();
+        (v.x - e.x).hypot(v.y - e.y) < 0.25 && turn <= 45f32.to_radians()
+    };
+    for v in &ov.starts {
+        assert!(!oe.starts.iter().any(|e| repeats(v, e)), "validation start {v:?} repeats a test start");
+        assert!(!o.starts.iter().any(|t| repeats(v, t)), "validation start {v:?} repeats a training start");
+    }
     assert_eq!(n.scene, ne.scene, "navigation_eval has the geometry of navigation");
     assert_eq!(o.scene.bounds, [-2.5, -2.5, 2.5, 2.5]);
     assert_eq!(n.scene.bounds, [-3.0, -3.0, 3.0, 3.0]);
