@@ -79,6 +79,22 @@ fn test_suites_and_training_draw_disjoint_layouts() {
 }
 
 #[test]
+fn validation_suites_draw_no_test_layout() {
+    // The validation suite `navrl select` chooses on shares its test suites' distribution, so
+    // one seed in both lists would be one room in both.
+    let val = World::load("procedural_navigation_val").unwrap().procedural.unwrap().spec;
+    for name in ["procedural_navigation_test", "procedural_navigation_test_strict"] {
+        let test = World::load(name).unwrap().procedural.unwrap().spec;
+        assert!(val.same_distribution(&test), "{name}: the validation rooms are drawn as the test rooms are");
+        let tests: std::collections::HashSet<u64> = (0..test.layouts).map(|i| test.eval_layout_seed(i)).collect();
+        assert!((0..val.layouts).all(|i| !tests.contains(&val.eval_layout_seed(i))), "{name} shares a layout");
+    }
+    let val = World::load("procedural_navigation_val").unwrap();
+    assert_eq!((val.rules.collision_ends_episode, val.rules.eval_episodes), (true, 250));
+    navrl::eval::select::check_validation_world("procedural_navigation_val").unwrap();
+}
+
+#[test]
 fn training_on_a_test_suite_is_refused_naming_the_field() {
     let text = "[env]\nworld = \"procedural_obstacles_test\"\nreward = \"simple\"\n[agent]\nalgo = \"rainbow\"\n[train]\nenv_steps = 10\n";
     let e = navrl::config::Config::parse(std::path::Path::new("t.toml"), text).unwrap_err().to_string();
