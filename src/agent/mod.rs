@@ -122,6 +122,7 @@ pub fn make_learner(cfg: &AgentConfig, shape: &ObsShape, seed: u64) -> Result<Le
     let lc = LearnerConfig { lr: cfg.lr, adam_eps: cfg.adam_eps, tau: cfg.tau, batch: cfg.batch, threads: cfg.threads, seed };
     let mut learner = Learner::new(qnet_config(cfg, shape), lc)?;
     learner.set_grad_clip_norm(cfg.grad_clip_norm)?;
+    learner.set_target_noise(cfg.target_noise.unwrap_or(true));
     Ok(learner)
 }
 

@@ -78,6 +78,7 @@ pub struct RawAgentConfig {
     pub mirror_prob: Option<f64>,
     pub lr_final: Option<f64>,
     pub lr_decay_start: Option<f64>,
+    pub target_noise: Option<bool>,
 }
 
 /// The resolved `[agent]` table: every field set, validated. It serialises every key its
@@ -150,12 +151,16 @@ pub struct AgentConfig {
     /// With `lr_final`: the fraction of the budget where the decay begins, in [0, 1).
     /// Absent = 0 (the decay spans the whole budget); not allowed without `lr_final`.
     pub lr_decay_start: Option<f32>,
+    /// navrl's option, not the paper's; Rainbow only: `false` evaluates the target net's
+    /// bootstrap with its mean weights instead of sampled noise (`nn::Learner::set_target_noise`).
+    /// Absent (the default, and the paper's configs) = sampled noise, as the Rainbow paper.
+    pub target_noise: Option<bool>,
 }
 
 impl Serialize for AgentConfig {
     fn serialize<S: serde::Serializer>(&self, serializer: S) -> std::result::Result<S::Ok, S::Error> {
         use serde::ser::SerializeStruct;
-        let mut t = serializer.serialize_struct("AgentConfig", 30)?;
+        let mut t = serializer.serialize_struct("AgentConfig", 31)?;
         let unread = unread_keys(self.algo);
         macro_rules! keys {
             ($($key:ident),*) => {$(
@@ -174,7 +179,7 @@ impl Serialize for AgentConfig {
         keys!(algo, gamma, lr, adam_eps, batch, buffer, hidden, n_step, tau);
         keys!(epsilon_start, epsilon_min, epsilon_decay_fraction, v_min, v_max, atoms, sigma0, priority);
         keys!(per_alpha, per_beta0, per_eps, learn_every, initial_random_steps, threads);
-        optional_keys!(grad_clip_norm, per_beta_steps, mirror_prob, lr_final, lr_decay_start);
+        optional_keys!(grad_clip_norm, per_beta_steps, mirror_prob, lr_final, lr_decay_start, target_noise);
         t.end()
     }
 }
@@ -265,6 +270,7 @@ impl AgentConfig {
             mirror_prob: raw.mirror_prob.map(|p| narrow("mirror_prob", p)).transpose()?,
             lr_final: raw.lr_final.map(|l| narrow("lr_final", l)).transpose()?,
             lr_decay_start: raw.lr_decay_start.map(|f| narrow("lr_decay_start", f)).transpose()?,
+            target_noise: raw.target_noise,
         };
         refuse_unread_keys(&raw, algo, &bad)?;
         let unit = |x: f32| x > 0.0 && x <= 1.0;
@@ -352,6 +358,9 @@ impl AgentConfig {
             if !(l > 0.0 && l <= cfg.lr) {
                 return Err(bad("lr_final", format!("must lie in (0, lr = {}] (or be absent: no decay), got {l}", cfg.lr)));
             }
+        }
+        if cfg.target_noise.is_some() && algo == AlgoKind::D3qn {
+            return Err(bad("target_noise", "`algo = \"d3qn\"` has no noisy layers; this key is Rainbow's; remove the key".into()));
         }
         if let Some(f) = cfg.lr_decay_start {
             if cfg.lr_final.is_none() {

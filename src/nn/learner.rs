@@ -86,6 +86,8 @@ pub struct Learner {
     pub(crate) online_version: u64,
     /// Clip the global gradient norm to this before Adam (`None`: no clipping, the default).
     grad_clip_norm: Option<f32>,
+    /// Rainbow: whether the target net's bootstrap samples noise (the Rainbow paper's) or uses μ.
+    target_noise: bool,
     /// Global L2 norm of the last step's gradient, before clipping.
     grad_norm: f64,
     /// Per-chunk sums of squares of the gradients in memory (one slot per [`ADAM_CHUNK`]).
@@ -155,6 +157,7 @@ impl Learner {
             prepared: None,
             online_version: 0,
             grad_clip_norm: None,
+            target_noise: true,
             grad_norm: 0.0,
             // Each range of the layout split adds at most one partial block.
             block_squares: vec![0.0; n.div_ceil(ADAM_CHUNK) + 4],
@@ -309,14 +312,15 @@ impl Learner {
         self.check_obs("bootstrap", next_obs, next_goals, batch);
         self.reserve(batch);
         let rainbow = self.net.cfg.algo == Algo::Rainbow;
-        if rainbow {
+        let noisy_target = rainbow && self.target_noise;
+        if noisy_target {
             self.resample_target_noise();
         }
         let par = Par::Pool(&self.pool);
         let noise = rainbow.then_some(&self.noise_online[..]);
         self.net.forward(par, NetWeights::new(&self.online, noise), next_obs, next_goals, batch, &mut self.acts_infer);
         expected_q(&self.net, &self.support, &self.acts_infer.out, batch, &mut self.q_out);
-        let noise = rainbow.then_some(&self.noise_target[..]);
+        let noise = noisy_target.then_some(&self.noise_target[..]);
         self.net.forward(par, NetWeights::new(&self.target, noise), next_obs, next_goals, batch, &mut self.acts_infer);
         self.boot_from_target(batch)
     }
@@ -395,7 +399,8 @@ impl Learner {
         }
         self.reserve(batch);
         self.acts_train.ensure(&self.net, 2 * batch);
-        if rainbow {
+        let noisy_target = rainbow && self.target_noise;
+        if noisy_target {
             self.resample_target_noise();
         }
         let par = Par::Pool(&self.pool);
@@ -408,7 +413,7 @@ impl Learner {
         self.acts_train.batch = batch;
         self.prepared = Some(batch);
         let s2d = self.acts_train.space_to_depth(&self.net, batch..2 * batch);
-        let noise = rainbow.then_some(&self.noise_target[..]);
+        let noise = noisy_target.then_some(&self.noise_target[..]);
         let input = NetInput::SpaceToDepth { s2d, goals: next_goals };
         self.net.forward_input(par, NetWeights::new(&self.target, noise), input, batch, &mut self.acts_infer);
         self.boot_from_target(batch)
@@ -579,6 +584,14 @@ impl Learner {
         }
         self.grad_clip_norm = clip;
         Ok(())
+    }
+
+    /// Rainbow: whether each bootstrap evaluates the target net with freshly sampled noise (`true`,
+    /// the default and the Rainbow paper's) or with its mean weights μ only (`false`: the target
+    /// distribution is that of the noise-free target net; the double-Q action `a*` still comes
+    /// from the online net with its current noise). D3QN has no noise and ignores it.
+    pub fn set_target_noise(&mut self, on: bool) {
+        self.target_noise = on;
     }
 
     /// Sets the learning rate of the next steps (a schedule's value); Adam's moments and step

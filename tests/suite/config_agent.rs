@@ -156,6 +156,18 @@ fn a_key_the_algorithm_never_reads_is_refused_and_left_out_of_the_copy() {
 }
 
 #[test]
+fn target_noise_is_rainbows_optional_switch() {
+    let cfg = parse(BASE).unwrap();
+    assert_eq!(cfg.agent.target_noise, None);
+    assert!(!cfg.to_toml().unwrap().contains("target_noise"), "absent stays absent in the run's copy");
+    let off = parse(&BASE.replace("algo = \"rainbow\"", "algo = \"rainbow\"\ntarget_noise = false")).unwrap();
+    assert_eq!(off.agent.target_noise, Some(false));
+    assert_eq!(Config::parse(Path::new("run/config.toml"), &off.to_toml().unwrap()).unwrap().agent.target_noise, Some(false));
+    let msg = parse(&BASE.replace("algo = \"rainbow\"", "algo = \"d3qn\"\ntarget_noise = false")).unwrap_err().to_string();
+    assert!(msg.starts_with("cfg/x.toml:8: field `agent.target_noise`") && msg.contains("Rainbow's"), "{msg}");
+}
+
+#[test]
 fn the_source_is_recorded_and_survives_the_copy() {
     let cfg = parse(BASE).unwrap();
     assert!(cfg.source.starts_with("path:/") && cfg.source.ends_with("/cfg/x.toml"), "{}", cfg.source);

@@ -474,3 +474,44 @@ fn rainbow_bootstrap_is_target_distribution_at_online_argmax() {
     }
     assert!(differs >= 1, "the test needs samples where double Q and max Q pick different actions: online {qo:?}, target {qt:?}");
 }
+
+/// `set_target_noise(false)`: the bootstrap is the target net's mean-weight distribution at the
+/// online net's (noisy) argmax; no target noise is drawn, so bootstraps repeat exactly.
+#[test]
+fn rainbow_bootstrap_without_target_noise_uses_the_target_mean_weights() {
+    let cfg = tiny(Algo::Rainbow, 0);
+    let mut l = Learner::new(cfg.clone(), LearnerConfig { batch: 6, lr: 0.02, ..Default::default() }).unwrap();
+    l.set_target_noise(false);
+    let (obs, goals) = batch_inputs(l.net(), 6, 13);
+    let mut m = vec![0.0f32; 6 * 5];
+    for b in 0..6 {
+        m[b * 5 + b % 5] = 1.0;
+    }
+    for _ in 0..5 {
+        l.train(&obs, &goals, &[0, 1, 2, 0, 1, 2], &m, &[1.0; 6]).unwrap();
+    }
+    let target_noise = l.noise().1.to_vec();
+    let boot = l.bootstrap(&obs, &goals, 6).to_vec();
+    assert_eq!(boot, l.bootstrap(&obs, &goals, 6), "no target noise drawn: the same bootstrap again");
+    assert_eq!(l.noise().1, &target_noise[..], "the target noise is left as it was");
+    let qo = l.q_values(&obs, &goals, 6, true).to_vec();
+    let mut t = Learner::new(cfg, LearnerConfig { batch: 6, ..Default::default() }).unwrap();
+    let tp = l.target_params().to_vec();
+    t.online_params_mut().copy_from_slice(&tp);
+    let qt_mean = t.q_values(&obs, &goals, 6, false).to_vec();
+    let support = l.support().to_vec();
+    for b in 0..6 {
+        let a = navrl::nn::learner::argmax(&qo[b * 3..b * 3 + 3]);
+        let expectation: f32 = boot[b * 5..(b + 1) * 5].iter().zip(&support).map(|(p, z)| p * z).sum();
+        assert!(
+            (expectation - qt_mean[b * 3 + a]).abs() < 1e-5,
+            "sample {b}: E[boot] {expectation} vs μ-only Q_target {}",
+            qt_mean[b * 3 + a]
+        );
+    }
+    // The paired path (bootstrap_pair) agrees.
+    let pair = l.bootstrap_pair(&obs, &goals, &obs, &goals, 6).to_vec();
+    for (x, y) in pair.iter().zip(&boot) {
+        assert!((x - y).abs() < 1e-6, "bootstrap_pair {x} vs bootstrap {y}");
+    }
+}
