@@ -350,6 +350,21 @@ fn obstacles_eval_is_not_passed_by_circling() {
     assert!(circling >= 3, "circling left collides from only {circling} starts");
 }
 
+#[test]
+fn obstacles_val_is_not_passed_by_circling() {
+    // As for obstacles_eval: an agent that only circles must not look good on the world that
+    // chooses among checkpoints (left: action 0, right: action 4; the slow tight circles).
+    let mut c = cfg("obstacles_val", RewardKind::Simple);
+    (c.width, c.height) = (8, 8);
+    let mut env = Env::new(&c).unwrap();
+    let w = World::load("obstacles_val").unwrap();
+    for a in [0, 4] {
+        let crashes =
+            (0..w.starts.len()).filter(|&s| two_phase_survival(&mut env, s, (a, 0, a), w.rules.max_steps) < w.rules.max_steps).count();
+        assert!(crashes >= 3, "circling with action {a} collides from only {crashes} starts");
+    }
+}
+
 /// A 10 m arena with one obstacle (TOML of its `[[obstacle]]` body) and one start pose.
 fn one_obstacle_world(start: [f32; 3], obstacle: &str) -> World {
     let text = format!(
