@@ -97,7 +97,12 @@ pub fn run(args: SelectArgs) -> anyhow::Result<()> {
         last.trained_episodes,
         last.pct
     );
-    println!("evaluate it on a test world: navrl eval --checkpoint {} --world obstacles_eval", chosen.checkpoint.display());
+    // The test worlds of the task the validation world stands for.
+    let tests = match selection.criterion {
+        select::Criterion::Collision => "obstacles_eval",
+        select::Criterion::Goal => "navigation_eval",
+    };
+    println!("evaluate it on a test world: navrl eval --checkpoint {} --world {tests}", chosen.checkpoint.display());
     eprintln!("wrote {}", path.display());
     if args.json {
         println!("{}", serde_json::to_string(&selection)?);

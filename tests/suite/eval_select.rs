@@ -12,7 +12,7 @@ fn select_judges_every_checkpoint_as_eval_does_and_chooses_the_best() {
     let select = ["select", "--run", "run", "--episodes", "6", "--envs", "1", "--json"];
     let out = navrl_stdout(dir.path(), &select);
     let sel: serde_json::Value = serde_json::from_str(out.lines().last().unwrap()).unwrap();
-    assert!(out.contains("chosen: "), "{out}");
+    assert!(out.contains("chosen: ") && out.contains("--world obstacles_eval"), "{out}");
 
     let candidates = sel["candidates"].as_array().unwrap();
     let snapshots = std::fs::read_dir(dir.path().join("run/checkpoints"))
