@@ -185,9 +185,20 @@ impl Serialize for AgentConfig {
 }
 
 /// The keys only the other algorithm reads: ε's schedule is D3QN's (Rainbow explores with its
-/// noisy layers), the C51 support, σ0 and the priority kind are Rainbow's.
+/// noisy layers), the C51 support, σ0, the priority kind and the target's noise are Rainbow's.
 const D3QN_ONLY: [&str; 3] = ["epsilon_start", "epsilon_min", "epsilon_decay_fraction"];
-const RAINBOW_ONLY: [&str; 5] = ["v_min", "v_max", "atoms", "sigma0", "priority"];
+const RAINBOW_ONLY: [&str; 6] = ["v_min", "v_max", "atoms", "sigma0", "priority", "target_noise"];
+
+// The defaults of the algorithm-specific keys: what resolving fills in, and what a run copy
+// written before those keys were left out holds.
+const EPSILON_START: f64 = 1.0;
+const EPSILON_MIN: f64 = 0.01;
+const EPSILON_DECAY_FRACTION: f64 = 0.6;
+const V_MIN: f64 = -10.0;
+const V_MAX: f64 = 10.0;
+const ATOMS: usize = 51;
+const SIGMA0: f64 = 0.5;
+const PRIORITY: PriorityKind = PriorityKind::Kl;
 
 /// The keys of `algo`'s table that it never reads (a resolved config leaves them out).
 pub fn unread_keys(algo: AlgoKind) -> &'static [&'static str] {
@@ -203,14 +214,16 @@ pub fn unread_keys(algo: AlgoKind) -> &'static [&'static str] {
 fn refuse_unread_keys(raw: &RawAgentConfig, algo: AlgoKind, bad: &dyn Fn(&str, String) -> crate::error::Error) -> Result<()> {
     let differs = |key: &str| -> bool {
         match key {
-            "epsilon_start" => raw.epsilon_start.is_some_and(|v| v != 1.0),
-            "epsilon_min" => raw.epsilon_min.is_some_and(|v| v != 0.01),
-            "epsilon_decay_fraction" => raw.epsilon_decay_fraction.is_some_and(|v| v != 0.6),
-            "v_min" => raw.v_min.is_some_and(|v| v != -10.0),
-            "v_max" => raw.v_max.is_some_and(|v| v != 10.0),
-            "atoms" => raw.atoms.is_some_and(|v| v != 51),
-            "sigma0" => raw.sigma0.is_some_and(|v| v != 0.5),
-            "priority" => raw.priority.is_some_and(|v| v != PriorityKind::Kl),
+            "epsilon_start" => raw.epsilon_start.is_some_and(|v| v != EPSILON_START),
+            "epsilon_min" => raw.epsilon_min.is_some_and(|v| v != EPSILON_MIN),
+            "epsilon_decay_fraction" => raw.epsilon_decay_fraction.is_some_and(|v| v != EPSILON_DECAY_FRACTION),
+            "v_min" => raw.v_min.is_some_and(|v| v != V_MIN),
+            "v_max" => raw.v_max.is_some_and(|v| v != V_MAX),
+            "atoms" => raw.atoms.is_some_and(|v| v != ATOMS),
+            "sigma0" => raw.sigma0.is_some_and(|v| v != SIGMA0),
+            "priority" => raw.priority.is_some_and(|v| v != PRIORITY),
+            // Newer than the copies that wrote every key: no run copy holds it, so any value.
+            "target_noise" => raw.target_noise.is_some(),
             _ => unreachable!("not an algorithm-specific key: {key}"),
         }
     };
@@ -251,14 +264,14 @@ impl AgentConfig {
                 AlgoKind::Rainbow => 3,
             }),
             tau: narrow("tau", raw.tau.unwrap_or(0.001))?,
-            epsilon_start: narrow("epsilon_start", raw.epsilon_start.unwrap_or(1.0))?,
-            epsilon_min: narrow("epsilon_min", raw.epsilon_min.unwrap_or(0.01))?,
-            epsilon_decay_fraction: narrow("epsilon_decay_fraction", raw.epsilon_decay_fraction.unwrap_or(0.6))?,
-            v_min: narrow("v_min", raw.v_min.unwrap_or(-10.0))?,
-            v_max: narrow("v_max", raw.v_max.unwrap_or(10.0))?,
-            atoms: raw.atoms.unwrap_or(51),
-            sigma0: narrow("sigma0", raw.sigma0.unwrap_or(0.5))?,
-            priority: raw.priority.unwrap_or(PriorityKind::Kl),
+            epsilon_start: narrow("epsilon_start", raw.epsilon_start.unwrap_or(EPSILON_START))?,
+            epsilon_min: narrow("epsilon_min", raw.epsilon_min.unwrap_or(EPSILON_MIN))?,
+            epsilon_decay_fraction: narrow("epsilon_decay_fraction", raw.epsilon_decay_fraction.unwrap_or(EPSILON_DECAY_FRACTION))?,
+            v_min: narrow("v_min", raw.v_min.unwrap_or(V_MIN))?,
+            v_max: narrow("v_max", raw.v_max.unwrap_or(V_MAX))?,
+            atoms: raw.atoms.unwrap_or(ATOMS),
+            sigma0: narrow("sigma0", raw.sigma0.unwrap_or(SIGMA0))?,
+            priority: raw.priority.unwrap_or(PRIORITY),
             per_alpha: narrow("per_alpha", raw.per_alpha.unwrap_or(0.6))?,
             per_beta0: narrow("per_beta0", raw.per_beta0.unwrap_or(0.4))?,
             per_eps: narrow("per_eps", raw.per_eps.unwrap_or(1e-6))?,
@@ -358,9 +371,6 @@ impl AgentConfig {
             if !(l > 0.0 && l <= cfg.lr) {
                 return Err(bad("lr_final", format!("must lie in (0, lr = {}] (or be absent: no decay), got {l}", cfg.lr)));
             }
-        }
-        if cfg.target_noise.is_some() && algo == AlgoKind::D3qn {
-            return Err(bad("target_noise", "`algo = \"d3qn\"` has no noisy layers; this key is Rainbow's; remove the key".into()));
         }
         if let Some(f) = cfg.lr_decay_start {
             if cfg.lr_final.is_none() {
