@@ -340,13 +340,8 @@ fn every_circuit_start_is_fair_and_circling_fails_everywhere() {
 
 #[test]
 fn obstacles_eval_is_not_passed_by_circling() {
-    let mut c = cfg("obstacles_eval", RewardKind::Simple);
-    (c.width, c.height) = (8, 8);
-    let mut env = Env::new(&c).unwrap();
-    let w = World::load("obstacles_eval").unwrap();
     // Always turning left collides from some starts.
-    let circling =
-        (0..w.starts.len()).filter(|&s| two_phase_survival(&mut env, s, (0, 0, 0), w.rules.max_steps) < w.rules.max_steps).count();
+    let circling = starts_where_circling_collides("obstacles_eval", 0);
     assert!(circling >= 3, "circling left collides from only {circling} starts");
 }
 
@@ -354,15 +349,19 @@ fn obstacles_eval_is_not_passed_by_circling() {
 fn obstacles_val_is_not_passed_by_circling() {
     // As for obstacles_eval: an agent that only circles must not look good on the world that
     // chooses among checkpoints (left: action 0, right: action 4; the slow tight circles).
-    let mut c = cfg("obstacles_val", RewardKind::Simple);
-    (c.width, c.height) = (8, 8);
-    let mut env = Env::new(&c).unwrap();
-    let w = World::load("obstacles_val").unwrap();
     for a in [0, 4] {
-        let crashes =
-            (0..w.starts.len()).filter(|&s| two_phase_survival(&mut env, s, (a, 0, a), w.rules.max_steps) < w.rules.max_steps).count();
+        let crashes = starts_where_circling_collides("obstacles_val", a);
         assert!(crashes >= 3, "circling with action {a} collides from only {crashes} starts");
     }
+}
+
+/// How many of `world`'s starts "action `a` at every step" collides from within the step limit.
+fn starts_where_circling_collides(world: &str, a: usize) -> usize {
+    let mut c = cfg(world, RewardKind::Simple);
+    (c.width, c.height) = (8, 8);
+    let mut env = Env::new(&c).unwrap();
+    let w = World::load(world).unwrap();
+    (0..w.starts.len()).filter(|&s| two_phase_survival(&mut env, s, (a, 0, a), w.rules.max_steps) < w.rules.max_steps).count()
 }
 
 /// A 10 m arena with one obstacle (TOML of its `[[obstacle]]` body) and one start pose.
