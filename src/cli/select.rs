@@ -16,9 +16,10 @@ pub struct SelectArgs {
     pub run: PathBuf,
     /// Validation world to compare them on: a name or a file; never a world the project reports
     /// as a test (obstacles_eval, circuit, navigation_eval, navigation_same, the procedural
-    /// test suites).
-    #[arg(long, value_name = "NAME_OR_FILE", default_value = "obstacles_val")]
-    pub world: String,
+    /// test suites). Default: the run's task's, obstacles_val for obstacle avoidance,
+    /// procedural_navigation_val for a goal reward (negative, positive).
+    #[arg(long, value_name = "NAME_OR_FILE")]
+    pub world: Option<String>,
     /// Validation episodes per checkpoint (default: the world's eval_episodes), ≥ 1.
     #[arg(long, value_name = "N", value_parser = super::at_least_one::<usize>)]
     pub episodes: Option<usize>,
@@ -38,15 +39,24 @@ pub struct SelectArgs {
 
 /// Runs `navrl select`.
 pub fn run(args: SelectArgs) -> anyhow::Result<()> {
-    select::check_validation_world(&args.world)?;
+    if let Some(world) = &args.world {
+        select::check_validation_world(world)?;
+    }
     let (last, warning) = crate::checkpoint::find_verified_checkpoint(&args.run)?;
     if let Some(w) = warning {
         eprintln!("{w}");
     }
     let run = crate::checkpoint::run_of_checkpoint(&last)
         .with_context(|| format!("{} is not a run directory (a checkpoint inside a run's checkpoints/)", args.run.display()))?;
+    let world = match args.world {
+        Some(world) => world,
+        None => {
+            let reward = crate::config::Config::load(&run.join("config.toml"))?.env.reward;
+            select::default_validation_world(reward).to_string()
+        }
+    };
     let last_episodes = crate::train::checkpoint::read_loop_state(&last)?.episodes;
-    let stem = eval::world_stem(&args.world);
+    let stem = eval::world_stem(&world);
     // Oldest first; a snapshot at the final checkpoint's episode holds its weights.
     let mut candidates: Vec<(u64, PathBuf, PathBuf)> = crate::checkpoint::snapshots_before(&run, last_episodes)?
         .into_iter()
@@ -62,7 +72,7 @@ pub fn run(args: SelectArgs) -> anyhow::Result<()> {
         eprintln!("note: {} kept no snapshots ([train] snapshot_every); its final checkpoint is the only candidate", run.display());
     }
     let template = EvalOptions {
-        world: args.world.clone(),
+        world: world.clone(),
         episodes: args.episodes,
         seed: args.seed,
         envs: args.envs.unwrap_or_else(eval::default_envs),
@@ -71,7 +81,7 @@ pub fn run(args: SelectArgs) -> anyhow::Result<()> {
         collision_arc_deg: None,
         layouts: eval::Layouts::Suite,
     };
-    eprintln!("judging {} checkpoints of {} on {}", candidates.len(), run.display(), args.world);
+    eprintln!("judging {} checkpoints of {} on {world}", candidates.len(), run.display());
     let (mut done, total) = (0, candidates.len());
     let selection = select::select(&run, &candidates, &template, |c| {
         done += 1;

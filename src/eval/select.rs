@@ -75,13 +75,25 @@ pub struct Selection {
     pub chosen: usize,
 }
 
+/// The validation world of a run's task when `navrl select` is given none: the training room's
+/// own starts for obstacle avoidance, unseen procedural rooms apart from the test suites' for a
+/// goal reward.
+pub fn default_validation_world(reward: crate::env::RewardKind) -> &'static str {
+    if reward.needs_goal() {
+        "procedural_navigation_val"
+    } else {
+        "obstacles_val"
+    }
+}
+
 /// Refuses a world the project reports as a test: choosing on it would report a test-selected number.
 pub fn check_validation_world(world: &str) -> Result<()> {
     let stem = Path::new(world).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     if TEST_WORLDS.contains(&stem.as_str()) {
         return Err(Error::Argument(format!(
             "`{world}` is a test world; choosing checkpoints on it would make its rate a test-selected number. \
-             Choose on a validation world (obstacles_val for obstacle avoidance), then evaluate the choice on `{world}`"
+             Choose on a validation world (obstacles_val for obstacle avoidance, procedural_navigation_val for \
+             navigation), then evaluate the choice on `{world}`"
         )));
     }
     Ok(())

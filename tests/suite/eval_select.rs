@@ -63,6 +63,39 @@ fn select_judges_every_checkpoint_as_eval_does_and_chooses_the_best() {
 }
 
 #[test]
+fn select_chooses_a_navigation_run_on_the_navigation_validation_world_by_its_goal_rate() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = tiny_toml(
+        "d3qn",
+        &[
+            ("world = \"obstacles\"", "world = \"navigation\""),
+            ("reward = \"simple\"", "reward = \"negative\""),
+            ("checkpoint_every = 0", "checkpoint_every = 0\nsnapshot_every = 4"),
+        ],
+    );
+    std::fs::write(dir.path().join("nav.toml"), text).unwrap();
+    navrl_ok(dir.path(), &["train", "--config", "nav.toml", "--out", "run", "--quiet"]);
+    // No --world: the run's goal reward makes it procedural_navigation_val, judged by goals.
+    let out = navrl_stdout(dir.path(), &["select", "--run", "run", "--episodes", "3", "--envs", "1", "--json"]);
+    let sel: serde_json::Value = serde_json::from_str(out.lines().last().unwrap()).unwrap();
+    assert_eq!((sel["world"].as_str(), sel["criterion"].as_str()), (Some("procedural_navigation_val"), Some("goal")), "{sel}");
+    assert!(out.contains("--world navigation_eval"), "{out}");
+    let candidates = sel["candidates"].as_array().unwrap();
+    let mut rates = Vec::new();
+    for c in candidates {
+        let e: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.path().join(c["eval_dir"].as_str().unwrap()).join("eval.json")).unwrap()).unwrap();
+        assert_eq!(e["world"].as_str(), Some("procedural_navigation_val"));
+        assert_eq!(e["goal_pct"], c["pct"]);
+        rates.push(c["pct"].as_f64().unwrap());
+    }
+    // The highest goal rate, the later of ties.
+    let highest = rates.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    assert_eq!(sel["chosen"].as_u64(), Some(rates.iter().rposition(|&r| r == highest).unwrap() as u64), "rates {rates:?}");
+    assert!(dir.path().join("run/select-procedural_navigation_val.json").is_file());
+}
+
+#[test]
 fn select_refuses_test_worlds_and_a_missing_run() {
     let dir = tempfile::tempdir().unwrap();
     for world in ["obstacles_eval", "circuit", "procedural_obstacles_test"] {
