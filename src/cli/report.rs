@@ -21,6 +21,11 @@ pub struct ReportArgs {
     /// [default: RUN_DIR/figures for one run, ./report otherwise].
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Report each run's checkpoint that `navrl select` chose (RUN/select-<world>.json): its
+    /// evaluations (`navrl eval --checkpoint RUN/checkpoints/epN`) instead of the final
+    /// checkpoint's, labelled "checkpoint chosen on <world>", without the validation world's own rate.
+    #[arg(long)]
+    pub selected: bool,
     /// Moving-average window of the training curves, episodes.
     #[arg(long, default_value_t = 100, value_name = "EPISODES")]
     pub window: usize,
@@ -33,7 +38,7 @@ pub struct ReportArgs {
 pub fn run(args: ReportArgs) -> anyhow::Result<()> {
     anyhow::ensure!(args.window >= 1, "--window must be at least 1 episode");
     let out = args.out.clone().unwrap_or_else(|| default_out_dir(&args.runs));
-    let opts = ReportOptions { window: args.window, map_episodes: args.map_episodes, ..ReportOptions::default() };
+    let opts = ReportOptions { window: args.window, map_episodes: args.map_episodes, selected: args.selected, ..ReportOptions::default() };
     let summary = write_report_with(&args.runs, &args.evals, &out, &opts)?;
     for note in &summary.notes {
         eprintln!("note: {note}");

@@ -343,6 +343,10 @@ pub struct Eval {
     /// The JSON file this was read from (not in the file).
     #[serde(skip)]
     pub path: PathBuf,
+    /// The validation world its checkpoint was chosen on, when reported as the run's chosen
+    /// checkpoint (`navrl report --selected`; not in the file).
+    #[serde(skip)]
+    pub chosen_on: Option<String>,
 }
 
 impl Eval {
@@ -376,6 +380,9 @@ impl Eval {
         }
         if let Some(arc) = self.collision_arc_deg.filter(|&a| a < 360.0) {
             label += &format!(" (collisions on a {arc}° arc)");
+        }
+        if let Some(world) = &self.chosen_on {
+            label += &format!(" (checkpoint chosen on {world})");
         }
         label
     }

@@ -48,6 +48,10 @@ pub struct ReportOptions {
     pub bootstrap_resamples: usize,
     /// Seed of the bootstrap RNG (fixed, so that reports are reproducible).
     pub bootstrap_seed: u64,
+    /// Tabulate each run's checkpoint that `navrl select` chose (its `select-<world>.json`)
+    /// instead of its final checkpoint: that checkpoint's evaluations only, labelled with the
+    /// validation world, whose own (selection-biased) rate is left out.
+    pub selected: bool,
     /// Loads a world by name for the maps. Defaults to [`load_world`]; tests
     /// pass a constructed scene.
     pub world_loader: fn(&str) -> Result<MapWorld>,
@@ -55,7 +59,14 @@ pub struct ReportOptions {
 
 impl Default for ReportOptions {
     fn default() -> Self {
-        ReportOptions { window: 100, map_episodes: 20, bootstrap_resamples: 2000, bootstrap_seed: 0, world_loader: load_world }
+        ReportOptions {
+            window: 100,
+            map_episodes: 20,
+            bootstrap_resamples: 2000,
+            bootstrap_seed: 0,
+            selected: false,
+            world_loader: load_world,
+        }
     }
 }
 
@@ -105,20 +116,91 @@ pub fn write_report_with(runs: &[PathBuf], evals: &[PathBuf], out: &Path, opts: 
         return Err(Error::Argument("report: no run directories and no evaluation files given".into()));
     }
     let runs: Vec<Run> = runs.iter().map(|d| Run::read(d)).collect::<Result<_>>()?;
-    let mut eval_paths: Vec<PathBuf> = evals.to_vec();
+    // Each path with the validation world its checkpoint was chosen on (`--selected`).
+    let mut eval_paths: Vec<(PathBuf, Option<String>)> = evals.iter().map(|p| (p.clone(), None)).collect();
     for run in &runs {
-        find_evals(&run.dir, 3, &mut eval_paths);
+        let mut found = Vec::new();
+        let chosen_on = if opts.selected {
+            let (dir, world) = selected_checkpoint(&run.dir)?;
+            find_evals(&dir, 3, &mut found);
+            Some(world)
+        } else {
+            find_evals(&run.dir, 3, &mut found);
+            None
+        };
+        eval_paths.extend(found.into_iter().map(|p| (p, chosen_on.clone())));
     }
     let mut seen = Vec::new();
-    eval_paths.retain(|p| {
+    eval_paths.retain(|(p, _)| {
         let key = std::fs::canonicalize(p).unwrap_or_else(|_| p.clone());
         let fresh = !seen.contains(&key);
         seen.push(key);
         fresh
     });
-    let evals: Vec<Eval> = eval_paths.iter().map(|p| Eval::read(p)).collect::<Result<_>>()?;
+    let mut evals = Vec::with_capacity(eval_paths.len());
+    for (path, chosen_on) in &eval_paths {
+        let mut eval = Eval::read(path)?;
+        if chosen_on.as_deref() == Some(eval.world.as_str()) {
+            continue; // the rate it was chosen by: the best of several, so biased upwards
+        }
+        eval.chosen_on = chosen_on.clone();
+        evals.push(eval);
+    }
     std::fs::create_dir_all(out).map_err(|e| Error::io("creating directory", out, e))?;
     markdown::build(&runs, &evals, out, opts)
+}
+
+/// The checkpoint `navrl select` chose in `run` (a snapshot's directory, or the run's own for
+/// its final checkpoint) and the validation world it was chosen on, from the run's one
+/// `select-<world>.json`.
+fn selected_checkpoint(run: &Path) -> Result<(PathBuf, String)> {
+    #[derive(serde::Deserialize)]
+    struct Candidate {
+        checkpoint: PathBuf,
+    }
+    #[derive(serde::Deserialize)]
+    struct Selection {
+        world: String,
+        chosen: usize,
+        candidates: Vec<Candidate>,
+    }
+    let entries = std::fs::read_dir(run).map_err(|e| Error::io("reading directory", run, e))?;
+    let mut files: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.file_name().map(|n| n.to_string_lossy()).is_some_and(|n| n.starts_with("select-") && n.ends_with(".json")))
+        .collect();
+    files.sort();
+    let file = match files.as_slice() {
+        [one] => one,
+        [] => {
+            return Err(Error::Argument(format!(
+                "{}: no select-<world>.json to report the chosen checkpoint of; run `navrl select --run {}` first, or report without --selected",
+                run.display(),
+                run.display()
+            )))
+        }
+        several => {
+            let names: Vec<String> = several.iter().filter_map(|p| p.file_name()).map(|n| n.to_string_lossy().into_owned()).collect();
+            return Err(Error::Argument(format!(
+                "{}: several selections ({}); keep the one whose choice to report",
+                run.display(),
+                names.join(", ")
+            )));
+        }
+    };
+    let selection: Selection = data::read_json(file)?;
+    let invalid = |message: String| Error::Invalid { path: file.clone(), line: None, field: "chosen".into(), message };
+    let chosen = selection
+        .candidates
+        .get(selection.chosen)
+        .ok_or_else(|| invalid(format!("{} is no index into its {} candidates", selection.chosen, selection.candidates.len())))?;
+    // The recorded path is relative to where `navrl select` ran; its last part names the checkpoint.
+    let name = chosen.checkpoint.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let dir = if crate::checkpoint::snapshot_episodes(&name).is_some() { run.join("checkpoints").join(&name) } else { run.to_path_buf() };
+    if !dir.is_dir() {
+        return Err(invalid(format!("the chosen checkpoint {} is not there", dir.display())));
+    }
+    Ok((dir, selection.world))
 }
 
 /// Appends `dir/**/eval.json` (to `depth` levels) to `out`, in sorted order.

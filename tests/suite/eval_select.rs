@@ -109,3 +109,46 @@ fn select_refuses_test_worlds_and_a_missing_run() {
     assert!(!out.status.success());
     assert!(stderr(&out).contains("nowhere"), "{}", stderr(&out));
 }
+
+#[test]
+fn report_selected_tabulates_the_chosen_checkpoint_instead_of_the_final_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = tiny_toml("d3qn", &[("checkpoint_every = 0", "checkpoint_every = 0\nsnapshot_every = 2")]);
+    std::fs::write(dir.path().join("tiny.toml"), text).unwrap();
+    navrl_ok(dir.path(), &["train", "--config", "tiny.toml", "--out", "run", "--quiet"]);
+    let out = navrl(dir.path(), &["report", "run", "--selected", "--out", "rep"]);
+    assert!(!out.status.success() && stderr(&out).contains("navrl select --run run"), "{}", stderr(&out));
+
+    navrl_ok(dir.path(), &["select", "--run", "run", "--episodes", "4", "--envs", "1"]);
+    // Point the selection at the oldest snapshot, so that the chosen checkpoint is not the final one.
+    let path = dir.path().join("run/select-obstacles_val.json");
+    let mut sel: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    let snapshot = sel["candidates"][0]["checkpoint"].as_str().unwrap().to_string();
+    assert!(snapshot.contains("checkpoints/ep"), "{snapshot}");
+    sel["chosen"] = 0.into();
+    std::fs::write(&path, sel.to_string()).unwrap();
+    let eval = |checkpoint: &str, episodes: &str, out: &str| -> f64 {
+        let args = ["eval", "--checkpoint", checkpoint, "--world", "obstacles_eval", "--episodes", episodes, "--envs", "1"];
+        let mut args: Vec<&str> = args.to_vec();
+        if !out.is_empty() {
+            args.extend(["--out", out]);
+        }
+        args.push("--json");
+        let text = navrl_stdout(dir.path(), &args);
+        let e: serde_json::Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
+        e["collision_pct"].as_f64().unwrap()
+    };
+    let chosen_pct = eval(&snapshot, "5", "");
+    eval("run", "3", "run/eval-obstacles_eval"); // the final checkpoint's, which --selected leaves out
+
+    navrl_ok(dir.path(), &["report", "run", "--selected", "--out", "rep"]);
+    let md = std::fs::read_to_string(dir.path().join("rep/report.md")).unwrap();
+    let row = format!("| tiny (checkpoint chosen on obstacles_val) | 1 | {chosen_pct:.2}");
+    assert!(md.lines().any(|l| l.starts_with(&row)), "no `{row}` in\n{md}");
+    assert!(!md.lines().any(|l| l.starts_with("| tiny | ")), "the final checkpoint's row is in\n{md}");
+    assert!(!md.contains("World `obstacles_val`"), "the validation rate the choice was made by is in\n{md}");
+    // Without --selected the final checkpoint's evaluations are the run's.
+    navrl_ok(dir.path(), &["report", "run", "--out", "rep2"]);
+    let md = std::fs::read_to_string(dir.path().join("rep2/report.md")).unwrap();
+    assert!(md.lines().any(|l| l.starts_with("| tiny | 1 | ")) && !md.contains("chosen on"), "{md}");
+}
