@@ -73,16 +73,23 @@ pub struct AgentState {
     pub sample_rng: Pcg64,
 }
 
-/// A D3QN or Rainbow agent: learner, replay buffer, schedules.
+/// A D3QN or Rainbow agent: learner, replay buffer, schedules. With `[agent] ensemble = K`
+/// it trains K learners side by side on the same samples (each with its own initialisation,
+/// noise and target net), acts on their mean Q and gives each sample their mean priority.
 pub struct Agent {
     cfg: AgentConfig,
     shape: ObsShape,
-    learner: Learner,
+    /// The learners; the first is the one of a single-network agent, with the same seed.
+    learners: Vec<Learner>,
+    /// The members' mean Q of the observation being acted on (`ensemble` > 1).
+    mean_q: Vec<f32>,
     replay: PrioritizedReplay,
     state: AgentState,
     batch: SampledBatch,
     targets: Vec<f32>,
     priorities: Vec<f32>,
+    /// One further ensemble member's priorities, before they are added to `priorities`.
+    member_priorities: Vec<f32>,
     /// Q of the batch's taken actions after the last learner step (diagnostics).
     taken_q: Vec<f32>,
     /// The C51 support z_i (a copy, so it can be read while the learner is borrowed).
@@ -126,6 +133,16 @@ pub fn make_learner(cfg: &AgentConfig, shape: &ObsShape, seed: u64) -> Result<Le
     Ok(learner)
 }
 
+/// The directory of ensemble member `k` inside a checkpoint's `agent/`: `learner` for the
+/// first (a single network's), `learner_<k>` for the others.
+pub fn member_dir(k: usize) -> String {
+    if k == 0 {
+        "learner".into()
+    } else {
+        format!("learner_{k}")
+    }
+}
+
 /// Greedy actions for `n` stacked observations with the mean weights only
 /// (no noise), written to `out [n]`.
 pub fn greedy_actions(learner: &mut Learner, obs: &[f32], goals: &[f32], n: usize, out: &mut [usize]) {
@@ -166,10 +183,13 @@ pub mod streams {
 }
 
 impl Agent {
-    /// A fresh agent for observations of `shape`, with all streams derived from `seed`.
+    /// A fresh agent for observations of `shape`, with all streams derived from `seed`
+    /// (learner k of an ensemble from index k of the learner stream).
     pub fn new(cfg: &AgentConfig, shape: ObsShape, seed: u64) -> Result<Agent> {
-        let learner = make_learner(cfg, &shape, derive_seed(seed, streams::LEARNER, 0))?;
-        if learner.net().cfg.actions != shape.actions {
+        let learners = (0..cfg.members())
+            .map(|k| make_learner(cfg, &shape, derive_seed(seed, streams::LEARNER, k as u64)))
+            .collect::<Result<Vec<_>>>()?;
+        if learners[0].net().cfg.actions != shape.actions {
             return Err(Error::Argument("agent: learner action count mismatch".into()));
         }
         let rc = ReplayConfig {
@@ -209,9 +229,11 @@ impl Agent {
             batch: SampledBatch::default(),
             targets: vec![0.0; cfg.batch * atoms],
             priorities: vec![0.0; cfg.batch],
+            member_priorities: vec![0.0; cfg.batch],
             taken_q: vec![0.0; cfg.batch],
-            support: learner.support().to_vec(),
-            learner,
+            support: learners[0].support().to_vec(),
+            mean_q: vec![0.0; shape.actions],
+            learners,
             mirror: None,
         })
     }
@@ -232,14 +254,20 @@ impl Agent {
         &self.state
     }
 
-    /// The learner (weights, target, Adam).
+    /// The (first) learner (weights, target, Adam).
     pub fn learner(&self) -> &Learner {
-        &self.learner
+        &self.learners[0]
     }
 
-    /// The learner, mutably (greedy evaluation at the end of training).
+    /// The (first) learner, mutably.
     pub fn learner_mut(&mut self) -> &mut Learner {
-        &mut self.learner
+        &mut self.learners[0]
+    }
+
+    /// Every learner, mutably (greedy evaluation at the end of training): one, or the
+    /// ensemble's members.
+    pub fn learners_mut(&mut self) -> &mut [Learner] {
+        &mut self.learners
     }
 
     /// The replay buffer.
@@ -281,7 +309,7 @@ impl Agent {
         match self.cfg.algo {
             AlgoKind::D3qn if self.warming_up() => 1.0,
             AlgoKind::D3qn => self.state.epsilon.value(self.state.progress) as f32,
-            AlgoKind::Rainbow => self.learner.noise_sigma_mean(),
+            AlgoKind::Rainbow => self.learners[0].noise_sigma_mean(),
         }
     }
 
@@ -303,7 +331,17 @@ impl Agent {
             }
             AlgoKind::Rainbow => true,
         };
-        d3qn::greedy(self.learner.q_values(obs, goal, 1, noisy))
+        if let [learner] = self.learners.as_mut_slice() {
+            return d3qn::greedy(learner.q_values(obs, goal, 1, noisy));
+        }
+        self.mean_q.fill(0.0);
+        for learner in &mut self.learners {
+            for (m, &q) in self.mean_q.iter_mut().zip(learner.q_values(obs, goal, 1, noisy)) {
+                *m += q;
+            }
+        }
+        // The argmax of the sum is the argmax of the mean.
+        d3qn::greedy(&self.mean_q)
     }
 
     /// Begins an episode with its first frame `[H, W]` and goal features.
@@ -336,49 +374,76 @@ impl Agent {
         }
     }
 
-    /// One learner step: sample, bootstrap, targets, train, priorities; then its diagnostics,
-    /// read from what the step left (they change nothing of it).
+    /// One learner step: sample, then for each learner bootstrap, targets, train and its
+    /// priorities; the samples' priorities (the learners' mean) and the first learner's
+    /// diagnostics, read from what the step left (they change nothing of it).
     fn learn(&mut self) -> Result<LearnStats> {
         let b = self.cfg.batch;
-        if self.cfg.algo == AlgoKind::Rainbow {
+        let is_rainbow = self.cfg.algo == AlgoKind::Rainbow;
+        if is_rainbow {
             // Fresh online noise for this learning step (and the acting until the next one).
-            self.learner.reset_noise();
+            for learner in &mut self.learners {
+                learner.reset_noise();
+            }
         }
         let beta = self.beta();
         self.replay.sample(b, beta, &mut self.state.sample_rng, &mut self.batch)?;
         if let Some(m) = &self.mirror {
             m.apply(&mut self.batch, &mut self.state.sample_rng);
         }
-        let s = &self.batch;
-        // The online net's forwards on s and s' run as one pass (see Learner::bootstrap_pair).
-        let boot = self.learner.bootstrap_pair(&s.obs, &s.goals, &s.next_obs, &s.next_goals, b);
-        match self.cfg.algo {
-            AlgoKind::D3qn => d3qn::td_targets(&s.returns, &s.discounts, boot, &mut self.targets),
-            AlgoKind::Rainbow => rainbow::categorical_targets(&self.support, boot, &s.returns, &s.discounts, &mut self.targets),
-        }
         let step = self.state.learner_steps + 1;
-        if self.cfg.lr_final.is_some() {
-            // From the progress (restored on resume), so a resumed run steps with the same rates.
-            self.learner.set_lr(self.lr())?;
-        }
-        let losses = self.learner.train_prepared(&s.actions, &self.targets, &s.weights)?;
-        let mean = losses.iter().map(|&l| l as f64).sum::<f64>() / b as f64;
-        if !mean.is_finite() {
-            return Err(Error::NonFinite { what: format!("loss at learner step {step}") });
-        }
-        let loss_kl = (self.cfg.algo == AlgoKind::Rainbow).then(|| rainbow::mean_kl(losses, &self.targets, self.cfg.atoms));
-        match self.cfg.algo {
-            AlgoKind::D3qn => {
-                for (p, &l) in self.priorities.iter_mut().zip(losses) {
-                    *p = d3qn::td_error_from_huber(l);
+        let lr = self.cfg.lr_final.is_some().then(|| self.lr());
+        let members = self.learners.len();
+        let s = &self.batch;
+        let mut first = None;
+        for (k, learner) in self.learners.iter_mut().enumerate() {
+            // The online net's forwards on s and s' run as one pass (see Learner::bootstrap_pair).
+            let boot = learner.bootstrap_pair(&s.obs, &s.goals, &s.next_obs, &s.next_goals, b);
+            match self.cfg.algo {
+                AlgoKind::D3qn => d3qn::td_targets(&s.returns, &s.discounts, boot, &mut self.targets),
+                AlgoKind::Rainbow => rainbow::categorical_targets(&self.support, boot, &s.returns, &s.discounts, &mut self.targets),
+            }
+            if let Some(lr) = lr {
+                // From the progress (restored on resume), so a resumed run steps with the same rates.
+                learner.set_lr(lr)?;
+            }
+            let losses = learner.train_prepared(&s.actions, &self.targets, &s.weights)?;
+            let mean = losses.iter().map(|&l| l as f64).sum::<f64>() / b as f64;
+            if !mean.is_finite() {
+                let whose = if members > 1 { format!(" of ensemble member {k}") } else { String::new() };
+                return Err(Error::NonFinite { what: format!("loss{whose} at learner step {step}") });
+            }
+            if k == 0 {
+                let loss_kl = is_rainbow.then(|| rainbow::mean_kl(losses, &self.targets, self.cfg.atoms));
+                first = Some((mean, loss_kl));
+            }
+            // The first learner's priorities land in `priorities`, the others' are added to them.
+            let out = if k == 0 { &mut self.priorities } else { &mut self.member_priorities };
+            match self.cfg.algo {
+                AlgoKind::D3qn => {
+                    for (p, &l) in out.iter_mut().zip(losses) {
+                        *p = d3qn::td_error_from_huber(l);
+                    }
+                }
+                AlgoKind::Rainbow => rainbow::priorities(self.cfg.priority, losses, &self.targets, self.cfg.atoms, out),
+            }
+            if k > 0 {
+                for (p, &q) in self.priorities.iter_mut().zip(&self.member_priorities) {
+                    *p += q;
                 }
             }
-            AlgoKind::Rainbow => rainbow::priorities(self.cfg.priority, losses, &self.targets, self.cfg.atoms, &mut self.priorities),
         }
+        if members > 1 {
+            for p in &mut self.priorities {
+                *p /= members as f32;
+            }
+        }
+        let (mean, loss_kl) = first.expect("an agent has at least one learner");
         self.replay.update_priorities(&s.indices, &s.generations, &self.priorities)?;
         self.state.learner_steps = step;
-        stats::taken_action_q(self.learner.last_train_output(), &s.actions, self.shape.actions, &self.support, &mut self.taken_q);
-        let grad_norm = self.learner.last_grad_norm();
+        let learner = &self.learners[0];
+        stats::taken_action_q(learner.last_train_output(), &s.actions, self.shape.actions, &self.support, &mut self.taken_q);
+        let grad_norm = learner.last_grad_norm();
         let stats = stats::batch_stats(mean as f32, loss_kl, &self.taken_q[..b], &s.weights, &s.discounts, grad_norm, beta);
         Ok(stats)
     }
@@ -386,21 +451,28 @@ impl Agent {
     /// Checks that every online and target weight is finite.
     pub fn check_weights(&self) -> Result<()> {
         let bad = |w: &[f32]| w.iter().position(|v| !v.is_finite());
-        if let Some(i) = bad(self.learner.online_params()) {
-            return Err(Error::NonFinite { what: format!("online weight {i} after learner step {}", self.state.learner_steps) });
-        }
-        if let Some(i) = bad(self.learner.target_params()) {
-            return Err(Error::NonFinite { what: format!("target weight {i} after learner step {}", self.state.learner_steps) });
+        let step = self.state.learner_steps;
+        for (k, learner) in self.learners.iter().enumerate() {
+            let whose = if self.learners.len() > 1 { format!(" of ensemble member {k}") } else { String::new() };
+            if let Some(i) = bad(learner.online_params()) {
+                return Err(Error::NonFinite { what: format!("online weight {i}{whose} after learner step {step}") });
+            }
+            if let Some(i) = bad(learner.target_params()) {
+                return Err(Error::NonFinite { what: format!("target weight {i}{whose} after learner step {step}") });
+            }
         }
         Ok(())
     }
 
     /// Writes the agent into directory `dir`: `learner/` (weights, target, Adam,
-    /// noise RNG), `agent_state.json` (counters, schedules, RNGs) and, when
-    /// `with_replay`, `replay.bin` (frames, priorities, sum tree).
+    /// noise RNG; an ensemble's further members in `learner_1/`, `learner_2/`...),
+    /// `agent_state.json` (counters, schedules, RNGs) and, when `with_replay`, `replay.bin`
+    /// (frames, priorities, sum tree).
     pub fn save(&self, dir: &Path, with_replay: bool) -> Result<()> {
         std::fs::create_dir_all(dir).map_err(|e| Error::io("creating directory", dir, e))?;
-        self.learner.save(&dir.join("learner"))?;
+        for (k, learner) in self.learners.iter().enumerate() {
+            learner.save(&dir.join(member_dir(k)))?;
+        }
         let json = serde_json::to_vec_pretty(&self.state).map_err(|e| Error::Argument(format!("serialising agent state: {e}")))?;
         crate::fsutil::atomic_write(&dir.join("agent_state.json"), &json)?;
         if with_replay {
@@ -412,7 +484,9 @@ impl Agent {
     /// Restores what [`Agent::save`] wrote into this agent (built from the same
     /// config). Without `replay.bin` the buffer starts empty (not bit-exact).
     pub fn load(&mut self, dir: &Path) -> Result<()> {
-        self.learner.load(&dir.join("learner"))?;
+        for (k, learner) in self.learners.iter_mut().enumerate() {
+            learner.load(&dir.join(member_dir(k)))?;
+        }
         let path = dir.join("agent_state.json");
         let bytes = std::fs::read(&path).map_err(|e| Error::io("reading", &path, e))?;
         self.state = serde_json::from_slice(&bytes).map_err(|e| Error::Checkpoint { path: path.clone(), message: e.to_string() })?;
@@ -431,5 +505,108 @@ impl Agent {
             self.replay = replay;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const ENSEMBLE: &str = r#"
+[env]
+world = "obstacles"
+reward = "simple"
+width = 36
+height = 36
+
+[agent]
+algo = "d3qn"
+hidden = 16
+batch = 8
+buffer = 600
+initial_random_steps = 40
+learn_every = 2
+threads = 1
+# ε = 1e-6: acting is greedy but for one step in a million
+epsilon_start = 0.000001
+epsilon_min = 0.000001
+ensemble = 2
+
+[train]
+env_steps = 240
+"#;
+
+    fn agent(text: &str) -> (Agent, AgentConfig, ObsShape) {
+        let cfg = crate::config::Config::parse(Path::new("ens.toml"), text).unwrap().agent;
+        let shape = ObsShape { width: 36, height: 36, stack: 4, goal_features: 0, actions: 10 };
+        (Agent::new(&cfg, shape, 5).unwrap(), cfg, shape)
+    }
+
+    /// A frame that changes with `t`, so that the batch's transitions differ.
+    fn frame(t: usize) -> Vec<f32> {
+        (0..36 * 36).map(|i| ((i * 7 + t * 13) % 97) as f32 / 97.0).collect()
+    }
+
+    /// A copy of `learner` through its own save and load.
+    fn copy(learner: &Learner, cfg: &AgentConfig, shape: &ObsShape, dir: &Path) -> Learner {
+        learner.save(dir).unwrap();
+        let mut c = make_learner(cfg, shape, 0).unwrap();
+        c.load(dir).unwrap();
+        c
+    }
+
+    #[test]
+    fn the_members_learn_from_one_batch_and_its_priorities_are_their_mean() {
+        let (mut two, cfg, shape) = agent(ENSEMBLE);
+        let (mut one, ..) = agent(&ENSEMBLE.replace("ensemble = 2\n", ""));
+        let tmp = tempfile::tempdir().unwrap();
+        for a in [&mut two, &mut one] {
+            a.start_episode(&frame(0), &[]).unwrap();
+        }
+        let mut copies = Vec::new();
+        for t in 1..=cfg.initial_random_steps as usize + cfg.learn_every as usize {
+            if t == cfg.initial_random_steps as usize + cfg.learn_every as usize {
+                // The members as they are before the first learner step.
+                copies = (0..2).map(|k| copy(&two.learners[k], &cfg, &shape, &tmp.path().join(format!("m{k}")))).collect();
+            }
+            let (action, reward) = (t % 10, if t % 5 == 0 { -10.0 } else { 0.1 });
+            let learned = two.observe(action, reward, &frame(t), &[], t % 5 == 0, false).unwrap();
+            one.observe(action, reward, &frame(t), &[], t % 5 == 0, false).unwrap();
+            if t % 5 == 0 {
+                for a in [&mut two, &mut one] {
+                    a.start_episode(&frame(t + 100), &[]).unwrap();
+                }
+            }
+            assert_eq!(learned.is_some(), copies.len() == 2, "step {t}");
+        }
+        assert_eq!(two.state.learner_steps, 1);
+        // The first member is the single-network agent's learner, step for step.
+        assert_eq!(two.learners[0].online_params(), one.learners[0].online_params());
+        assert_ne!(two.learners[0].online_params(), two.learners[1].online_params());
+        // Each member's priorities on the batch the step sampled, from its copy before the step.
+        let s = &two.batch;
+        let mut member = Vec::new();
+        for c in &mut copies {
+            let boot = c.bootstrap_pair(&s.obs, &s.goals, &s.next_obs, &s.next_goals, cfg.batch).to_vec();
+            let mut targets = vec![0.0; cfg.batch];
+            d3qn::td_targets(&s.returns, &s.discounts, &boot, &mut targets);
+            let losses = c.train_prepared(&s.actions, &targets, &s.weights).unwrap();
+            member.push(losses.iter().map(|&l| d3qn::td_error_from_huber(l)).collect::<Vec<f32>>());
+        }
+        let want: Vec<f32> = member[0].iter().zip(&member[1]).map(|(a, b)| (a + b) / 2.0).collect();
+        assert_eq!(two.priorities, want);
+        assert_ne!(member[0], member[1]);
+        assert_eq!(one.priorities, member[0], "a single network's priorities are its own");
+        // The learners after the step are their copies after the same step.
+        for (k, c) in copies.iter().enumerate() {
+            assert_eq!(c.online_params(), two.learners[k].online_params(), "member {k}");
+        }
+
+        // Acting (ε ≈ 0): the argmax of the members' summed (so mean) Q.
+        let obs: Vec<f32> = (0..4).flat_map(|t| frame(t + 200)).collect();
+        let q: Vec<Vec<f32>> = (0..2).map(|k| two.learners[k].q_values(&obs, &[], 1, false).to_vec()).collect();
+        let sum: Vec<f32> = q[0].iter().zip(&q[1]).map(|(a, b)| a + b).collect();
+        assert_eq!(two.act(&obs, &[]), d3qn::greedy(&sum));
+        assert_eq!(one.act(&obs, &[]), d3qn::greedy(&q[0]), "the single agent's first member acts on its own Q");
     }
 }

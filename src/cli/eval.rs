@@ -201,9 +201,12 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
                 Some(EnsembleRuleArg::MeanQ) | None => eval::EnsembleRule::MeanQ,
             };
             for m in &members {
-                if m.config.env != loaded.config.env || m.config.agent.algo != loaded.config.agent.algo {
+                if m.config.env != loaded.config.env
+                    || m.config.agent.algo != loaded.config.agent.algo
+                    || m.config.agent.members() != loaded.config.agent.members()
+                {
                     anyhow::bail!(
-                        "--checkpoint {} and {} cannot act as one ensemble: their [env] or algorithm differ",
+                        "--checkpoint {} and {} cannot act as one ensemble: their [env], algorithm or [agent] ensemble differ",
                         loaded.checkpoint.display(),
                         m.checkpoint.display()
                     );
@@ -241,7 +244,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             let checkpoints: Vec<PathBuf> =
                 std::iter::once(loaded.checkpoint.clone()).chain(members.iter().map(|m| m.checkpoint.clone())).collect();
             let mut learners: Vec<crate::nn::Learner> =
-                std::iter::once(loaded.learner).chain(members.into_iter().map(|m| m.learner)).collect();
+                std::iter::once(loaded.learners).chain(members.into_iter().map(|m| m.learners)).flatten().collect();
             let report = eval::evaluate_ensemble(&loaded.config, &mut learners, &checkpoints, rule, &opts)?;
             eprintln!("wrote {}", out.join("eval.json").display());
             report

@@ -79,6 +79,7 @@ pub struct RawAgentConfig {
     pub lr_final: Option<f64>,
     pub lr_decay_start: Option<f64>,
     pub target_noise: Option<bool>,
+    pub ensemble: Option<usize>,
 }
 
 /// The resolved `[agent]` table: every field set, validated. It serialises every key its
@@ -155,12 +156,27 @@ pub struct AgentConfig {
     /// bootstrap with its mean weights instead of sampled noise (`nn::Learner::set_target_noise`).
     /// Absent (the default, and the paper's configs) = sampled noise, as the Rainbow paper.
     pub target_noise: Option<bool>,
+    /// navrl's option, not the paper's: the number of Q-networks trained side by side on the
+    /// same replay samples, each from its own initialisation with its own target net; the agent
+    /// acts on their mean Q and each sample's priority is their mean (`agent::Agent`). In
+    /// 1..=16; absent (the default, and the paper's configs) = one network.
+    pub ensemble: Option<usize>,
+}
+
+/// Most networks `[agent] ensemble` may train side by side.
+pub const MAX_ENSEMBLE: usize = 16;
+
+impl AgentConfig {
+    /// The number of Q-networks the agent trains and acts with (`ensemble`, else 1).
+    pub fn members(&self) -> usize {
+        self.ensemble.unwrap_or(1)
+    }
 }
 
 impl Serialize for AgentConfig {
     fn serialize<S: serde::Serializer>(&self, serializer: S) -> std::result::Result<S::Ok, S::Error> {
         use serde::ser::SerializeStruct;
-        let mut t = serializer.serialize_struct("AgentConfig", 31)?;
+        let mut t = serializer.serialize_struct("AgentConfig", 32)?;
         let unread = unread_keys(self.algo);
         macro_rules! keys {
             ($($key:ident),*) => {$(
@@ -179,7 +195,7 @@ impl Serialize for AgentConfig {
         keys!(algo, gamma, lr, adam_eps, batch, buffer, hidden, n_step, tau);
         keys!(epsilon_start, epsilon_min, epsilon_decay_fraction, v_min, v_max, atoms, sigma0, priority);
         keys!(per_alpha, per_beta0, per_eps, learn_every, initial_random_steps, threads);
-        optional_keys!(grad_clip_norm, per_beta_steps, mirror_prob, lr_final, lr_decay_start, target_noise);
+        optional_keys!(grad_clip_norm, per_beta_steps, mirror_prob, lr_final, lr_decay_start, target_noise, ensemble);
         t.end()
     }
 }
@@ -284,6 +300,7 @@ impl AgentConfig {
             lr_final: raw.lr_final.map(|l| narrow("lr_final", l)).transpose()?,
             lr_decay_start: raw.lr_decay_start.map(|f| narrow("lr_decay_start", f)).transpose()?,
             target_noise: raw.target_noise,
+            ensemble: raw.ensemble,
         };
         refuse_unread_keys(&raw, algo, &bad)?;
         let unit = |x: f32| x > 0.0 && x <= 1.0;
@@ -370,6 +387,11 @@ impl AgentConfig {
         if let Some(l) = cfg.lr_final {
             if !(l > 0.0 && l <= cfg.lr) {
                 return Err(bad("lr_final", format!("must lie in (0, lr = {}] (or be absent: no decay), got {l}", cfg.lr)));
+            }
+        }
+        if let Some(k) = cfg.ensemble {
+            if !(1..=MAX_ENSEMBLE).contains(&k) {
+                return Err(bad("ensemble", format!("must lie in 1..={MAX_ENSEMBLE} networks (or be absent: one), got {k}")));
             }
         }
         if let Some(f) = cfg.lr_decay_start {

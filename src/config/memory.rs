@@ -59,10 +59,12 @@ pub fn checkpoint_bytes(config: &Config) -> Option<u64> {
 }
 
 /// Bytes of the learner of `config` (parameters and a batch's activations), and its
-/// parameter count; `None` when the network cannot be built for the image size.
+/// parameter count, over all its `[agent] ensemble` networks; `None` when the network cannot be
+/// built for the image size.
 pub fn learner_bytes(config: &Config) -> Option<(u64, u64)> {
     let net = QNet::new(&network_config(config)).ok()?;
-    let params = net.num_params() as u64;
+    let members = config.agent.members() as u64;
+    let params = (net.num_params() as u64).saturating_mul(members);
     // Conv outputs per sample (kernels 8/4/3, strides 4/2/1) and the input stack.
     let (mut h, mut w) = (config.env.height as u64, config.env.width as u64);
     let mut acts = h * w * config.env.frame_stack as u64;
@@ -72,7 +74,8 @@ pub fn learner_bytes(config: &Config) -> Option<(u64, u64)> {
         acts += c * h * w;
     }
     let batch = config.agent.batch as u64;
-    let bytes = params.saturating_mul(4 * PARAM_COPIES).saturating_add(acts.saturating_mul(batch).saturating_mul(4 * ACTIVATION_COPIES));
+    let bytes =
+        params.saturating_mul(4 * PARAM_COPIES).saturating_add(acts.saturating_mul(batch).saturating_mul(4 * ACTIVATION_COPIES * members));
     Some((bytes, params))
 }
 
@@ -93,8 +96,12 @@ pub fn check(config: &Config, path: &Path, text: &str) -> Result<()> {
     let replay = replay_bytes(config);
     let Some((learner, params)) = learner_bytes(config) else { return Ok(()) };
     let what = format!(
-        "the replay buffer ({} frames of {}×{} px) and the network ({params} parameters, batch {})",
-        a.buffer, e.width, e.height, a.batch
+        "the replay buffer ({} frames of {}×{} px) and the {} ({params} parameters, batch {})",
+        a.buffer,
+        e.width,
+        e.height,
+        if a.members() > 1 { format!("{} networks", a.members()) } else { "network".into() },
+        a.batch
     );
     if let Some(msg) = crate::resources::exceeds_memory(replay.saturating_add(learner), &what) {
         let field = if replay >= learner { "agent.buffer" } else { "env.width" };

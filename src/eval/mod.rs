@@ -326,8 +326,8 @@ fn episode_count(world: &World, opts: &EvalOptions) -> Result<usize> {
 pub struct LoadedAgent {
     /// The run's resolved config.
     pub config: Config,
-    /// The learner with the checkpoint's weights.
-    pub learner: Learner,
+    /// The learners with the checkpoint's weights: one, or an ensemble's members (`[agent] ensemble`).
+    pub learners: Vec<Learner>,
     /// The checkpoint directory used.
     pub checkpoint: PathBuf,
     /// The run directory it belongs to.
@@ -350,9 +350,13 @@ pub fn load_checkpoint(target: &Path, world: &str) -> Result<LoadedAgent> {
         goal_features: env_cfg.vector_features(),
         actions: env_cfg.actions.len(),
     };
-    let mut learner = crate::agent::make_learner(&config.agent, &shape, 0)?;
-    learner.load(&checkpoint.join("agent").join("learner"))?;
-    Ok(LoadedAgent { config, learner, checkpoint, run_dir, warning })
+    let mut learners = Vec::with_capacity(config.agent.members());
+    for k in 0..config.agent.members() {
+        let mut learner = crate::agent::make_learner(&config.agent, &shape, 0)?;
+        learner.load(&checkpoint.join("agent").join(crate::agent::member_dir(k)))?;
+        learners.push(learner);
+    }
+    Ok(LoadedAgent { config, learners, checkpoint, run_dir, warning })
 }
 
 /// A world's name as it appears in output directories (`eval-<stem>`): a file's stem, with any
@@ -432,15 +436,17 @@ enum Driver<'a> {
     Oracle { fixed: Option<Box<Oracle>>, actions: Vec<(f32, f32)>, substeps: usize },
 }
 
-/// Evaluates `learner` for the agent `config` on `opts.world` in mode `opts.act`,
-/// writes `eval.json` + `trajectories.csv` into `opts.out_dir`, and returns the report.
-pub fn evaluate_agent(config: &Config, learner: &mut Learner, checkpoint: &Path, opts: &EvalOptions) -> Result<EvalReport> {
-    evaluate_ensemble(config, std::slice::from_mut(learner), &[checkpoint.to_path_buf()], EnsembleRule::MeanQ, opts)
+/// Evaluates the agent `config` with `learners` (one checkpoint's: one, or its `[agent]
+/// ensemble` networks acting on their mean Q) on `opts.world` in mode `opts.act`, writes
+/// `eval.json` + `trajectories.csv` into `opts.out_dir`, and returns the report.
+pub fn evaluate_agent(config: &Config, learners: &mut [Learner], checkpoint: &Path, opts: &EvalOptions) -> Result<EvalReport> {
+    evaluate_ensemble(config, learners, &[checkpoint.to_path_buf()], EnsembleRule::MeanQ, opts)
 }
 
-/// [`evaluate_agent`] for several checkpoints of the agent `config` (`learners[i]` loaded from
-/// `checkpoints[i]`, all built from that config): each step's action is the one `rule` picks
-/// from their Q values (greedy or ε-greedy; Rainbow: their expected values). One checkpoint is
+/// [`evaluate_agent`] for several checkpoints of the agent `config` (the learners of
+/// `checkpoints[i]` at `learners[i·K..(i+1)·K]`, K its `[agent] ensemble` networks, all built
+/// from that config): each step's action is the one `rule` picks from every learner's Q values
+/// (greedy or ε-greedy; Rainbow: their expected values). One checkpoint is
 /// [`evaluate_agent`] under either rule. eval.json names the first as `checkpoint`, the others
 /// as `ensemble` and the rule as `ensemble_rule`.
 pub fn evaluate_ensemble(
@@ -450,11 +456,18 @@ pub fn evaluate_ensemble(
     rule: EnsembleRule,
     opts: &EvalOptions,
 ) -> Result<EvalReport> {
-    if learners.is_empty() || learners.len() != checkpoints.len() {
-        return Err(Error::Argument(format!("an ensemble needs one learner per checkpoint: {} and {}", learners.len(), checkpoints.len())));
+    let members = config.agent.members();
+    if learners.is_empty() || learners.len() != checkpoints.len() * members {
+        return Err(Error::Argument(format!(
+            "an ensemble needs {members} learner(s) per checkpoint: {} for {} checkpoint(s)",
+            learners.len(),
+            checkpoints.len()
+        )));
     }
     if opts.act == ActMode::Noisy && learners.len() > 1 {
-        return Err(Error::Argument("--act noisy samples one network's noise; an ensemble of checkpoints acts greedy or epsilon=E".into()));
+        return Err(Error::Argument(
+            "--act noisy samples one network's noise; an ensemble (of checkpoints, or a checkpoint's `[agent] ensemble` networks) acts greedy or epsilon=E".into(),
+        ));
     }
     if opts.act == ActMode::Noisy && config.agent.algo == crate::config::AlgoKind::D3qn {
         return Err(Error::Argument(format!(

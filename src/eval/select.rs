@@ -135,7 +135,7 @@ pub fn select(
             None => {
                 let mut loaded = load_checkpoint(checkpoint, &template.world)?;
                 let opts = EvalOptions { out_dir: eval_dir.clone(), episodes: Some(episodes), ..template.clone() };
-                let r = super::evaluate_agent(&loaded.config, &mut loaded.learner, &loaded.checkpoint, &opts)?;
+                let r = super::evaluate_agent(&loaded.config, &mut loaded.learners, &loaded.checkpoint, &opts)?;
                 (
                     Judged {
                         collision_pct: r.collision_pct,

@@ -55,7 +55,16 @@ pub fn export_onnx(target: &Path, out: &Path) -> Result<Exported> {
         (checkpoint, None, target.to_path_buf())
     } else {
         let (checkpoint, warning) = crate::checkpoint::find_verified_checkpoint(target)?;
-        let learner = checkpoint.join("agent").join("learner");
+        let agent = checkpoint.join("agent");
+        if agent.join(crate::agent::member_dir(1)).is_dir() {
+            // One ONNX model is one network; the ensemble acts on several networks' mean Q.
+            return Err(Error::Argument(format!(
+                "{} holds an ensemble of networks (`[agent] ensemble`), and an ONNX model is one network: export a member                  (`--checkpoint {}`), knowing that the ensemble acts on the mean Q of all of them",
+                checkpoint.display(),
+                agent.join(crate::agent::member_dir(0)).display()
+            )));
+        }
+        let learner = agent.join(crate::agent::member_dir(0));
         (checkpoint, warning, learner)
     };
     // The learner's own loading path: its network config, its layout, its shape checks.

@@ -596,7 +596,7 @@ impl Session {
                 layouts: Default::default(),
             };
             let checkpoint = self.last_checkpoint.clone().unwrap_or_default();
-            let result = crate::eval::evaluate_agent(&self.config, self.agent.learner_mut(), &checkpoint, &opts)?;
+            let result = crate::eval::evaluate_agent(&self.config, self.agent.learners_mut(), &checkpoint, &opts)?;
             notes.push(format!("evaluation on {world}: {}", result.one_line()));
             notes.push(format!("evaluation written to {}", opts.out_dir.join("eval.json").display()));
         }

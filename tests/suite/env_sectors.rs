@@ -124,7 +124,7 @@ fn a_navigation_agent_trains_on_goal_and_sectors_resumes_exactly_and_evaluates()
         collision_arc_deg: None,
         layouts: Default::default(),
     };
-    let mut learner = agent.learner;
-    let out = navrl::eval::evaluate_agent(&agent.config, &mut learner, &agent.checkpoint, &opts).unwrap();
+    let mut learners = agent.learners;
+    let out = navrl::eval::evaluate_agent(&agent.config, &mut learners, &agent.checkpoint, &opts).unwrap();
     assert_eq!(out.episodes, 4);
 }

@@ -38,7 +38,7 @@ fn greedy_evaluation_ignores_the_learners_noise_and_noisy_evaluation_draws_its_o
             collision_arc_deg: None,
             layouts: Default::default(),
         };
-        evaluate_agent(&config, learner, Path::new("none"), &opts).unwrap();
+        evaluate_agent(&config, std::slice::from_mut(learner), Path::new("none"), &opts).unwrap();
         outcomes(&tmp.path().join(out))
     };
     // Large σ (σ0 = 4): the noise moves the Q-values enough to change actions.
@@ -156,9 +156,9 @@ fn evaluation_counts_the_whole_ring_unless_given_an_arc() {
         collision_arc_deg: arc,
         layouts: Default::default(),
     };
-    let agent = evaluate_agent(&config, &mut learner, Path::new("none"), &opts("agent", None)).unwrap();
+    let agent = evaluate_agent(&config, std::slice::from_mut(&mut learner), Path::new("none"), &opts("agent", None)).unwrap();
     assert_eq!(agent.collision_arc_deg, PROTOCOL_COLLISION_ARC_DEG);
-    let own = evaluate_agent(&config, &mut learner, Path::new("none"), &opts("own", Some(180.0))).unwrap();
+    let own = evaluate_agent(&config, std::slice::from_mut(&mut learner), Path::new("none"), &opts("own", Some(180.0))).unwrap();
     assert_eq!(own.collision_arc_deg, 180.0);
     let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(tmp.path().join("own/eval.json")).unwrap()).unwrap();
     assert_eq!(json["collision_arc_deg"], 180.0);
@@ -203,11 +203,13 @@ fn training_layouts_replay_the_runs_own_layouts() {
     };
     // procedural_obstacles draws a layout per episode; the suite has 100.
     let training = |run_episodes| Layouts::Training { run_seed: 5, run_episodes };
-    let err = evaluate_agent(&config, &mut learner, Path::new("none"), &opts("short", training(99))).unwrap_err().to_string();
+    let err = evaluate_agent(&config, std::slice::from_mut(&mut learner), Path::new("none"), &opts("short", training(99)))
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("the run trained on 99 layouts (99 episodes, a new layout every 1), fewer than the 100"), "{err}");
-    let seen = evaluate_agent(&config, &mut learner, Path::new("none"), &opts("seen", training(100))).unwrap();
+    let seen = evaluate_agent(&config, std::slice::from_mut(&mut learner), Path::new("none"), &opts("seen", training(100))).unwrap();
     assert_eq!(seen.layouts.as_deref(), Some("training"));
-    let suite = evaluate_agent(&config, &mut learner, Path::new("none"), &opts("suite", Layouts::Suite)).unwrap();
+    let suite = evaluate_agent(&config, std::slice::from_mut(&mut learner), Path::new("none"), &opts("suite", Layouts::Suite)).unwrap();
     assert_eq!(suite.layouts.as_deref(), Some("suite"));
 
     let world = World::load("procedural_obstacles_test").unwrap();
@@ -245,14 +247,14 @@ fn training_layouts_replay_the_runs_own_layouts() {
 
     // A fixed training room has no layouts to replay; another distribution draws other rooms.
     let fixed = tiny("obstacles");
-    let err = evaluate_agent(&fixed, &mut learner, Path::new("none"), &opts("fixed", training(100))).unwrap_err();
+    let err = evaluate_agent(&fixed, std::slice::from_mut(&mut learner), Path::new("none"), &opts("fixed", training(100))).unwrap_err();
     assert!(err.to_string().contains("not drawn like"), "{err}");
     let nav = tiny("procedural_navigation");
-    let err = evaluate_agent(&nav, &mut learner, Path::new("none"), &opts("nav", training(100))).unwrap_err();
+    let err = evaluate_agent(&nav, std::slice::from_mut(&mut learner), Path::new("none"), &opts("nav", training(100))).unwrap_err();
     assert!(err.to_string().contains("not drawn like"), "{err}");
     // A fixed suite has one layout.
     let fixed_suite = EvalOptions { world: "obstacles_eval".into(), ..opts("fixed_suite", training(100)) };
-    let err = evaluate_agent(&config, &mut learner, Path::new("none"), &fixed_suite).unwrap_err();
+    let err = evaluate_agent(&config, std::slice::from_mut(&mut learner), Path::new("none"), &fixed_suite).unwrap_err();
     assert!(err.to_string().contains("world obstacles_eval is not procedural"), "{err}");
 }
 

@@ -8,6 +8,7 @@
 
 mod common;
 
+mod agent_ensemble;
 mod agent_learning;
 mod agent_mirror;
 mod checkpoint_integrity;
