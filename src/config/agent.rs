@@ -334,6 +334,13 @@ impl AgentConfig {
         if !(0.0..=1.0).contains(&cfg.epsilon_start) || !(0.0..=1.0).contains(&cfg.epsilon_min) {
             return Err(bad("epsilon_start", "ε values must lie in [0, 1]".into()));
         }
+        if algo == AlgoKind::D3qn && cfg.epsilon_min <= 0.0 {
+            // The schedule decays geometrically toward the floor, which it can only reach above 0.
+            return Err(bad(
+                "epsilon_min",
+                format!("must be > 0 (ε decays geometrically toward it; 1e-6 acts as good as greedy), got {}", cfg.epsilon_min),
+            ));
+        }
         if cfg.epsilon_min > cfg.epsilon_start {
             return Err(bad("epsilon_min", format!("{} exceeds epsilon_start {}", cfg.epsilon_min, cfg.epsilon_start)));
         }

@@ -118,6 +118,8 @@ out['image_too_big'] = ('width', setkey(setkey(CONFIG, 'env', 'width', '4096'), 
 d3qn = setkey(CONFIG, 'agent', 'algo', '"d3qn"')
 out['epsilon_above_one'] = ('epsilon_start', setkey(d3qn, 'agent', 'epsilon_start', '2.0'))
 out['sigma0_on_d3qn'] = ('sigma0', setkey(d3qn, 'agent', 'sigma0', '1.0'))
+out['epsilon_min_zero'] = ('epsilon_min', setkey(setkey(d3qn, 'agent', 'epsilon_start', '0.0'), 'agent', 'epsilon_min', '0.0'))
+out['ensemble_zero'] = ('ensemble', setkey(CONFIG, 'agent', 'ensemble', '0'))
 out['no_budget'] = ('-', setkey(CONFIG, 'train', 'env_steps', None))
 out['no_agent_table'] = ('-', CONFIG.replace('[agent]\nalgo = "rainbow"\nbuffer = 20000\nthreads = 1\n', ''))
 out['no_algo'] = ('-', setkey(CONFIG, 'agent', 'algo', None))
