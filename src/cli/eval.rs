@@ -164,10 +164,6 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     let envs = args.envs.unwrap_or_else(eval::default_envs);
     let report = match args.policy {
         PolicyArg::Agent => {
-            // Refused before any checkpoint is read.
-            if args.ensemble_rule.is_some() && args.ensemble.is_none() && args.checkpoint.len() < 2 {
-                anyhow::bail!("--ensemble-rule chooses among several checkpoints; give --ensemble N or several --checkpoint");
-            }
             let targets = if args.checkpoint.is_empty() {
                 let run = crate::train::newest_run(&args.runs)
                     .with_context(|| format!("no --checkpoint given and no run with a checkpoint under {}", args.runs.display()))?;
@@ -194,6 +190,13 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
                 for snapshot in ensemble_snapshots(&members[0], n)? {
                     members.push(eval::load_checkpoint(&snapshot, &args.world)?);
                 }
+            }
+            let networks: usize = members.iter().map(|m| m.learners.len()).sum();
+            if args.ensemble_rule.is_some() && networks < 2 {
+                anyhow::bail!(
+                    "--ensemble-rule chooses among several networks; give --ensemble N, several --checkpoint, or a checkpoint \
+                     of an `[agent] ensemble` run"
+                );
             }
             let loaded = members.remove(0);
             let rule = match args.ensemble_rule {
@@ -224,9 +227,9 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             let mut suffix = if args.layouts == LayoutsArg::Training { "-training" } else { "" }.to_string();
             if !members.is_empty() {
                 suffix += &format!("-ensemble{}", members.len() + 1);
-                if rule == eval::EnsembleRule::Vote {
-                    suffix += "-vote";
-                }
+            }
+            if rule == eval::EnsembleRule::Vote && networks > 1 {
+                suffix += "-vote";
             }
             // A snapshot's evaluation goes beside it, where `navrl report` does not pool it with
             // the run's own (final) evaluations.

@@ -448,7 +448,7 @@ pub fn evaluate_agent(config: &Config, learners: &mut [Learner], checkpoint: &Pa
 /// from that config): each step's action is the one `rule` picks from every learner's Q values
 /// (greedy or ε-greedy; Rainbow: their expected values). One checkpoint is
 /// [`evaluate_agent`] under either rule. eval.json names the first as `checkpoint`, the others
-/// as `ensemble` and the rule as `ensemble_rule`.
+/// as `ensemble` and, when more than one network acts, the rule as `ensemble_rule`.
 pub fn evaluate_ensemble(
     config: &Config,
     learners: &mut [Learner],
@@ -481,11 +481,12 @@ pub fn evaluate_ensemble(
     }
     let env_cfg = eval_env(&config.env, opts);
     let policy = config.agent.algo.name();
+    let learners_len = learners.len();
     let driver = Driver::Agent(AgentDriver { learners, act: opts.act, rule, gamma: config.agent.gamma as f64 });
     let (mut report, outcomes) =
         evaluate_discrete(&env_cfg, &world, &config.name, policy, &checkpoints[0].display().to_string(), driver, opts)?;
-    if checkpoints.len() > 1 {
-        report.ensemble = checkpoints[1..].iter().map(|c| c.display().to_string()).collect();
+    report.ensemble = checkpoints[1..].iter().map(|c| c.display().to_string()).collect();
+    if learners_len > 1 {
         report.ensemble_rule = Some(rule.name().to_string());
     }
     output::write(&opts.out_dir, &report, &outcomes)?;

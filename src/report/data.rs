@@ -374,9 +374,13 @@ impl Eval {
             None | Some("-") | Some("greedy") => self.agent.clone(),
             Some(mode) => format!("{} ({mode})", self.agent),
         };
+        let vote = self.ensemble_rule.as_deref() == Some(crate::eval::EnsembleRule::Vote.name());
         if !self.ensemble.is_empty() {
-            let how = if self.ensemble_rule.as_deref() == Some(crate::eval::EnsembleRule::Vote.name()) { "vote" } else { "mean Q" };
+            let how = if vote { "vote" } else { "mean Q" };
             label += &format!(" ({how} of {} checkpoints)", self.ensemble.len() + 1);
+        } else if vote {
+            // One checkpoint of an `[agent] ensemble` run, its networks voting.
+            label += " (its networks voting)";
         }
         if let Some(arc) = self.collision_arc_deg.filter(|&a| a < 360.0) {
             label += &format!(" (collisions on a {arc}° arc)");

@@ -107,6 +107,14 @@ fn an_ensemble_acts_on_its_members_mean_q_and_is_not_exported_as_one_network() {
     assert!(both["calibration"].is_object(), "{both}");
     assert_ne!(alone["calibration"], both["calibration"], "member 0 alone is not the ensemble");
 
+    // Its networks voting: a row of their own, the rule recorded; as the two members voting.
+    let vote = eval(&["--checkpoint", "run", "--ensemble-rule", "vote"]);
+    assert_eq!(vote["ensemble_rule"], "vote");
+    assert!(dir.path().join("run/eval-obstacles_eval-vote/eval.json").is_file());
+    let pair_vote = eval(&["--checkpoint", m0.to_str().unwrap(), m1.to_str().unwrap(), "--ensemble-rule", "vote", "--out", "pair_vote"]);
+    assert_eq!(vote["actions"], pair_vote["actions"]);
+    assert_eq!(vote["per_start"], pair_vote["per_start"]);
+
     let out = navrl(dir.path(), &["eval", "--world", "obstacles_eval", "--checkpoint", "run", "--act", "noisy", "--episodes", "2"]);
     assert!(!out.status.success() && stderr(&out).contains("ensemble"), "{}", stderr(&out));
     let out = navrl(dir.path(), &["export", "--checkpoint", "run", "--onnx", "p.onnx"]);

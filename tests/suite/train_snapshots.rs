@@ -136,12 +136,11 @@ fn evaluating_a_snapshot_writes_beside_it() {
     let out =
         navrl(dir.path(), &["eval", "--checkpoint", "run", "--ensemble-rule", "vote", "--world", "obstacles_eval", "--episodes", "2"]);
     let err = stderr(&out);
-    assert!(!out.status.success() && err.contains("--ensemble-rule chooses among several checkpoints"), "{err}");
-    // ... before any checkpoint is read: a missing one is not what the error names.
+    assert!(!out.status.success() && err.contains("--ensemble-rule chooses among several networks"), "{err}");
+    // A missing checkpoint is named first: whether it is an ensemble is only known once it is read.
     let out = navrl(dir.path(), &["eval", "--checkpoint", "no-such-run", "--ensemble-rule", "vote", "--world", "obstacles_eval"]);
     let err = stderr(&out);
-    assert!(!out.status.success() && err.contains("--ensemble-rule chooses among several checkpoints"), "{err}");
-    assert!(!err.contains("no-such-run"), "{err}");
+    assert!(!out.status.success() && err.contains("no-such-run"), "{err}");
 
     // More members than the run kept snapshots: refused, saying how many it has.
     let out = navrl(dir.path(), &["eval", "--checkpoint", "run", "--ensemble", "50", "--world", "obstacles_eval", "--episodes", "2"]);
