@@ -81,7 +81,7 @@ pub struct Agent {
     shape: ObsShape,
     /// The learners; the first is the one of a single-network agent, with the same seed.
     learners: Vec<Learner>,
-    /// The members' mean Q of the observation being acted on (`ensemble` > 1).
+    /// The members' summed Q of the observation being acted on (`ensemble` > 1): its argmax is their mean's.
     mean_q: Vec<f32>,
     replay: PrioritizedReplay,
     state: AgentState,
