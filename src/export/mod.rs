@@ -59,7 +59,8 @@ pub fn export_onnx(target: &Path, out: &Path) -> Result<Exported> {
         if agent.join(crate::agent::member_dir(1)).is_dir() {
             // One ONNX model is one network; the ensemble acts on several networks' mean Q.
             return Err(Error::Argument(format!(
-                "{} holds an ensemble of networks (`[agent] ensemble`), and an ONNX model is one network: export a member                  (`--checkpoint {}`), knowing that the ensemble acts on the mean Q of all of them",
+                "{} holds an ensemble of networks (`[agent] ensemble`), and an ONNX model is one network: export a member \
+                 (`--checkpoint {}`), knowing that the ensemble acts on the mean Q of all of them",
                 checkpoint.display(),
                 agent.join(crate::agent::member_dir(0)).display()
             )));
