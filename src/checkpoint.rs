@@ -1,6 +1,6 @@
 //! Checkpoint directories on disk, whoever reads or writes them: where they are, their
 //! manifests (size and checksum of every file), verification, the fallback from a corrupt
-//! `latest` to `previous`, stale `tmp-*` cleanup. Training writes checkpoints
+//! `latest` to `previous`, stale `tmp-*` cleanup, pruning a finished run. Training writes checkpoints
 //! (`crate::train::checkpoint`), evaluation and reports only read them, so this sits below both.
 
 use std::fs;
@@ -36,6 +36,12 @@ pub fn snapshot_episodes(name: &str) -> Option<u64> {
     name.strip_prefix("ep").and_then(|n| n.parse().ok())
 }
 
+/// The episode count of snapshot directory `path` (`<run>/checkpoints/ep1500` → 1500), `None`
+/// for a slot or any other directory.
+pub fn snapshot_episodes_of(path: &Path) -> Option<u64> {
+    path.file_name().and_then(|n| snapshot_episodes(&n.to_string_lossy()))
+}
+
 /// The snapshots (`checkpoints/ep<E>/` directories) of run directory `run` with their episodes,
 /// newest first.
 pub fn snapshots(run: &Path) -> Result<Vec<(u64, PathBuf)>> {
@@ -59,6 +65,10 @@ pub fn snapshots(run: &Path) -> Result<Vec<(u64, PathBuf)>> {
 pub fn snapshots_before(run: &Path, episodes: u64) -> Result<Vec<PathBuf>> {
     Ok(snapshots(run)?.into_iter().filter(|(ep, _)| *ep < episodes).map(|(_, path)| path).collect())
 }
+
+/// The replay buffer's file, in a checkpoint directory (absent from snapshots, from checkpoints
+/// written with `checkpoint_replay = false` and from pruned ones).
+pub const REPLAY_FILE: &str = "agent/replay.bin";
 
 /// The manifest's file name, in a checkpoint directory.
 pub const MANIFEST: &str = "manifest.json";
@@ -241,4 +251,76 @@ pub fn find_checkpoint(path: &Path) -> Result<PathBuf> {
 pub fn run_of_checkpoint(checkpoint: &Path) -> Option<PathBuf> {
     let parent = checkpoint.parent()?;
     (parent.file_name()? == "checkpoints").then(|| parent.parent().map(Path::to_path_buf)).flatten()
+}
+
+/// What [`prune`] removed from a run (or would remove): each path with its bytes.
+#[derive(Debug, Default)]
+pub struct Pruned {
+    /// The removed files and directories, with their sizes.
+    pub removed: Vec<(PathBuf, u64)>,
+}
+
+impl Pruned {
+    /// The bytes freed.
+    pub fn bytes(&self) -> u64 {
+        self.removed.iter().map(|(_, b)| b).sum()
+    }
+}
+
+/// Frees the disk run directory `run` needs only to continue bit-exactly: its `previous`
+/// checkpoint and the replay buffer of `latest` (most of a checkpoint: 0.5 GB of 0.52 at 80×64).
+/// The weights, snapshots and evaluations stay, so `eval`, `select`, `report` and `export` work
+/// as before; a `--resume` afterwards restarts the replay buffer empty (and warns). `latest` is
+/// verified first and nothing is removed when it fails, since `previous` is its fallback. With
+/// `dry_run`, only says what it would remove.
+pub fn prune(run: &Path, dry_run: bool) -> Result<Pruned> {
+    let dir = checkpoints_dir(run);
+    let latest = dir.join(LATEST);
+    if !latest.join("loop.json").is_file() {
+        return Err(Error::Checkpoint {
+            path: run.to_path_buf(),
+            message: "no checkpoints/latest here: not a run directory, or no checkpoint to keep".into(),
+        });
+    }
+    verify_checkpoint(&latest).map_err(|e| Error::Checkpoint {
+        path: latest.clone(),
+        message: format!("left whole, since `previous` is the fallback of a `latest` that fails its check: {e}"),
+    })?;
+    let mut pruned = Pruned::default();
+    let previous = dir.join(PREVIOUS);
+    if previous.is_dir() {
+        pruned.removed.push((previous.clone(), tree_bytes(&previous)?));
+    }
+    let replay = latest.join(REPLAY_FILE);
+    if let Ok(meta) = fs::metadata(&replay) {
+        pruned.removed.push((replay.clone(), meta.len()));
+    }
+    if dry_run {
+        return Ok(pruned);
+    }
+    if previous.is_dir() {
+        // Renamed first, so a crash mid-removal leaves a `tmp-<pid>` that the next session
+        // removes ([`remove_stale_tmp`]), never a torn `previous`.
+        let doomed = dir.join(format!("tmp-{}", std::process::id()));
+        if doomed.exists() {
+            fs::remove_dir_all(&doomed).map_err(|e| Error::io("removing", &doomed, e))?;
+        }
+        fs::rename(&previous, &doomed).map_err(|e| Error::io("renaming", &previous, e))?;
+        fs::remove_dir_all(&doomed).map_err(|e| Error::io("removing", &doomed, e))?;
+    }
+    if replay.is_file() {
+        fs::remove_file(&replay).map_err(|e| Error::io("removing", &replay, e))?;
+    }
+    Ok(pruned)
+}
+
+/// The bytes of the files under `dir`.
+fn tree_bytes(dir: &Path) -> Result<u64> {
+    let mut total = 0;
+    for entry in fs::read_dir(dir).map_err(|e| Error::io("listing", dir, e))? {
+        let entry = entry.map_err(|e| Error::io("listing", dir, e))?;
+        let meta = entry.metadata().map_err(|e| Error::io("reading", entry.path(), e))?;
+        total += if meta.is_dir() { tree_bytes(&entry.path())? } else { meta.len() };
+    }
+    Ok(total)
 }

@@ -233,7 +233,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             }
             // A snapshot's evaluation goes beside it, where `navrl report` does not pool it with
             // the run's own (final) evaluations.
-            let snapshot = loaded.checkpoint.file_name().and_then(|n| crate::checkpoint::snapshot_episodes(&n.to_string_lossy())).is_some();
+            let snapshot = crate::checkpoint::snapshot_episodes_of(&loaded.checkpoint).is_some();
             let home = if snapshot { &loaded.checkpoint } else { &loaded.run_dir };
             let out = args.out.clone().unwrap_or_else(|| home.join(format!("eval-{}{suffix}", eval::world_stem(&args.world))));
             let opts = args.options(envs, out.clone(), layouts);

@@ -9,6 +9,7 @@ mod eval;
 mod export;
 mod list;
 mod plan;
+mod prune;
 mod render;
 mod report;
 mod select;
@@ -44,6 +45,8 @@ pub enum Command {
     Report(report::ReportArgs),
     /// Choose among a run's checkpoints on a validation world (never a test world) and say which to evaluate.
     Select(select::SelectArgs),
+    /// Free the disk finished runs keep only for a bit-exact --resume (`previous`, the replay buffer).
+    Prune(prune::PruneArgs),
     /// Measure the speed of the simulator, the learner or the planner.
     Bench(bench::BenchArgs),
     /// List the configs and worlds available by name (shipped, and on disk here).
@@ -76,6 +79,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Plan(args) => plan::run(args),
         Command::Report(args) => report::run(args),
         Command::Select(args) => select::run(args),
+        Command::Prune(args) => prune::run(args),
         Command::Bench(args) => bench::run(args),
         Command::List(args) => list::run(args),
         Command::Show(args) => show::run(args),

@@ -62,7 +62,7 @@ pub fn run(args: SelectArgs) -> anyhow::Result<()> {
         .into_iter()
         .rev()
         .map(|path| {
-            let episodes = path.file_name().and_then(|n| crate::checkpoint::snapshot_episodes(&n.to_string_lossy())).unwrap_or(0);
+            let episodes = crate::checkpoint::snapshot_episodes_of(&path).unwrap_or(0);
             let out = path.join(format!("eval-{stem}"));
             (episodes, path, out)
         })

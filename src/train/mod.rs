@@ -286,6 +286,12 @@ impl Session {
         };
         let mut warnings = config_warnings(&config);
         warnings.extend(disk_warning(&config, &run));
+        if let Some(ckpt) = resume_from.as_ref().filter(|c| !c.join(crate::checkpoint::REPLAY_FILE).is_file()) {
+            warnings.push(format!(
+                "warning: {} holds no replay buffer (a snapshot, `train.checkpoint_replay = false` or `navrl prune`): it restarts empty, so this continuation is not bit-exact",
+                ckpt.display()
+            ));
+        }
         warnings.extend(stale.iter().map(|p| format!("removed {}, an unfinished checkpoint of an earlier session", p.display())));
         Ok(Session {
             config,

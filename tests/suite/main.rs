@@ -48,6 +48,7 @@ mod sim_world;
 mod sweep_cli;
 mod train_cli;
 mod train_nonfinite;
+mod train_prune;
 mod train_resume;
 mod train_snapshots;
 
