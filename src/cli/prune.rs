@@ -28,8 +28,12 @@ pub fn run(args: PruneArgs) -> anyhow::Result<()> {
     let (mut total, mut pruned, mut failed) = (0u64, 0usize, 0usize);
     for run in &args.runs {
         if !crate::checkpoint::checkpoints_dir(run).is_dir() {
-            eprintln!("{}: not a run directory (no checkpoints/ in it)", run.display());
-            failed += 1;
+            if run.join("config.toml").is_file() {
+                println!("{}: nothing to prune (no checkpoints/)", run.display());
+            } else {
+                eprintln!("{}: not a run directory (no config.toml, no checkpoints/)", run.display());
+                failed += 1;
+            }
             continue;
         }
         if let Some(reason) = unfinished(run).filter(|_| !args.unfinished) {

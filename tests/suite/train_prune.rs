@@ -87,6 +87,11 @@ fn a_corrupt_latest_or_a_stranger_directory_is_refused_and_left_whole() {
     let err = stderr(&out);
     assert!(err.contains("online.safetensors") && err.contains("left whole"), "{err}");
     assert!(err.contains("notes: not a run directory"), "{err}");
+    // A run whose checkpoints were deleted by hand has nothing left to prune, which is no error.
+    let bare = tmp.path().join("bare");
+    std::fs::create_dir(&bare).unwrap();
+    std::fs::copy(run.join("config.toml"), bare.join("config.toml")).unwrap();
+    assert!(navrl_stdout(tmp.path(), &["prune", bare.to_str().unwrap()]).contains("bare: nothing to prune (no checkpoints/)"));
     assert!(err.contains("2 of 2 run(s) could not be pruned"), "{err}");
     assert!(stdout(&out).contains("freed 0.0 kB in 0 run(s)"), "{}", stdout(&out));
     assert!(run.join("checkpoints/previous/loop.json").is_file() && run.join("checkpoints/latest/agent/replay.bin").is_file());
