@@ -9,18 +9,11 @@ use navrl::nn::checkpoint::{load_weights, save_weights};
 use navrl::nn::params::{ParamKind, ParamLayout};
 use navrl::train::{self, TrainOptions};
 
-use crate::common::{tiny_toml, train_opts, write_config};
+use crate::common::{flip_a_byte, tiny_toml, train_opts, write_config};
 
 /// The suite's tiny Rainbow, with room in its budget for the sessions these tests resume.
 fn tiny(dir: &Path) -> Config {
     write_config(dir, "tiny.toml", &tiny_toml("rainbow", &[("env_steps = 240", "env_steps = 400")]))
-}
-
-fn flip_a_byte(path: &Path) {
-    let mut bytes = std::fs::read(path).unwrap();
-    let i = bytes.len() - 5; // inside the tensor data, past the safetensors header
-    bytes[i] ^= 0x40;
-    std::fs::write(path, bytes).unwrap();
 }
 
 #[test]

@@ -109,6 +109,14 @@ pub fn write_config(dir: &Path, name: &str, text: &str) -> Config {
     Config::load(&path).unwrap()
 }
 
+/// Flips one bit near the end of `path`: inside a safetensors file's data, past its header.
+pub fn flip_a_byte(path: &Path) {
+    let mut bytes = std::fs::read(path).unwrap();
+    let i = bytes.len() - 5;
+    bytes[i] ^= 0x40;
+    std::fs::write(path, bytes).unwrap();
+}
+
 /// A run's `summary.json`.
 pub fn summary(run: &Path) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(run.join("summary.json")).unwrap()).unwrap()

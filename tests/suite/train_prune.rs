@@ -2,16 +2,25 @@
 //! `latest` and evaluates exactly as before; an unfinished run is skipped unless asked; a corrupt
 //! `latest` keeps everything; resuming a pruned checkpoint warns that it is not bit-exact.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use navrl::config::Config;
 use navrl::train;
 
-use crate::common::{navrl, navrl_ok, navrl_stdout, stderr, stdout, tiny_toml, train_opts, write_config};
+use crate::common::{flip_a_byte, navrl, navrl_ok, navrl_stdout, stderr, stdout, tiny_toml, train_opts, write_config};
 
 /// The suite's tiny Rainbow, with room in its budget for a second session.
 fn tiny(dir: &Path) -> Config {
     write_config(dir, "tiny.toml", &tiny_toml("rainbow", &[("env_steps = 240", "env_steps = 400")]))
+}
+
+/// A run of [`tiny`] under `dir` trained to its budget in two sessions, so that it has both
+/// checkpoint slots.
+fn finished_run(dir: &Path) -> PathBuf {
+    let run = dir.join("run");
+    train::train(&tiny(dir), &train_opts(run.clone(), Some(1))).unwrap();
+    train::resume(&run, &train_opts(run.clone(), None)).unwrap();
+    run
 }
 
 /// `obstacles_eval`'s trajectories from `run`'s checkpoint, 3 episodes, written under `out`.
@@ -27,10 +36,7 @@ fn trajectories(dir: &Path, run: &Path, out: &str) -> Vec<u8> {
 #[test]
 fn a_pruned_run_keeps_its_weights_and_evaluates_as_before() {
     let tmp = tempfile::tempdir().unwrap();
-    let run = tmp.path().join("run");
-    let cfg = tiny(tmp.path());
-    train::train(&cfg, &train_opts(run.clone(), Some(1))).unwrap();
-    train::resume(&run, &train_opts(run.clone(), None)).unwrap();
+    let run = finished_run(tmp.path());
     let (ckpts, arg) = (run.join("checkpoints"), run.to_str().unwrap());
     let (previous, replay) = (ckpts.join("previous"), ckpts.join("latest/agent/replay.bin"));
     assert!(previous.join("loop.json").is_file() && replay.is_file(), "two sessions leave both slots, with replay");
@@ -70,15 +76,8 @@ fn an_unfinished_run_is_skipped_unless_asked_and_its_resume_warns() {
 #[test]
 fn a_corrupt_latest_or_a_stranger_directory_is_refused_and_left_whole() {
     let tmp = tempfile::tempdir().unwrap();
-    let run = tmp.path().join("run");
-    let cfg = tiny(tmp.path());
-    train::train(&cfg, &train_opts(run.clone(), Some(1))).unwrap();
-    train::resume(&run, &train_opts(run.clone(), None)).unwrap();
-    let weights = run.join("checkpoints/latest/agent/learner/online.safetensors");
-    let mut bytes = std::fs::read(&weights).unwrap();
-    let i = bytes.len() - 5;
-    bytes[i] ^= 0x40;
-    std::fs::write(&weights, bytes).unwrap();
+    let run = finished_run(tmp.path());
+    flip_a_byte(&run.join("checkpoints/latest/agent/learner/online.safetensors"));
 
     let stranger = tmp.path().join("notes");
     std::fs::create_dir(&stranger).unwrap();
