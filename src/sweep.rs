@@ -267,9 +267,7 @@ impl Sweep {
 
     /// Where run `run` stands.
     pub fn state(&self, run: &RunSpec) -> RunState {
-        let summary =
-            std::fs::read_to_string(run.dir.join("summary.json")).ok().and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
-        if summary.as_ref().and_then(|s| s["stopped"].as_str()) == Some("budget") {
+        if crate::train::record::how_stopped(&run.dir).is_ok_and(|how| how == "budget") {
             return RunState::Trained;
         }
         let ckpt = run.dir.join("checkpoints");

@@ -68,15 +68,9 @@ pub fn run(args: PruneArgs) -> anyhow::Result<()> {
 
 /// Why run directory `run` has not finished its budget (from `summary.json`), `None` when it has.
 fn unfinished(run: &Path) -> Option<String> {
-    let path = run.join("summary.json");
-    let Ok(text) = std::fs::read_to_string(&path) else { return Some("no summary.json (still training, or stopped by a kill)".into()) };
-    let summary: serde_json::Value = match serde_json::from_str(&text) {
-        Ok(v) => v,
-        Err(e) => return Some(format!("{} does not parse ({e})", path.display())),
-    };
-    match summary["stopped"].as_str() {
-        Some("budget") => None,
-        Some(how) => Some(format!("its summary.json says it stopped: {how}")),
-        None => Some(format!("{} has no `stopped`", path.display())),
+    match crate::train::record::how_stopped(run) {
+        Ok(how) if how == "budget" => None,
+        Ok(how) => Some(format!("its summary.json says it stopped: {how}")),
+        Err(why) => Some(why),
     }
 }

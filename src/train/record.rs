@@ -139,6 +139,16 @@ impl EpisodeLog {
     }
 }
 
+/// How run directory `run` ended, from its `summary.json`'s `stopped` (`"budget"` when it
+/// finished its budget); the reason there is none to read otherwise (no file: still training,
+/// or killed).
+pub fn how_stopped(run: &Path) -> std::result::Result<String, String> {
+    let path = run.join("summary.json");
+    let text = std::fs::read_to_string(&path).map_err(|_| "no summary.json (still training, or stopped by a kill)".to_string())?;
+    let summary: serde_json::Value = serde_json::from_str(&text).map_err(|e| format!("{} does not parse ({e})", path.display()))?;
+    summary["stopped"].as_str().map(str::to_string).ok_or_else(|| format!("{} has no `stopped`", path.display()))
+}
+
 /// `summary.json` (docs/FORMATS.md), plus the learner throughput and how the run ended.
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {

@@ -2,25 +2,17 @@
 //! load with an error naming the file, and a corrupt `latest` with an intact `previous`
 //! resumes from `previous` with a warning.
 
-use std::path::Path;
-
-use navrl::config::Config;
 use navrl::nn::checkpoint::{load_weights, save_weights};
 use navrl::nn::params::{ParamKind, ParamLayout};
 use navrl::train::{self, TrainOptions};
 
-use crate::common::{flip_a_byte, tiny_toml, train_opts, write_config};
-
-/// The suite's tiny Rainbow, with room in its budget for the sessions these tests resume.
-fn tiny(dir: &Path) -> Config {
-    write_config(dir, "tiny.toml", &tiny_toml("rainbow", &[("env_steps = 240", "env_steps = 400")]))
-}
+use crate::common::{flip_a_byte, tiny_resumable, train_opts};
 
 #[test]
 fn a_flipped_byte_in_the_weights_is_refused_by_eval_and_resume() {
     let tmp = tempfile::tempdir().unwrap();
     let run = tmp.path().join("run");
-    train::train(&tiny(tmp.path()), &train_opts(run.clone(), Some(1))).unwrap();
+    train::train(&tiny_resumable(tmp.path()), &train_opts(run.clone(), Some(1))).unwrap();
     let latest = run.join("checkpoints/latest");
     assert!(latest.join("manifest.json").is_file());
     navrl::eval::load_checkpoint(&run, "obstacles_eval").expect("an intact checkpoint loads");
@@ -54,7 +46,7 @@ fn non_finite_weights_are_refused_naming_the_tensor() {
 fn a_corrupt_latest_falls_back_to_an_intact_previous_with_a_warning() {
     let tmp = tempfile::tempdir().unwrap();
     let run = tmp.path().join("run");
-    train::train(&tiny(tmp.path()), &train_opts(run.clone(), Some(1))).unwrap();
+    train::train(&tiny_resumable(tmp.path()), &train_opts(run.clone(), Some(1))).unwrap();
     train::resume(&run, &train_opts(run.clone(), Some(1))).unwrap();
     flip_a_byte(&run.join("checkpoints/latest/agent/learner/target.safetensors"));
 
@@ -84,7 +76,7 @@ fn unfinished_checkpoints_of_dead_sessions_are_removed_on_start_and_on_resume() 
     let run = tmp.path().join("run");
     std::fs::create_dir_all(run.join(DEAD_TMP).join("agent")).unwrap();
     std::fs::write(run.join(DEAD_TMP).join("agent/junk"), b"25 MB once").unwrap();
-    let first = train::train(&tiny(tmp.path()), &train_opts(run.clone(), Some(1))).unwrap();
+    let first = train::train(&tiny_resumable(tmp.path()), &train_opts(run.clone(), Some(1))).unwrap();
     assert!(!run.join(DEAD_TMP).exists(), "removed on start");
     assert!(first.warnings.iter().any(|w| w.contains("tmp-4194305")), "{:?}", first.warnings);
 
@@ -99,7 +91,7 @@ fn unfinished_checkpoints_of_dead_sessions_are_removed_on_start_and_on_resume() 
 fn a_network_mismatch_names_the_fields_that_differ() {
     let tmp = tempfile::tempdir().unwrap();
     let run = tmp.path().join("run");
-    train::train(&tiny(tmp.path()), &train_opts(run.clone(), Some(1))).unwrap();
+    train::train(&tiny_resumable(tmp.path()), &train_opts(run.clone(), Some(1))).unwrap();
     let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
     std::fs::write(run.join("config.toml"), config.replace("hidden = 16", "hidden = 24")).unwrap();
     let err = navrl::eval::load_checkpoint(&run, "obstacles_eval").expect_err("a mismatch").to_string();
@@ -111,7 +103,7 @@ fn a_network_mismatch_names_the_fields_that_differ() {
 fn resume_refuses_an_edited_config_unless_allowed_listing_the_edits() {
     let tmp = tempfile::tempdir().unwrap();
     let run = tmp.path().join("run");
-    train::train(&tiny(tmp.path()), &train_opts(run.clone(), Some(1))).unwrap();
+    train::train(&tiny_resumable(tmp.path()), &train_opts(run.clone(), Some(1))).unwrap();
     let path = run.join("config.toml");
     let config = std::fs::read_to_string(&path).unwrap();
     let lr = config.lines().find(|l| l.starts_with("lr = ")).unwrap().to_string();

@@ -102,6 +102,12 @@ pub fn tiny_toml(algo: &str, edits: &[(&str, &str)]) -> String {
     text
 }
 
+/// [`tiny_toml`]'s Rainbow with a 400-step budget, written to `dir/tiny.toml`: room for the
+/// second session a resume test needs.
+pub fn tiny_resumable(dir: &Path) -> Config {
+    write_config(dir, "tiny.toml", &tiny_toml("rainbow", &[("env_steps = 240", "env_steps = 400")]))
+}
+
 /// `text` written to `dir/name` and loaded as a config (its name is the file's stem).
 pub fn write_config(dir: &Path, name: &str, text: &str) -> Config {
     let path = dir.join(name);

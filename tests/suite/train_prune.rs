@@ -4,21 +4,15 @@
 
 use std::path::{Path, PathBuf};
 
-use navrl::config::Config;
 use navrl::train;
 
-use crate::common::{flip_a_byte, navrl, navrl_ok, navrl_stdout, stderr, stdout, tiny_toml, train_opts, write_config};
+use crate::common::{flip_a_byte, navrl, navrl_ok, navrl_stdout, stderr, stdout, tiny_resumable, train_opts};
 
-/// The suite's tiny Rainbow, with room in its budget for a second session.
-fn tiny(dir: &Path) -> Config {
-    write_config(dir, "tiny.toml", &tiny_toml("rainbow", &[("env_steps = 240", "env_steps = 400")]))
-}
-
-/// A run of [`tiny`] under `dir` trained to its budget in two sessions, so that it has both
+/// A run of [`tiny_resumable`] under `dir` trained to its budget in two sessions, so that it has both
 /// checkpoint slots.
 fn finished_run(dir: &Path) -> PathBuf {
     let run = dir.join("run");
-    train::train(&tiny(dir), &train_opts(run.clone(), Some(1))).unwrap();
+    train::train(&tiny_resumable(dir), &train_opts(run.clone(), Some(1))).unwrap();
     train::resume(&run, &train_opts(run.clone(), None)).unwrap();
     run
 }
@@ -60,7 +54,7 @@ fn a_pruned_run_keeps_its_weights_and_evaluates_as_before() {
 fn an_unfinished_run_is_skipped_unless_asked_and_its_resume_warns() {
     let tmp = tempfile::tempdir().unwrap();
     let run = tmp.path().join("run");
-    train::train(&tiny(tmp.path()), &train_opts(run.clone(), Some(1))).unwrap();
+    train::train(&tiny_resumable(tmp.path()), &train_opts(run.clone(), Some(1))).unwrap();
     let replay = run.join("checkpoints/latest/agent/replay.bin");
     let out = navrl_ok(tmp.path(), &["prune", run.to_str().unwrap()]);
     assert!(stderr(&out).contains("skipped, its summary.json says it stopped: interrupted"), "{}", stderr(&out));
